@@ -62,6 +62,7 @@ from ._validate import check_choice, check_int, check_positive
 from .fuzzy_controller import FUZZY_PID_STATES, fuzzy_pid_step
 from .fuzzy_loops import PAPER_FUZZY, FuzzyPreset, vibration_sign
 from .hybrid import (
+    ACTUATIONS,
     PLANTS,
     SMC_LAWS,
     augmented_pd,
@@ -80,6 +81,7 @@ from .model import (
     hub_coriolis,
     link_output,
     link_state_derivative,
+    modal_force_labels,
     rigid_inertia,
     stack_link_arrays,
 )
@@ -344,7 +346,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                    plant="nonlinear", tf=10.0, step=None, output_step=None, dt=1e-3,
                    preset=None, controller_model="nominal", outputs=METRIC_SIGNALS,
                    band=0.02, residual_after=None, settle_about="reference",
-                   max_state=MAX_STATE, chunk_size=None) -> BatchResult:
+                   max_state=MAX_STATE, chunk_size=None, actuation="hub") -> BatchResult:
     """Simulate B step responses of closed loops of one structure, vectorized over the batch.
 
     Parameters
@@ -361,8 +363,9 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         :func:`~flexctl.hybrid.pi_smc`, or ``preset`` at ``dt``).
     law : str or sequence of str, optional
         Sliding-mode law of ``"hybrid"`` (:data:`flexctl.SMC_LAWS`); a
-        sequence of B laws may mix ``"zero-offset"`` and ``"paper"`` (same
-        structure: the paper law is the one without washout).
+        sequence of B laws may mix ``"zero-offset"``, ``"paper"``,
+        ``"paper-saturated"`` and ``"no-integral"`` (one structure: they differ
+        in the washout, the clipping of ρ and K_I).
     link : FlexibleLink or sequence of FlexibleLink, optional
         The nominal model of each run (one for all, or B of them with the
         same number of modes; e.g. ``paper_link()``). Default
@@ -401,6 +404,11 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     chunk_size : int, optional
         Runs simulated together; default: as many as keep the recorded
         series of a chunk within :data:`MEMORY_BUDGET` (512 MB).
+    actuation : {"hub", "modal"}, optional
+        As in :func:`flexctl.hybrid.hybrid_loop`: ``"modal"`` applies u_f as a
+        generalized force on the modal equations (the paper's simulation,
+        not physically realizable); ``tau`` is then the hub torque u_r.
+        ``"hybrid"`` loops only.
 
     Returns
     -------
@@ -439,8 +447,12 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     if residual_after is None:
         residual_after = min(3.0, 0.5 * tf)
 
+    actuation = check_choice("actuation", actuation, ACTUATIONS)
+    if actuation == "modal" and loop != "hybrid":
+        raise ValueError(f"actuation='modal' applies to the 'hybrid' loop only, got loop={loop!r}.")
     # law(s)
     laws = None
+    pi_laws = tuple(lw for lw in SMC_LAWS if lw != "sign")
     if loop == "hybrid":
         if isinstance(law, str):
             law = check_choice("law", law, SMC_LAWS)
@@ -448,9 +460,9 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
             laws = tuple(law) if isinstance(law, Sequence) else None
             if not laws:
                 raise ValueError(f"law must be one of {SMC_LAWS} or a non-empty sequence of "
-                                 f"'zero-offset'/'paper', got {law!r}.")
+                                 f"{pi_laws}, got {law!r}.")
             for item in laws:
-                check_choice("law", item, ("zero-offset", "paper"))
+                check_choice("law", item, pi_laws)
             law = "pi"
     else:
         law = None
@@ -545,7 +557,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     # outputs
     labels = list(templates[0].output_labels) + ["tau", "u_r", "u_f", "theta_error"]
     if loop == "hybrid":
-        labels += [f"sigma_{i + 1}" for i in range(n)]
+        labels += (modal_force_labels(n) if actuation == "modal" else []) + [
+            f"sigma_{i + 1}" for i in range(n)]
     if isinstance(outputs, str):
         if outputs != "all":
             raise ValueError(f"outputs must be 'all' or a sequence of output names, got {outputs!r}.")
@@ -565,13 +578,14 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     series = {s: np.empty((B, nT)) for s in keep}
     metrics = {}
     diverged = np.zeros(B, dtype=bool)
-    leak_all = None
+    leak_all = ki_all = sat_all = None
     if loop == "hybrid" and law != "sign":
-        if laws is None:
-            leak_all = 1.0 / table["washout"] if law == "zero-offset" else np.asarray(0.0)
-        else:
-            paper = np.array([lw == "paper" for lw in laws])
-            leak_all = np.where(paper, 0.0, 1.0 / np.broadcast_to(table["washout"], (B,)))
+        # The PI laws differ only in the washout (zero-offset), K_I (0 for no-integral)
+        # and the clipping of rho (paper-saturated): per-run values of one structure.
+        per = np.broadcast_to(np.array(laws if laws is not None else (law,)), (B,))
+        leak_all = np.where(per == "zero-offset", 1.0 / np.broadcast_to(table["washout"], (B,)), 0.0)
+        ki_all = np.where(per == "no-integral", 0.0, np.broadcast_to(table["ki"], (B,)))
+        sat_all = per == "paper-saturated"
     plant_arrays = [m.arrays for m in models]
     ctrl_arrays = [m.arrays for m in cmodels]
     if loop == "fuzzy":
@@ -606,10 +620,11 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
             ctx["signs"] = [float(sg[0, i]) if np.all(sg[:, i] == sg[0, i]) else sg[:, i].copy()
                             for i in range(n)]
             ctx["law"] = "sign" if law == "sign" else ("none" if loop == "pd" else "pi")
+            ctx["modal"] = actuation == "modal"
             if leak_all is not None:
-                ctx["leak"] = _per_run(leak_all, rows)
-                if nb == 1 and np.ndim(ctx["leak"]):
-                    ctx["leak"] = float(ctx["leak"][0])
+                for key, v in (("leak", leak_all), ("ki", ki_all), ("sat", sat_all)):
+                    v = v[rows]
+                    ctx[key] = v[0].item() if np.all(v == v[0]) else v
             rec, bad = _run_continuous(ctx, m_sub)
         diverged[rows] = bad
         for s in keep:
@@ -630,6 +645,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     params_out = {k: np.broadcast_to(np.asarray(v, dtype=float), (B,)).copy() for k, v in table.items()}
     info.update({"n_models": len(models), "chunk_size": chunk_size, "controller_model": controller_model,
                  "wall_time": time.perf_counter() - t_start})
+    info["actuation"] = actuation
     return BatchResult(loop=loop, law=laws if laws else law, plant=plant, time=T, outputs=series,
                        metrics=metrics, params=params_out, diverged=diverged, output_labels=labels,
                        info=info)
@@ -702,12 +718,15 @@ def _run_continuous(ctx, m_sub):
     ref, kp, kd = p["reference"], p["kp"], p["kd"]
     has_smc = law != "none"
     has_int = law == "pi"
+    modal = ctx["modal"]
     if has_smc:
         lam, phi, ks = p["lam"], p["phi"], p["ks"]
-        ki = p.get("ki", 0.0)
-        signs = ctx["signs"]
+        signs = [1.0] * n if modal else ctx["signs"]
     if has_int:
-        leak, eps = ctx["leak"], p["reset_time"]
+        leak, eps, ki, sat = ctx["leak"], p["reset_time"], ctx["ki"], ctx["sat"]
+        smc_law = "paper"        # the PI structure; ki, sat and leak carry the law
+    else:
+        ki, sat, smc_law = 0.0, False, "sign"
     ns = n if has_int else 0
 
     def evaluate(X):
@@ -720,21 +739,30 @@ def _run_continuous(ctx, m_sub):
                                       hub_coriolis(ca.G, d, dd, thd))
         else:
             u_r = augmented_pd_torque(ref, th, thd, kp, kd, ca.m00)
-        sig, rates = [], []
+        sig, rates, forces = [], [], []
         u_f = 0.0
         if has_smc:
             for i in range(n):
                 s = smc_surface(d[i], dd[i], lam, phi)
                 sig.append(s)
-                u_f = u_f + pi_smc_torque(s, X[N + i] if has_int else 0.0, ki, ks, signs[i], law)
+                term = pi_smc_torque(s, X[N + i] if has_int else 0.0, ki, ks, signs[i], smc_law,
+                                     saturate=sat)
+                forces.append(term)
+                u_f = u_f + term
                 if has_int:
                     rates.append(pi_smc_rate(s, X[N + i], leak, eps))
-        tau = u_r + u_f
+        if modal:
+            tau = u_r + 0.0 * u_f            # the hub gets u_r alone (shape of the batch)
+            f = np.empty((n,) + np.shape(tau))
+            for i in range(n):
+                f[i] = forces[i]
+        else:
+            tau, f = u_r + u_f, None
         dX = np.empty((N + ns,) + np.shape(tau))
-        dX[:N] = link_state_derivative(x, tau, pa, nonlinear)
+        dX[:N] = link_state_derivative(x, tau, pa, nonlinear, f)
         for i in range(ns):
             dX[N + i] = rates[i]
-        return dX, (u_r, u_f, tau, sig)
+        return dX, (u_r, u_f, tau, sig, forces)
 
     def rhs(t, X):
         return evaluate(X)[0]
@@ -748,7 +776,7 @@ def _run_continuous(ctx, m_sub):
     h = (T[1] - T[0]) / m_sub
     with np.errstate(all="ignore"):
         for k in range(nT):
-            dX, (u_r, u_f, tau, sig) = evaluate(X)
+            dX, (u_r, u_f, tau, sig, forces) = evaluate(X)
             if link_rec:
                 y = link_output(X[:N], pa)
                 for s in link_rec:
@@ -756,6 +784,9 @@ def _run_continuous(ctx, m_sub):
             extra = {"tau": tau, "u_r": u_r, "u_f": u_f, "theta_error": ref - X[0]}
             for i, s in enumerate(sig):
                 extra[f"sigma_{i + 1}"] = s
+            if modal:
+                for i, fi in enumerate(forces):
+                    extra[f"f_delta_{i + 1}"] = fi
             for s in record:
                 if s in extra:
                     rec[s][k] = extra[s]

@@ -111,17 +111,23 @@ def cmd_compare(args) -> int:
     res = compare(args.out, plant=args.plant, tf=args.tf, dt=args.dt, formats=formats,
                   fig_formats=("png", "svg") if args.svg else ("png",), progress=_progress,
                   engine=args.engine)
-    cols = ["plant", "controller", "settling_time_s", "paper_settling_time_s", "overshoot_pct",
-            "steady_state_error_rad", "paper_steady_state_error_rad", "iae", "itae",
-            "peak_torque_Nm", "mean_torque_Nm", "peak_tip_deflection_mm", "residual_vibration_mm"]
-    print(f"Step of 1 rad, t_f = {args.tf:g} s; settling band 2 % of the reference; residual "
-          f"vibration = RMS of w_tip after {res.rows[0]['residual_after_s']:g} s\n")
+    print(f"flexctl compare: the paper's 1 rad step, t_f = {args.tf:g} s. Table 1 read with "
+          "J_p = m_p L^2 (payload_inertia = 0).")
+    for line in res.verdict:
+        print(f"  - {line}")
+    print(f"Files: {args.out} (metrics, claims, claims_by_reading as .md/.csv; Figs. 4-7 per plant)\n")
+    cols = ["plant", "controller", "settling_2pct_s", "settling_5pct_s", "paper_settling_time_s",
+            "overshoot_pct", "steady_state_error_rad", "paper_steady_state_error_rad", "iae",
+            "peak_torque_Nm", "mean_torque_Nm", "residual_vibration_mm"]
+    print(f"Settling bands 2 % and 5 % of the reference; residual vibration = RMS of w_tip after "
+          f"{res.rows[0]['residual_after_s']:g} s\n")
     print(table_text(res.rows, args.format, cols if args.format == "md" else None))
     if args.format == "md":
-        print("Claims of the paper, checked:")
+        print("Claims of the paper, checked (reading: actuation, law; band: settling band judged):")
         for c in res.claims:
             mark = "held    " if c["held"] else "NOT held"
-            print(f"  [{mark}] {c['plant']:>10}: {c['claim']} — {c['measured']} ({c['rule']})")
+            print(f"  [{mark}] {c['plant']:>10}, {c['reading']}: {c['claim']} — {c['measured']} "
+                  f"({c['rule']})")
     else:
         print(table_text(res.claims, args.format))
     print(f"\nwrote {len(res.files)} files to {args.out} in {time.perf_counter() - t0:.1f} s")

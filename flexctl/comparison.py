@@ -21,17 +21,29 @@ from .model import FlexibleLink, paper_link
 from .params import TABLE1
 from .reporting import FIG_FORMATS, FORMATS, prepare_out, save_figure, write_table
 
-__all__ = ["compare", "CompareResult", "CONTROLLERS", "PLANT_CHOICES", "PAPER_CLAIMS",
-           "plant_links", "check_claims", "metrics_rows", "ENGINES"]
+__all__ = ["compare", "CompareResult", "CONTROLLERS", "CLAIM_HYBRIDS", "PLANT_CHOICES",
+           "PAPER_CLAIMS", "OWN_HYBRID_CLAIMS", "plant_links", "check_claims", "claims_by_reading",
+           "verdict", "reading", "metrics_rows", "ENGINES"]
 
-#: Controllers compared: key → (family, SMC law or None).
+#: Controllers compared: key → (family, SMC law or None, actuation). The hybrid
+#: under each law with the physical hub motor (τ = u_r + u_f), the hybrid as the
+#: paper simulated it (u_f as a generalized force on the modal equation: not
+#: physically realizable with one hub motor), the fuzzy (PI+D)² stand-in (its
+#: scalings T, L, K_i, K_uPI, K_uD are flexctl's, not the paper's) and the PD
+#: baseline.
 CONTROLLERS = {
-    "hybrid (zero-offset)": ("hybrid", "zero-offset"),
-    "hybrid (paper law)": ("hybrid", "paper"),
-    "hybrid (sign law)": ("hybrid", "sign"),
-    "fuzzy (PI+D)^2": ("fuzzy", None),
-    "PD only": ("pd", None),
+    "PD only": ("pd", None, "hub"),
+    "hybrid (paper law)": ("hybrid", "paper", "hub"),
+    "hybrid (paper-saturated)": ("hybrid", "paper-saturated", "hub"),
+    "hybrid (no-integral)": ("hybrid", "no-integral", "hub"),
+    "hybrid (zero-offset)": ("hybrid", "zero-offset", "hub"),
+    "hybrid (sign law)": ("hybrid", "sign", "hub"),
+    "hybrid (paper law, modal force)": ("hybrid", "paper", "modal"),
+    "fuzzy (PI+D)^2": ("fuzzy", None, "hub"),
 }
+#: The hybrid controllers whose claims are judged (the sign law is for the chattering study).
+CLAIM_HYBRIDS = ("hybrid (paper law, modal force)", "hybrid (paper law)",
+                 "hybrid (paper-saturated)", "hybrid (no-integral)", "hybrid (zero-offset)")
 PLANT_CHOICES = ("consistent", "paper", "both")
 #: Simulation engines of :func:`compare`.
 ENGINES = ("batch", "python-control")
@@ -41,12 +53,29 @@ PAPER_CLAIMS = {
     "fuzzy": {"settling_time": 4.7, "steady_state_error": 0.1},
 }
 _STYLE = {
-    "hybrid (zero-offset)": dict(color="C0", lw=1.8),
+    "hybrid (paper law, modal force)": dict(color="C0", lw=2.0),
     "hybrid (paper law)": dict(color="C2", lw=1.4, ls="--"),
+    "hybrid (paper-saturated)": dict(color="C8", lw=1.2, ls="--"),
+    "hybrid (no-integral)": dict(color="C1", lw=1.4),
+    "hybrid (zero-offset)": dict(color="C9", lw=1.2, ls="-."),
     "hybrid (sign law)": dict(color="C4", lw=0.9, ls=":"),
     "fuzzy (PI+D)^2": dict(color="C3", lw=1.6),
     "PD only": dict(color="0.5", lw=1.0, ls="-."),
 }
+
+
+def reading(controller: str) -> str:
+    """How a controller of :data:`CONTROLLERS` is read: actuation and law, in words."""
+    fam, law, act = CONTROLLERS[controller]
+    if fam == "fuzzy":
+        return "hub motor, fuzzy stand-in (flexctl's scalings)"
+    if fam == "pd":
+        return "hub motor, PD only"
+    where = ("modal force (not physically realizable)" if act == "modal" else "hub motor")
+    what = {"zero-offset": "flexctl zero-offset (not in the paper)"}.get(law, f"{law} law"
+                                                                            if law in ("paper", "sign")
+                                                                            else law)
+    return f"{where}, {what}"
 
 
 def plant_links(plant: str = "both") -> dict[str, FlexibleLink]:
@@ -65,16 +94,17 @@ def plant_links(plant: str = "both") -> dict[str, FlexibleLink]:
     return out
 
 
-def _build_loop(link, family, law, dt):
+def _build_loop(link, family, law, actuation, dt, preset):
     from .hybrid import hybrid_loop, pi_smc
 
     if family == "hybrid":
-        return hybrid_loop(link, smc=pi_smc(link, law=law))
+        return hybrid_loop(link, smc=pi_smc(link, law=law, actuation=actuation), actuation=actuation)
     if family == "pd":
         return hybrid_loop(link, smc=None)
     from .fuzzy_loops import fuzzy_loop
 
-    return fuzzy_loop(link, dt=dt)
+    hub, vib = preset.blocks(dt)
+    return fuzzy_loop(link, hub, vib, dt=dt)
 
 
 @dataclass
@@ -97,6 +127,11 @@ class CompareResult:
         Files written.
     timings : dict
         Wall time (s) of each simulation and of the whole call.
+    verdict : list of str
+        One line per plant: which of the paper's claims hold under which
+        reading (:func:`verdict`).
+    by_reading : list of dict
+        Claims held per plant and controller (:func:`claims_by_reading`).
     """
 
     responses: dict
@@ -106,20 +141,29 @@ class CompareResult:
     figures: dict = field(default_factory=dict)
     files: list = field(default_factory=list)
     timings: dict = field(default_factory=dict)
+    verdict: list = field(default_factory=list)
+    by_reading: list = field(default_factory=list)
 
 
 def metrics_rows(metrics: dict) -> list[dict]:
-    """Table rows from ``{(plant, controller): StepMetrics}`` with the paper's values beside."""
+    """Table rows from ``{(plant, controller): StepMetrics}`` with the paper's values beside.
+
+    Settling times at the 2 % and 5 % bands about the reference (the paper's
+    2.5 s is the 5 % time) and at ``band`` about the final value.
+    """
     rows = []
     for (plant, ctrl), m in metrics.items():
-        fam = CONTROLLERS[ctrl][0]
+        fam, law, act = CONTROLLERS[ctrl]
         claim = PAPER_CLAIMS.get(fam, {})
         rows.append({
             "plant": plant,
             "controller": ctrl,
-            "settling_time_s": m.settling_time,
+            "actuation": act,
+            "law": law or "",
+            "settling_2pct_s": m.settling_time_2pct,
+            "settling_5pct_s": m.settling_time_5pct,
             "paper_settling_time_s": claim.get("settling_time", float("nan")),
-            "band": m.band,
+            "settling_final_2pct_s": m.settling_time_final_2pct,
             "overshoot_pct": m.overshoot,
             "steady_state_error_rad": m.steady_state_error,
             "paper_steady_state_error_rad": claim.get("steady_state_error", float("nan")),
@@ -130,6 +174,8 @@ def metrics_rows(metrics: dict) -> list[dict]:
             "peak_tip_deflection_mm": 1e3 * m.peak_tip_deflection,
             "residual_vibration_mm": 1e3 * m.residual_vibration,
             "residual_after_s": m.residual_after,
+            "band": m.band,
+            "settling_time_s": m.settling_time,
         })
     return rows
 
@@ -151,70 +197,162 @@ def _oscillates(resp, reference, until):
 
 def _secs(t):
     """Settling time as text: 'never' when the response did not settle by t_f."""
-    return f"{t:.3g} s" if math.isfinite(t) else "never (not settled by t_f)"
+    return f"{t:.3g} s" if math.isfinite(t) else "never"
 
 
 def _pct(v):
-    return f"{max(v, 0.0):.3g} %"
+    return f"{max(v, 0.0) + 0.0:.3g} %"   # + 0.0: no "-0 %"
+
+
+#: The hybrid claims that concern the hybrid alone (the rest compare it with the fuzzy loop).
+OWN_HYBRID_CLAIMS = ("settles in 2.5 s", "almost no overshoot or undershoot",
+                     "zero steady-state error after about 3 s", "virtually no ripple")
 
 
 def check_claims(responses: dict, metrics: dict, reference: float = 1.0) -> list[dict]:
     """Each claim of the paper's section 5 / conclusions, held or not by the numbers.
 
-    Every claim states its rule (what "held" means) and the measured number,
-    for each plant; the hybrid claims are checked on the paper's literal law
-    and on flexctl's zero-offset variant.
+    Every row names the plant, the claim, the ``reading`` it is judged under
+    (actuation and law, :func:`reading`), the settling ``band`` it is judged at
+    (the paper's 2.5 s at 5 %, with the 2 % value beside it), the ``rule``
+    (what "held" means), the measured number and ``held``. The hybrid claims are
+    judged for each controller of :data:`CLAIM_HYBRIDS`.
     """
     claims = []
 
-    def add(plant, claim, rule, value, held):
-        claims.append({"plant": plant, "claim": claim, "rule": rule, "measured": value,
+    def add(plant, ctrl, claim, band, rule, value, held):
+        claims.append({"plant": plant, "controller": ctrl, "reading": reading(ctrl),
+                       "claim": claim, "band": band, "rule": rule, "measured": value,
                        "held": bool(held)})
 
     plants = sorted({p for p, _ in metrics}, key=["consistent", "paper"].index)
     for plant in plants:
         fz = metrics.get((plant, "fuzzy (PI+D)^2"))
         fz_resp = responses.get((plant, "fuzzy (PI+D)^2"))
-        for ctrl in ("hybrid (paper law)", "hybrid (zero-offset)"):
+        for ctrl in CLAIM_HYBRIDS:
             m = metrics.get((plant, ctrl))
             if m is None:
                 continue
             r = responses[(plant, ctrl)]
-            add(plant, f"{ctrl}: settles in 2.5 s", "settling time (2 % band) <= 2.75 s",
-                _secs(m.settling_time), m.settling_time <= 2.75)
-            add(plant, f"{ctrl}: almost no overshoot or undershoot", "overshoot and undershoot <= 2 %",
+            add(plant, ctrl, "settles in 2.5 s", "5 %", "settling time (5 % band) <= 2.75 s",
+                f"{_secs(m.settling_time_5pct)} at 5 % ({_secs(m.settling_time_2pct)} at 2 %)",
+                m.settling_time_5pct <= 2.75)
+            add(plant, ctrl, "almost no overshoot or undershoot", "—",
+                "overshoot and undershoot <= 2 %",
                 f"overshoot {_pct(m.overshoot)}, undershoot {_pct(m.undershoot)}",
                 m.overshoot <= 2 and m.undershoot <= 2)
-            add(plant, f"{ctrl}: zero steady-state error after about 3 s",
-                "abs(theta_d - theta) <= 1e-3 rad at t_f and settled by 3.3 s",
-                f"error {m.steady_state_error:.3g} rad, settled {_secs(m.settling_time)}",
-                abs(m.steady_state_error) <= 1e-3 and m.settling_time <= 3.3)
-            add(plant, f"{ctrl}: virtually no ripple",
+            add(plant, ctrl, "zero steady-state error after about 3 s", "2 %",
+                "abs(theta_d - theta) <= 1e-3 rad at t_f and settled (2 % band) by 3.3 s",
+                f"error {m.steady_state_error:.3g} rad, settled {_secs(m.settling_time_2pct)} at 2 %",
+                abs(m.steady_state_error) <= 1e-3 and m.settling_time_2pct <= 3.3)
+            add(plant, ctrl, "virtually no ripple", "—",
                 f"RMS w_tip after {m.residual_after:g} s <= 1 % of peak abs(w_tip)",
                 f"{1e3 * m.residual_vibration:.3g} mm vs peak {1e3 * m.peak_tip_deflection:.3g} mm",
                 m.residual_vibration <= 0.01 * m.peak_tip_deflection)
             if fz is not None:
-                add(plant, f"{ctrl}: better tracking than fuzzy (PI+D)^2", "IAE hybrid < IAE fuzzy",
+                add(plant, ctrl, "better tracking than fuzzy (PI+D)^2", "—", "IAE hybrid < IAE fuzzy",
                     f"IAE {m.iae:.3g} vs {fz.iae:.3g} rad s", m.iae < fz.iae)
                 ph, pf = _early_peak_torque(r), _early_peak_torque(fz_resp)
-                add(plant, f"{ctrl}: higher initial torque than fuzzy",
-                    "peak abs(tau) in the first 0.5 s: hybrid > fuzzy",
+                add(plant, ctrl, "higher initial torque than fuzzy", "—",
+                    "peak abs(tau) (hub torque) in the first 0.5 s: hybrid > fuzzy",
                     f"{ph:.3g} vs {pf:.3g} N m", ph > pf)
-                add(plant, f"{ctrl}: lower mean torque than fuzzy", "mean abs(tau): hybrid < fuzzy",
+                add(plant, ctrl, "lower mean torque than fuzzy", "—",
+                    "mean abs(tau) (hub torque): hybrid < fuzzy",
                     f"{m.mean_torque:.3g} vs {fz.mean_torque:.3g} N m", m.mean_torque < fz.mean_torque)
         if fz is not None:
-            t_end = fz.settling_time if math.isfinite(fz.settling_time) else fz.final_time
+            ctrl = "fuzzy (PI+D)^2"
+            t_end = fz.settling_time_2pct if math.isfinite(fz.settling_time_2pct) else fz.final_time
             n = _oscillates(fz_resp, reference, t_end)
-            add(plant, "fuzzy (PI+D)^2: small oscillations in the transient",
-                "hub error changes sign >= 2 times before settling, overshoot <= 20 %",
-                f"{n} sign changes, overshoot {fz.overshoot:.3g} %", n >= 2 and fz.overshoot <= 20)
-            add(plant, "fuzzy (PI+D)^2: settles in 4.7 s (also quoted 3.5 s)",
-                "settling time (2 % band) in [3.15, 5.17] s", _secs(fz.settling_time),
-                3.15 <= fz.settling_time <= 5.17)
-            add(plant, "fuzzy (PI+D)^2: 0.1 steady-state error",
+            add(plant, ctrl, "small oscillations in the transient", "2 %",
+                "hub error changes sign >= 2 times before settling (2 % band), overshoot <= 20 %",
+                f"{n} sign change{'' if n == 1 else 's'}, overshoot {_pct(fz.overshoot)}",
+                n >= 2 and fz.overshoot <= 20)
+            add(plant, ctrl, "settles in 4.7 s (also quoted 3.5 s)", "5 %",
+                "settling time (5 % band) in [3.15, 5.17] s",
+                f"{_secs(fz.settling_time_5pct)} at 5 % ({_secs(fz.settling_time_2pct)} at 2 %)",
+                3.15 <= fz.settling_time_5pct <= 5.17)
+            add(plant, ctrl, "0.1 steady-state error", "—",
                 "abs(theta_d - theta) at t_f in [0.05, 0.15] rad",
                 f"{fz.steady_state_error:.3g} rad", 0.05 <= abs(fz.steady_state_error) <= 0.15)
     return claims
+
+
+def claims_by_reading(claims: list[dict]) -> list[dict]:
+    """One row per (plant, controller): how many of its claims hold, and which.
+
+    Columns: ``plant``, ``controller``, ``reading``, ``held`` (count),
+    ``checked`` (count), ``own_held`` (of the hybrid's own four claims,
+    :data:`OWN_HYBRID_CLAIMS`), ``holds`` and ``fails`` (claim names, ``; ``-joined).
+    """
+    rows = {}
+    for c in claims:
+        key = (c["plant"], c["controller"])
+        r = rows.setdefault(key, {"plant": c["plant"], "controller": c["controller"],
+                                  "reading": c["reading"], "held": 0, "checked": 0,
+                                  "own_held": 0, "own_checked": 0, "holds": [], "fails": []})
+        r["checked"] += 1
+        r["held"] += c["held"]
+        if c["claim"] in OWN_HYBRID_CLAIMS:
+            r["own_checked"] += 1
+            r["own_held"] += c["held"]
+        (r["holds"] if c["held"] else r["fails"]).append(c["claim"])
+    for r in rows.values():
+        r["holds"], r["fails"] = "; ".join(r["holds"]), "; ".join(r["fails"])
+    return list(rows.values())
+
+
+def _per_plant(values: dict) -> str:
+    """'3 on both plants' or '3 (consistent) / 2 (paper)' from {plant: text}."""
+    vals = list(values.values())
+    if len(set(vals)) == 1:
+        return f"{vals[0]} on {'both plants' if len(vals) > 1 else f'the {next(iter(values))} plant'}"
+    return " / ".join(f"{v} ({p})" for p, v in values.items())
+
+
+def verdict(claims: list[dict]) -> list[str]:
+    """The short verdict :func:`compare` and ``flexctl compare`` print first.
+
+    Four lines: the hybrid under the modal-force reading, under the hub motor
+    (per law), the comparisons with the fuzzy loop, and the fuzzy stand-in's
+    own claims; each with the counts per plant.
+    """
+    summary = claims_by_reading(claims)
+    plants = list(dict.fromkeys(r["plant"] for r in summary))
+    by = {(r["plant"], r["controller"]): r for r in summary}
+    lines = []
+    modal = "hybrid (paper law, modal force)"
+    if all((p, modal) in by for p in plants) and plants:
+        n = by[(plants[0], modal)]["own_checked"]
+        lines.append("Hybrid as the paper simulated it (u_f as a generalized force on the modal "
+                     "equation; NOT physically realizable with one hub motor): its own claims "
+                     "(2.5 s at the 5 % band, no overshoot, zero error by ~3 s, no ripple) hold "
+                     + _per_plant({p: f"{by[(p, modal)]['own_held']} of {n}" for p in plants}) + ".")
+    hub = [c for c in CLAIM_HYBRIDS if CONTROLLERS[c][2] == "hub" and all((p, c) in by for p in plants)]
+    if hub:
+        each = ", ".join(f"{CONTROLLERS[c][1]} " + "/".join(str(by[(p, c)]["own_held"]) for p in plants)
+                         for c in hub)
+        lines.append("Hybrid with the physical hub motor (tau = u_r + u_f), own claims held of 4 "
+                     f"({'/'.join(plants)}): {each}.")
+    comp = [c for c in claims if c["controller"] in CLAIM_HYBRIDS
+            and c["claim"] not in OWN_HYBRID_CLAIMS]
+    if comp:
+        names = list(dict.fromkeys(c["claim"] for c in comp))
+        parts = []
+        for name in names:
+            rows = [c for c in comp if c["claim"] == name]
+            k = sum(c["held"] for c in rows)
+            parts.append(f"{name}: {'all' if k == len(rows) else ('none' if k == 0 else k)} of "
+                         f"{len(rows)}")
+        lines.append("Against the fuzzy stand-in (every hybrid reading and plant): " + "; ".join(parts)
+                     + ".")
+    fz = "fuzzy (PI+D)^2"
+    if all((p, fz) in by for p in plants) and plants:
+        n = by[(plants[0], fz)]["checked"]
+        lines.append("Fuzzy (PI+D)^2 stand-in (T, L, K_i, K_uPI, K_uD chosen by flexctl at the "
+                     "hybrid's peak torque): its claims (small oscillations, 4.7 s, 0.1 rad error) "
+                     "hold " + _per_plant({p: f"{by[(p, fz)]['held']} of {n}" for p in plants})
+                     + ".")
+    return lines
 
 
 def _sig(resp, name, scale=1.0):
@@ -268,9 +406,13 @@ def _batch_groups(ctrls):
     """Controllers grouped by loop structure: one simulate_batch call per group (all plants)."""
     groups = {}
     for c in ctrls:
-        fam, law = CONTROLLERS[c]
-        key = "fuzzy" if fam == "fuzzy" else ("pd" if fam == "pd" else
-                                             ("sign" if law == "sign" else "hybrid"))
+        fam, law, act = CONTROLLERS[c]
+        if fam in ("fuzzy", "pd"):
+            key = fam
+        elif law == "sign":
+            key = "sign"
+        else:
+            key = "modal" if act == "modal" else "hybrid"
         groups.setdefault(key, []).append(c)
     return groups
 
@@ -281,8 +423,8 @@ def _run_group(job):
 
     key, laws, kw = job
     t0 = time.perf_counter()
-    if key == "hybrid":
-        res = simulate_batch("hybrid", law=laws, **kw)
+    if key in ("hybrid", "modal"):
+        res = simulate_batch("hybrid", law=laws, actuation="modal" if key == "modal" else "hub", **kw)
     elif key == "sign":
         res = simulate_batch("hybrid", law="sign", **kw)
     else:
@@ -290,7 +432,7 @@ def _run_group(job):
     return res, time.perf_counter() - t0
 
 
-def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, workers):
+def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, workers, preset):
     """Every (plant, controller) response by the batch path: one batch per loop structure.
 
     The batches run side by side in ``workers`` processes (each is one vectorized
@@ -302,8 +444,9 @@ def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, wor
         cases = [(pname, c) for c in members for pname in links]
         kw = dict(link=[links[p] for p, _ in cases], tf=tf, params={"reference": reference},
                   outputs="all", band=band, residual_after=res_after)
-        if key in ("fuzzy",):
+        if key == "fuzzy":
             kw["dt"] = dt
+            kw["preset"] = preset
         jobs.append((key, [CONTROLLERS[c][1] for _, c in cases], kw))
         cases_of.append(cases)
     for k, members in enumerate(groups.values(), 1):
@@ -313,8 +456,8 @@ def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, wor
     if workers > 1 and len(jobs) > 1:
         import concurrent.futures as cf
 
-        # Longest first: the smooth hybrid batch (1 ms steps) is the longest.
-        order = sorted(range(len(jobs)), key=lambda i: jobs[i][0] != "hybrid")
+        # Longest first: the smooth hybrid batches (1 ms steps) are the longest.
+        order = sorted(range(len(jobs)), key=lambda i: jobs[i][0] not in ("hybrid", "modal"))
         with cf.ProcessPoolExecutor(max_workers=workers) as pool:
             futs = {i: pool.submit(_run_group, jobs[i]) for i in order}
             done = {i: f.result() for i, f in futs.items()}
@@ -333,7 +476,7 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
             controllers=None, reference: float = 1.0, band: float = 0.02,
             residual_after: float = 3.0, formats=("md", "csv"), fig_formats=("png",),
             figures: bool = True, progress=None, engine: str = "batch",
-            workers=None) -> CompareResult:
+            workers=None, fuzzy_preset=None) -> CompareResult:
     """Reproduce the paper's comparison on a step of ``reference`` rad.
 
     Parameters
@@ -377,10 +520,17 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     workers : int, optional
         Processes running the batches side by side (``engine="batch"``);
         default one per batch up to the number of cores; 0 or 1: in this process.
+    fuzzy_preset : FuzzyPreset, optional
+        Scalings of the fuzzy stand-in (default :data:`flexctl.PAPER_FUZZY`,
+        tuned by :func:`flexctl.tune_fuzzy` with the hybrid's own peak torque,
+        7.81 N m, as its torque cap, so that the torque claims compare equal
+        budgets).
 
     Returns
     -------
     CompareResult
+        ``verdict`` holds the short verdict (which claims hold under which
+        reading); ``claims`` one row per claim, reading and plant.
     """
     from .simulation import simulate
 
@@ -398,6 +548,11 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     for c in ctrls:
         check_choice("controller", c, tuple(CONTROLLERS))
     links = plant_links(plant)
+    from .fuzzy_loops import PAPER_FUZZY, FuzzyPreset
+
+    preset = PAPER_FUZZY if fuzzy_preset is None else fuzzy_preset
+    if not isinstance(preset, FuzzyPreset):
+        raise TypeError(f"fuzzy_preset must be a FuzzyPreset, got {type(preset).__name__}.")
     outdir = prepare_out(out) if out is not None else None
     say = progress or (lambda msg: None)
     res_after = min(residual_after, 0.5 * tf)
@@ -405,7 +560,7 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     responses, metrics, timings = {}, {}, {}
     if engine == "batch":
         found, timings = _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say,
-                                           workers)
+                                           workers, preset)
     total = len(links) * len(ctrls)
     k = 0
     for pname, link in links.items():
@@ -414,17 +569,18 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
                 resp = found[(pname, ctrl)]
             else:
                 k += 1
-                fam, law = CONTROLLERS[ctrl]
+                fam, law, act = CONTROLLERS[ctrl]
                 say(f"[{k}/{total}] {ctrl} on the {pname} plant")
                 t0 = time.perf_counter()
-                loop = _build_loop(link, fam, law, dt)
+                loop = _build_loop(link, fam, law, act, dt, preset)
                 resp = simulate(loop, tf=tf, reference=reference)
                 timings[(pname, ctrl)] = time.perf_counter() - t0
             responses[(pname, ctrl)] = resp
             metrics[(pname, ctrl)] = step_metrics(resp, reference, band, residual_after=res_after)
     rows = metrics_rows(metrics)
     claims = check_claims(responses, metrics, reference)
-    result = CompareResult(responses, metrics, rows, claims, timings=timings)
+    result = CompareResult(responses, metrics, rows, claims, timings=timings,
+                           verdict=verdict(claims), by_reading=claims_by_reading(claims))
     if figures:
         say("figures")
         result.figures = _figures(responses, list(links), ctrls, reference, band)
@@ -433,6 +589,7 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
             result.files += save_figure(fig, outdir, name, fig_formats)
         result.files += write_table(rows, outdir, "metrics", formats)
         result.files += write_table(claims, outdir, "claims", formats)
+        result.files += write_table(result.by_reading, outdir, "claims_by_reading", formats)
     result.timings["total"] = time.perf_counter() - t_start
     return result
 

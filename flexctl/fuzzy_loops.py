@@ -56,6 +56,7 @@ __all__ = [
     "design_preset",
     "vibration_design",
     "tune_fuzzy",
+    "hybrid_peak_torque",
     "torque_alternation",
 ]
 
@@ -167,6 +168,9 @@ class FuzzyDesign:
         ``PAPER_KP`` x m/s).
     reference : float
         Design step, rad.
+    vib_integral_time : float
+        T_i = kp/ki of the vibration PI block, s, in (0, inf]; ``inf`` (the
+        default) is no integral input (ki = 0).
     """
 
     omega_r: float
@@ -176,10 +180,17 @@ class FuzzyDesign:
     vib_kd: float
     L_vib: float
     reference: float = 1.0
+    vib_integral_time: float = math.inf
 
     def __post_init__(self):
         for name in ("omega_r", "integral_time", "L_ratio", "vib_kp", "vib_kd", "L_vib", "reference"):
             object.__setattr__(self, name, check_positive(name, getattr(self, name)))
+        ti = check_real("vib_integral_time", self.vib_integral_time, allow_inf=True,
+                        accepted="(0, inf]")
+        if not ti > 0:
+            raise ValueError("vib_integral_time must be in (0, inf] (inf: no integral), got "
+                             f"{self.vib_integral_time!r}.")
+        object.__setattr__(self, "vib_integral_time", ti)
 
 
 @dataclass(frozen=True)
@@ -209,13 +220,11 @@ class FuzzyPreset:
        K_I = K_uPI ki/(4T), K_D = K_uD kd/4 (:func:`equivalent_pid`).
        Inverted: K_uPI = 4T K_P/kp, ki = kp/T_i, K_uD = 4 K_D/kd.
     2. Linear design on Table 1 (one clamped-mass mode, consistent payload;
-       rigid inertia J = M_θθ(0) = 1.629 kg m²).  Hub: K_P = J ω_r²,
-       K_D = 2 J ω_r; integral K_I = K_P/T_i.  Vibration block (on w_tip, no
-       integral: the deflection rests at zero without help, and a second
-       integrator on the one torque would add a line of equilibria): the
-       (K_Pf, K_Df) on a grid (0..200 N m/m by 5, 0..60 N m s/m by 1) that
+       rigid inertia J = M_θθ(0) = 1.5622 kg m²).  Hub: K_P = J ω_r²,
+       K_D = 2 J ω_r; integral K_I = K_P/T_i.  Vibration block (on w_tip):
+       the (K_Pf, K_Df) on a grid (0..200 N m/m by 5, 0..60 N m s/m by 1) that
        maximize the smallest damping ratio of the linear closed loop
-       (:func:`vibration_design`).
+       (:func:`vibration_design`; 0.910 at ω_r = 4).
     3. Grid over ω_r ∈ {2, 2.5, 3, 4} rad/s, T_i ∈ {4, 2, 1.5, 1} s and
        L/z_0 ∈ {1/8, 1/4, 1/3, 1/2, 1, 4, 64}, with z_0 = kp · 1 rad / T =
        4·10⁶ the rate input of the first sample of the 1 rad step (L < z_0/2
@@ -223,43 +232,55 @@ class FuzzyPreset:
        exactly K_P; z_0/2 < L gives up to 2 K_P, the block's gain rises to
        twice (x+z)/4 at the edge of its square).  Each candidate runs 10 s of
        a 1 rad step on the sampled linear Table 1 plant (:func:`fast_response`);
-       those with peak |τ| > 10 N m are rejected (a cap just above the
-       continuous hybrid's 8.1 N m on the same link: a comparable actuator);
-       the score is ITAE/(1 rad s²) + (RMS w_tip after 3 s)/(0.25 mm) (scales
-       of the order of the hybrid's 0.99 rad s² and 0.24 mm, so both terms
-       weigh about equally); the lowest wins.  Then, with that hub block,
-       L_vib ∈ {250, 1000, 4000, 10⁶} by the same score.
+       those with peak |τ| above the cap are rejected.  **The cap is the
+       hybrid's own peak torque** on the same link and step
+       (:func:`hybrid_peak_torque`: M_θθ(0) K_P θ_d = 7.811 N m), so the two
+       controllers are compared at an equal torque budget (an earlier preset
+       used a 10 N m cap, above the hybrid's, which decided the paper's
+       "hybrid has the higher initial torque" claim by itself).  The score is
+       ITAE/(1 rad s²) + (RMS w_tip after 3 s)/(0.25 mm); the lowest wins.
+       Then, with that hub block, the vibration block's L_vib ∈ {250, 1000,
+       4000, 10⁶} and integral time T_i,vib ∈ {∞, 8, 4, 2, 1} s by the same
+       score.
     4. L_d = 10⁶ for both D blocks: ≥ 1000x their largest input (kd times
        the output rate, below 10³ here).  A D block outside its linear range
        leaves a (−1)^n torque component that the z = −1 pole of the
-       recursion never damps.  Measured with the preset on the linear
-       Table 1 loop, t = 1..10 s (:func:`torque_alternation`): L_d = 300:
-       8561 sign changes of Δτ, (−1)^n amplitude 1.3e-2 N m; 10³: 5466,
-       8e-6 N m; 10⁴: 4359, 2.7e-6 N m; 10⁵: 0 (|Δτ| > 1e-6 N m), 7e-8 N m;
-       10⁶: 0, 7e-10 N m -- the level of 10⁸ (2e-10 N m), i.e. none.
+       recursion never damps (measured with :func:`torque_alternation` in the
+       tests: thousands of sign changes of Δτ at L_d = 300, none at 10⁶).
 
-    *Result* (``tune_fuzzy()``: 112 grid points, 52 simulated -- the rest
-    exceed the cap at their first sample -- plus 3 for L_vib; ~26 s):
+    *Result* (``tune_fuzzy()``: 131 candidates, 48 simulated in stage 1 --
+    the rest exceed the cap at their first sample -- and 19 in stage 2; ~15 s):
 
     ====  ====  =====  =====  =====  ======  ======  =====  =====  =====
     ω_r   T_i   L/z_0  L_vib  score  ITAE    w_res   t_s    OS     peak
     ====  ====  =====  =====  =====  ======  ======  =====  =====  =====
-    3     2     1/3    1e3    0.926  0.707   55 µm   3.84   3.3 %  9.79
-    3     2     1/3    1e6    1.003  0.752   63 µm   4.17   5.2 %  9.79
-    3     2     1/3    4e3    1.003  0.755   62 µm   4.16   5.1 %  9.79
-    3     2     1/4    1e6    1.135  0.711   106 µm  2.65   0.2 %  7.35
-    3     1.5   1/4    1e6    1.359  0.824   134 µm  4.07   6.8 %  7.35
-    3     2     1/3    250    1.460  0.976   121 µm  4.59   10 %   9.79
-    4     1     1/8    1e6    1.489  0.585   226 µm  3.05   6.3 %  6.57
+    4     1     1/8    1e6    1.076  0.589   122 µm  3.18   5.6 %  6.30
+    3     2     1/4    1e6    1.099  0.749   87 µm   2.72   0.3 %  7.04
+    3     1.5   1/4    1e6    1.198  0.836   90 µm   4.19   6.4 %  7.05
+    4     1.5   1/8    1e6    1.384  0.938   112 µm  3.29   0.0 %  6.28
+    2.5   2     1/3    1e6    1.755  1.259   124 µm  5.26   9.2 %  6.52
     ====  ====  =====  =====  =====  ======  ======  =====  =====  =====
 
-    (t_s: 2 % settling, s; peak: max |τ|, N m, always the first sample.)
-    The cap binds: the winner's hub jump K_uPI (L + ki)/2 = 9.79 N m is the
-    largest under 10 N m the L grid allows; L = z_0/2 (the exact jump
-    K_P = 14.7 N m) is over it.  The vibration block works in its
-    non-linear range (L_vib = 1000 against rate inputs up to ~950): there
-    the block's gain rises towards twice (x+z)/4 and then saturates, which
-    scores better than the linear block (L_vib = 10⁶).
+    (t_s: 2 % settling, s; peak: max |τ|, N m, always the first sample; no
+    vibration integral.)  Stage 2, the vibration block's integral, with the
+    winner's hub block (score; L_vib = 10⁶ / 4000 / 1000 / 250):
+
+    ==========  =====  =====  =====  =====
+    T_i,vib     1e6    4000   1000   250
+    ==========  =====  =====  =====  =====
+    ∞ (ki = 0)  1.076  1.082  1.098  1.312
+    8 s         1.096  1.102  1.117  1.322
+    4 s         1.115  1.121  1.135  1.331
+    2 s         1.154  1.159  1.172  1.348
+    1 s         1.228  1.232  1.243  1.382
+    ==========  =====  =====  =====  =====
+
+    **Why the vibration block has no integral (measured):** every
+    integral time makes the score worse, monotonically with K_I (ITAE 0.589
+    → 0.600 → 0.611 → 0.634 → 0.681 rad s², overshoot 5.6 → 6.8 %, settling
+    3.18 → 3.43 s from ∞ to 1 s); the deflection rests at zero without help
+    and a second integrator on the one torque only fights the hub's.  So
+    the vibration block is a fuzzy P+D (ki = 0), the hub block a fuzzy PI+D.
 
     ki = 0 (no integral) is not offered to the hub: the incremental PI sums
     increments, and whenever F is outside its linear range (the first
@@ -312,7 +333,7 @@ def design_preset(design: FuzzyDesign, link=None, dt=1e-3, *, kp=PAPER_KP, kd_hu
     -------
     FuzzyPreset
         hub: K_uPI = 4T J ω²/kp, ki = kp/T_i, K_uD = 8 J ω/kd_hub,
-        L = L_ratio kp r/T; vib: K_uPI = 4T K_Pf/kp, ki = 0,
+        L = L_ratio kp r/T; vib: K_uPI = 4T K_Pf/kp, ki = kp/T_i,vib (0 for inf),
         K_uD = 4 K_Df/kd_vib, L = L_vib.
     """
     if not isinstance(design, FuzzyDesign):
@@ -328,25 +349,27 @@ def design_preset(design: FuzzyDesign, link=None, dt=1e-3, *, kp=PAPER_KP, kd_hu
     hub = FuzzyBlockGains(kp=kp, ki=kp / design.integral_time, kd=kd_hub, kupi=4 * dt * KP / kp,
                           kud=4 * KD / kd_hub, L=design.L_ratio * kp * design.reference / dt,
                           L_d=L_d, dt=dt)
-    vib = FuzzyBlockGains(kp=kp, ki=0.0, kd=kd_vib, kupi=4 * dt * design.vib_kp / kp,
+    vib = FuzzyBlockGains(kp=kp, ki=kp / design.vib_integral_time, kd=kd_vib,
+                          kupi=4 * dt * design.vib_kp / kp,
                           kud=4 * design.vib_kd / kd_vib, L=design.L_vib, L_d=L_d, dt=dt)
     return FuzzyPreset(hub=hub, vib=vib, design=design, note=note)
 
 
 #: Design numbers of :data:`PAPER_FUZZY` (result of :func:`tune_fuzzy`).
-PAPER_FUZZY_DESIGN = FuzzyDesign(omega_r=3.0, integral_time=2.0, L_ratio=1 / 3, vib_kp=70.0,
-                                 vib_kd=18.0, L_vib=1000.0)
+PAPER_FUZZY_DESIGN = FuzzyDesign(omega_r=4.0, integral_time=1.0, L_ratio=1 / 8, vib_kp=95.0,
+                                 vib_kd=19.0, L_vib=1.0e6)
 
 #: The preset: ``design_preset(PAPER_FUZZY_DESIGN, FlexibleLink(TABLE1, 1), 1e-3)``
-#: written out.  Equivalent PIDs: hub K_P = 14.66 N m/rad, K_I = 7.33 N m/(rad s),
-#: K_D = 9.78 N m s/rad; vibration K_P = 70 N m/m, K_D = 18 N m s/m.
+#: written out.  Equivalent PIDs: hub K_P = 25.00 N m/rad, K_I = 25.00 N m/(rad s),
+#: K_D = 12.50 N m s/rad; vibration K_P = 95 N m/m, K_D = 19 N m s/m.
 PAPER_FUZZY = FuzzyPreset(
-    hub=FuzzyBlockGains(kp=4000.0, ki=2000.0, kd=800.0, kupi=1.466321256e-05,
-                        kud=0.0488773752, L=1333333.3333333333, L_d=1.0e6, dt=1e-3),
-    vib=FuzzyBlockGains(kp=4000.0, ki=0.0, kd=600.0, kupi=7.0e-05, kud=0.12, L=1000.0,
-                        L_d=1.0e6, dt=1e-3),
+    hub=FuzzyBlockGains(kp=4000.0, ki=4000.0, kd=800.0, kupi=2.4995933440000002e-05,
+                        kud=0.0624898336, L=500000.0, L_d=1.0e6, dt=1e-3),
+    vib=FuzzyBlockGains(kp=4000.0, ki=0.0, kd=600.0, kupi=9.5e-05, kud=0.12666666666666668,
+                        L=1.0e6, L_d=1.0e6, dt=1e-3),
     design=PAPER_FUZZY_DESIGN,
-    note="tune_fuzzy() on FlexibleLink(TABLE1, 1), T = 1 ms; see FuzzyPreset.",
+    note="tune_fuzzy() on FlexibleLink(TABLE1, 1), T = 1 ms, torque cap = the hybrid's peak "
+         "(7.811 N m); see FuzzyPreset.",
 )
 
 
@@ -899,11 +922,39 @@ def _score_candidate(link, preset, dt, tf, reference, plant, tau_cap, itae_scale
             "feasible": bool(m.peak_torque <= tau_cap)}
 
 
+def hybrid_peak_torque(link, reference=1.0, kp=None) -> float:
+    """Peak |τ| of the hybrid controller on a step: its torque at t = 0, N m.
+
+    At rest δ = δ̇ = 0, so σ = 0 and u_f = 0, and the augmented PD gives
+    u_r = M_θθ(0) K_P θ_d (:func:`flexctl.hybrid.augmented_pd_torque`); it is
+    the hybrid's peak on the plants of :func:`flexctl.compare` (checked there).
+
+    Parameters
+    ----------
+    link : FlexibleLink
+        The link (its M_θθ(0), kg m²).
+    reference : float, optional
+        Step height θ_d, rad.
+    kp : float, optional
+        K_P of the augmented PD, 1/s² (default that of ``augmented_pd``: 5).
+    """
+    from .hybrid import augmented_pd, augmented_pd_torque
+
+    _check_link(link)
+    reference = check_real("reference", reference)
+    if kp is None:
+        import inspect
+
+        kp = float(inspect.signature(augmented_pd).parameters["kp"].default)
+    return abs(float(augmented_pd_torque(reference, 0.0, 0.0, check_positive("kp", kp), 0.0,
+                                         _rigid_inertia(link))))
+
+
 def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_times=(4.0, 2.0, 1.5, 1.0),
                L_ratios=(1 / 8, 1 / 4, 1 / 3, 1 / 2, 1.0, 4.0, 64.0),
-               L_vibs=(250.0, 1000.0, 4000.0, 1.0e6), tau_cap=10.0, tf=10.0, reference=1.0,
-               plant="linear", itae_scale=1.0, vibration_scale=2.5e-4,
-               verbose=False) -> FuzzyTuning:
+               L_vibs=(250.0, 1000.0, 4000.0, 1.0e6), vib_integral_times=(math.inf, 8.0, 4.0, 2.0, 1.0),
+               tau_cap=None, tf=10.0, reference=1.0, plant="linear", itae_scale=1.0,
+               vibration_scale=2.5e-4, verbose=False) -> FuzzyTuning:
     """Choose the fuzzy scalings the paper does not give, by the procedure of :class:`FuzzyPreset`.
 
     Parameters
@@ -920,8 +971,14 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
         Hub L / (kp·reference/T) tried.
     L_vibs : sequence of float, optional
         Vibration-block L tried (second stage).
+    vib_integral_times : sequence of float, optional
+        Vibration-block integral times T_i,vib = kp/ki tried in the second
+        stage, s (``inf``: no integral), together with ``L_vibs``.
     tau_cap : float, optional
-        Largest admissible peak |τ|, N m.
+        Largest admissible peak |τ|, N m. Default: the hybrid controller's
+        peak torque on the same link and step, :func:`hybrid_peak_torque`
+        (the augmented PD's torque at t = 0, M_θθ(0) K_P θ_d), so that the
+        two controllers are compared at an equal torque budget.
     tf : float, optional
         Length of each run, s.
     reference : float, optional
@@ -943,8 +1000,8 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
     -----
     Candidates whose first-sample torque already exceeds the cap (it is
     the hub PI's jump K_uPI F(ki r, kp r/T), computed from the block at
-    rest) are not simulated.  With the defaults the search runs 55
-    simulations (~26 s) and returns :data:`PAPER_FUZZY_DESIGN` (the table
+    rest) are not simulated.  With the defaults the search runs 67
+    simulations (~15 s) and returns :data:`PAPER_FUZZY_DESIGN` (the table
     is in :class:`FuzzyPreset`).
     """
     if link is None:
@@ -953,9 +1010,10 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
         link = FlexibleLink(TABLE1, 1)
     _check_link(link)
     dt = check_positive("dt", dt)
-    tau_cap = check_positive("tau_cap", tau_cap)
     tf = check_positive("tf", tf)
     reference = check_positive("reference", reference)
+    tau_cap = hybrid_peak_torque(link, reference) if tau_cap is None else check_positive("tau_cap",
+                                                                                          tau_cap)
     itae_scale = check_positive("itae_scale", itae_scale)
     vibration_scale = check_positive("vibration_scale", vibration_scale)
     plant = check_choice("plant", plant, PLANTS)
@@ -989,18 +1047,19 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
         raise ValueError(f"No candidate keeps the peak torque within tau_cap = {tau_cap!r} N m; "
                          "raise the cap or widen the grid.")
     stage1 = best[1]
-    for lv in L_vibs:
-        if lv == stage1.L_vib:
-            continue
-        design = replace(stage1, L_vib=lv)
-        row = {"omega_r": design.omega_r, "integral_time": design.integral_time,
-               "L_ratio": design.L_ratio, "L_vib": lv}
-        row.update(_score_candidate(link, design_preset(design, link, dt), *args))
-        rows.append(row)
-        if verbose:
-            print(row, flush=True)
-        if row["feasible"] and row["score"] < best[0]:
-            best = (row["score"], design)
+    for ti_v in vib_integral_times:
+        for lv in L_vibs:
+            if lv == stage1.L_vib and ti_v == stage1.vib_integral_time:
+                continue
+            design = replace(stage1, L_vib=lv, vib_integral_time=ti_v)
+            row = {"omega_r": design.omega_r, "integral_time": design.integral_time,
+                   "L_ratio": design.L_ratio, "L_vib": lv, "vib_integral_time": ti_v}
+            row.update(_score_candidate(link, design_preset(design, link, dt), *args))
+            rows.append(row)
+            if verbose:
+                print(row, flush=True)
+            if row["feasible"] and row["score"] < best[0]:
+                best = (row["score"], design)
     design = best[1]
     preset = design_preset(design, link, dt, note="tune_fuzzy()")
     return FuzzyTuning(preset=preset, design=design, score=best[0], rows=tuple(rows),

@@ -5,9 +5,15 @@ rigid part and a fast flexible part, τ = u_r + u_f:
 
 - :func:`augmented_pd` — u_r from the rigid inverse dynamics, eq. 22–23;
 - :func:`pi_smc` — u_f from a PI sliding mode on the modal coordinates,
-  eq. 25–32 (three laws: ``"zero-offset"``, ``"paper"``, ``"sign"``);
+  eq. 25–32 (laws :data:`SMC_LAWS`: the paper's literal ``"paper"``, its
+  ``"paper-saturated"`` reading, ``"no-integral"``, flexctl's own
+  ``"zero-offset"`` modification, and the ideal ``"sign"`` law);
 - :func:`hybrid_loop` — the closed loop with the link, wired with
-  ``control.interconnect``.
+  ``control.interconnect``, with u_f applied by the hub motor
+  (``actuation="hub"``, τ = u_r + u_f, physical) or as a generalized force on
+  the modal equation (``actuation="modal"``, the paper's simulation, not
+  physically realizable);
+- :func:`predicted_offset` — the literal law's final hub error in closed form.
 
 Controller constants live in closures, not in python-control ``params``
 (the params namespace is flat across an interconnect; the link owns the
@@ -24,11 +30,14 @@ laws and ``"fixed-step"`` for the discontinuous ``"sign"`` law;
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import control as ct
 import numpy as np
 
-from ._ops import sign, where
+from ._ops import clip, sign, where
 from ._validate import check_choice, check_positive
+from .model import ACTUATIONS, modal_force_labels
 
 __all__ = [
     "augmented_pd",
@@ -39,7 +48,11 @@ __all__ = [
     "pi_smc_rate",
     "hybrid_loop",
     "coupling_signs",
+    "predicted_offset",
+    "OffsetPrediction",
     "SMC_LAWS",
+    "LAW_DESCRIPTIONS",
+    "ACTUATIONS",
     "PLANTS",
     "SOLVER_ATTR",
     "STEP_ATTR",
@@ -48,7 +61,16 @@ __all__ = [
 ]
 
 #: Laws accepted by :func:`pi_smc` (the first is the default).
-SMC_LAWS = ("zero-offset", "paper", "sign")
+SMC_LAWS = ("zero-offset", "paper", "paper-saturated", "no-integral", "sign")
+#: What each law is (used in labels and tables).
+LAW_DESCRIPTIONS = {
+    "paper": "the paper's eq. 30 taken literally (PI inside the layer, integral reset outside)",
+    "paper-saturated": "eq. 30 with rho clipped to [-1, 1] (eq. 30 calls rho a 'saturated PI "
+                       "function')",
+    "no-integral": "eq. 30 with K_I = 0: the saturated proportional law sat(sigma)",
+    "zero-offset": "flexctl's own modification: a leaky (washout) integral, not in the paper",
+    "sign": "the ideal discontinuous law of eq. 28, u_f = -K_s sgn(S)",
+}
 #: Plant variants accepted by :func:`hybrid_loop`.
 PLANTS = ("nonlinear", "linear")
 #: Attribute naming the integration a system needs: "adaptive" or "fixed-step".
@@ -120,7 +142,7 @@ def smc_surface(delta, delta_dot, lam, phi):
     return (lam * delta + delta_dot) / phi
 
 
-def pi_smc_torque(sigma, integral, ki, ks, coupling_sign, law):
+def pi_smc_torque(sigma, integral, ki, ks, coupling_sign, law, saturate=None):
     """One mode's term of u_f = −K_s Σ_i s_i ρ_i (the output law of :func:`pi_smc`).
 
     Parameters
@@ -128,16 +150,20 @@ def pi_smc_torque(sigma, integral, ki, ks, coupling_sign, law):
     sigma : float or ndarray
         σ_i = S_i/Φ (:func:`smc_surface`).
     integral : float or ndarray
-        The integral state I_i [s] (ignored by ``"sign"``).
+        The integral state I_i [s] (ignored by ``"sign"`` and ``"no-integral"``).
     ki : float or ndarray
         K_I [1/s].
     ks : float or ndarray
         K_s [N·m].
     coupling_sign : float or ndarray
-        s_i = ±1 (:func:`coupling_signs`).
-    law : {"zero-offset", "paper", "sign"}
-        ``"sign"``: ρ = sgn σ; otherwise ρ = σ + K_I I inside the layer
-        (|σ| ≤ 1) and sgn σ outside.
+        s_i = ±1 (:func:`coupling_signs`; +1 for a modal force).
+    law : str
+        One of :data:`SMC_LAWS`. ``"sign"``: ρ = sgn σ; ``"no-integral"``:
+        ρ = sat σ; otherwise ρ = σ + K_I I inside the layer (|σ| ≤ 1) and
+        sgn σ outside, clipped to [−1, 1] for ``"paper-saturated"``.
+    saturate : bool or ndarray of bool, optional
+        Clip ρ to [−1, 1] (per element of a batch); default: ``law ==
+        "paper-saturated"``.
 
     Returns
     -------
@@ -147,7 +173,14 @@ def pi_smc_torque(sigma, integral, ki, ks, coupling_sign, law):
     if law == "sign":
         rho = sign(sigma)
     else:
+        if law == "no-integral":
+            ki = 0.0
         rho = where(abs(sigma) > 1.0, sign(sigma), sigma + ki * integral)
+        sat = (law == "paper-saturated") if saturate is None else saturate
+        if sat is True:
+            rho = clip(rho, -1.0, 1.0)
+        elif sat is not False:
+            rho = where(sat, clip(rho, -1.0, 1.0), rho)
     return (-ks * coupling_sign) * rho
 
 
@@ -316,7 +349,7 @@ def coupling_signs(link) -> np.ndarray:
 
 def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
            washout=DEFAULT_WASHOUT, reset_time=DEFAULT_RESET_TIME, coupling_sign=None,
-           name="smc") -> ct.NonlinearIOSystem:
+           actuation="hub", name="smc") -> ct.NonlinearIOSystem:
     """PI sliding-mode controller of the flexible modes, eq. 25–32.
 
     Parameters
@@ -332,13 +365,16 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
     ks : float, optional
         Sliding gain K_s, N·m (> 0), the torque per surface at saturation.
         Paper: 4.
-    law : {"zero-offset", "paper", "sign"}, optional
-        ``"zero-offset"`` (default): the paper's law with a leaky (washout)
-        integral, so u_f → 0 once the mode is at rest and the hub offset
-        left by the literal law disappears. ``"paper"``: the literal law of
-        eq. 30 with the integral reset. ``"sign"``: the ideal discontinuous
-        law u_f = −K_s sgn(S) of eq. 28 (chatters; needs fixed-step
-        simulation).
+    law : {"zero-offset", "paper", "paper-saturated", "no-integral", "sign"}, optional
+        ``"paper"``: the literal law of eq. 30 with the integral reset (the
+        law :func:`flexctl.compare` reproduces first). ``"paper-saturated"``:
+        the same with ρ clipped to [−1, 1] (eq. 30 calls ρ a "saturated PI
+        function"). ``"no-integral"``: K_I = 0, ρ = sat(σ) (no states).
+        ``"zero-offset"`` (default; **flexctl's own modification, not in the
+        paper**): a leaky (washout) integral, so u_f → 0 once the mode is at
+        rest and the hub offset left by the literal law disappears.
+        ``"sign"``: the ideal discontinuous law u_f = −K_s sgn(S) of eq. 28
+        (chatters; needs fixed-step simulation).
     washout : float, optional
         Leak time constant T_w of the ``"zero-offset"`` integral, s (> 0).
     reset_time : float, optional
@@ -348,6 +384,12 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
         Override the derived coupling signs (one per mode, or a scalar). For
         studies and the negative test only: the default ``None`` derives them
         from ``link.mass_matrix()`` (:func:`coupling_signs`).
+    actuation : {"hub", "modal"}, optional
+        ``"hub"`` (default, physical): u_f is a hub torque and the coupling
+        signs apply. ``"modal"``: f_i = −K_s ρ_i is a generalized force on
+        mode i's own equation (the paper's simulation; **not physically
+        realizable** with one hub motor), no coupling sign (the force acts
+        through (M⁻¹)_{δδ} > 0); extra outputs ``f_delta_1..n``.
     name : str, optional
         System name.
 
@@ -355,9 +397,11 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
     -------
     control.NonlinearIOSystem
         Inputs ``delta_1..n``, ``delta_1_dot..n`` (modal coordinates, as the
-        link outputs them); outputs ``u_f`` [N·m] and ``sigma_1..n`` (the
-        normalized surfaces S_i/Φ); states ``integral_1..n`` (∫σ_i dt, s)
-        for ``"paper"`` and ``"zero-offset"``, none for ``"sign"``.
+        link outputs them); outputs ``u_f`` [N·m] (the sum of the modes'
+        terms), ``f_delta_1..n`` (modal actuation only) and ``sigma_1..n``
+        (the normalized surfaces S_i/Φ); states ``integral_1..n`` (∫σ_i dt,
+        s) for ``"paper"``, ``"paper-saturated"`` and ``"zero-offset"``,
+        none for ``"no-integral"`` and ``"sign"``.
 
     Raises
     ------
@@ -463,9 +507,11 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
     law = check_choice("law", law, SMC_LAWS)
     washout = check_positive("washout", washout)
     reset_time = check_positive("reset_time", reset_time)
+    actuation = check_choice("actuation", actuation, ACTUATIONS)
     n = link.n_modes
+    modal = actuation == "modal"
     if coupling_sign is None:
-        signs = coupling_signs(link).astype(float)
+        signs = np.ones(n) if modal else coupling_signs(link).astype(float)
     else:
         try:
             signs = np.broadcast_to(np.asarray(coupling_sign, dtype=float), (n,)).copy()
@@ -476,9 +522,12 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
             raise ValueError(f"coupling_sign must be +1 or -1 per mode, got {coupling_sign!r}.")
     leak = 1.0 / washout if law == "zero-offset" else 0.0
     d_labels, dd_labels = _mode_labels(n)
-    outputs = ["u_f", *[f"sigma_{i + 1}" for i in range(n)]]
+    f_labels = modal_force_labels(n) if modal else []
+    outputs = ["u_f", *f_labels, *[f"sigma_{i + 1}" for i in range(n)]]
     sign_list = signs.tolist()
-    n_out = n + 1
+    n_out = len(outputs)
+    n_f = len(f_labels)
+    n_states = n if law in ("paper", "paper-saturated", "zero-offset") else 0
 
     # Plain-float loops over the modes: these run ~10 times per right-hand-side
     # evaluation of the loop, where numpy's per-call overhead on 1-element
@@ -490,8 +539,11 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
         uf = 0.0
         for i in range(n):
             s = smc_surface(u[i], u[n + i], lam, phi)
-            y[i + 1] = s
-            uf += pi_smc_torque(s, x[i], ki, ks, sign_list[i], law)
+            y[1 + n_f + i] = s
+            term = pi_smc_torque(s, x[i], ki, ks, sign_list[i], law)
+            if n_f:
+                y[1 + i] = term
+            uf += term
         y[0] = uf
         return np.array(y)
 
@@ -500,21 +552,131 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
         return np.array([pi_smc_rate(smc_surface(u[i], u[n + i], lam, phi), x[i], leak, reset_time)
                          for i in range(n)])
 
-    if law == "sign":
-        n_states = 0
+    if n_states == 0:
         sys = ct.nlsys(None, outfcn, inputs=d_labels + dd_labels, outputs=outputs,
                        params={}, name=name)
-        setattr(sys, SOLVER_ATTR, "fixed-step")
+        setattr(sys, SOLVER_ATTR, "fixed-step" if law == "sign" else "adaptive")
     else:
-        n_states = n
         sys = ct.nlsys(updfcn, outfcn, inputs=d_labels + dd_labels, outputs=outputs,
                        states=[f"integral_{i + 1}" for i in range(n)], params={}, name=name)
         setattr(sys, SOLVER_ATTR, "adaptive")
     sys.law, sys.coupling_sign = law, signs.astype(int)
     sys.lam, sys.phi, sys.ki, sys.ks = lam, phi, ki, ks
     sys.washout = washout if law == "zero-offset" else None
-    sys.reset_time = reset_time if law != "sign" else None
+    sys.reset_time = reset_time if n_states else None
+    sys.actuation = actuation
     return sys
+
+
+class OffsetPrediction(NamedTuple):
+    """The literal law's predicted final state (:func:`predicted_offset`)."""
+
+    theta_error: float        #: predicted final hub error e∞ = θ_d − θ∞, rad
+    integral: np.ndarray      #: predicted final integrals I∞ (one per mode), s
+    Q: np.ndarray             #: the conserved quantity at the last layer entry (one per mode)
+    entry_time: float         #: time of the last entry into the layer, s
+
+
+def predicted_offset(response, link, *, kp=5.0, lam=10.0, phi=0.1, ki=10.0, ks=4.0,
+                     law="paper", reference=None) -> OffsetPrediction:
+    """Final hub error of the hybrid loop with hub actuation, in closed form.
+
+    Parameters
+    ----------
+    response : control.TimeResponseData
+        A hybrid-loop step response (``simulate(hybrid_loop(link, smc=pi_smc(link,
+        law=law)))``, or a :class:`flexctl.BatchResult` response) that ends
+        inside the boundary layer. The integral is read from its states
+        (``…integral_i``) when present, else recovered from ``u_f`` and
+        ``sigma_1`` (one mode, ρ unclipped).
+    link : FlexibleLink
+        The model of the loop (its M, D, K).
+    kp, lam, phi, ki, ks : float, optional
+        K_P [1/s²] of the augmented PD and λ [1/s], Φ, K_I [1/s], K_s [N·m]
+        of the sliding mode (the paper's defaults).
+    law : {"paper", "paper-saturated", "zero-offset", "no-integral"}, optional
+        ``"zero-offset"`` and ``"no-integral"`` have the single equilibrium
+        e = 0 (returned with I∞ = 0).
+    reference : float, optional
+        Step height (to state the entry time only); default the response's input.
+
+    Returns
+    -------
+    OffsetPrediction
+
+    Raises
+    ------
+    ValueError
+        For ``"sign"`` (no unique equilibrium), a response that ends outside
+        the layer, or a response without the signals needed.
+
+    Notes
+    -----
+    On the linear plant with torque at the hub the modal equations are
+    M_δθ θ̈ + M_δδ δ̈ + D δ̇ + K δ = 0. Inside the layer İ = σ = (λδ + δ̇)/Φ, so
+
+    .. math:: Q = M_{\\delta\theta}\\dot\theta + M_{\\delta\\delta}\\dot\\delta
+              + (D - K/\\lambda)\\,\\delta + (K\\Phi/\\lambda)\\,I
+
+    has Q̇ = −Kδ − (K/λ)δ̇ + (K/λ)(λδ + δ̇) = 0: it keeps its value from the
+    last layer entry on. At rest (θ̇ = δ = δ̇ = 0) I∞ = (λ/Φ) K⁻¹ Q, so
+    ρ∞ = K_I I∞ (clipped to ±1 for ``"paper-saturated"``), u_f∞ = −K_s Σ s_i ρ_i
+    and the hub rests where the PD balances it, u_r = M_r K_P e∞ = −u_f∞:
+
+    .. math:: e_\\infty = K_s \\sum_i s_i\\,\rho_i(K_I I_{\\infty,i}) / (M_r K_P)
+
+    (M_r = M_θθ(0)). With ρ clipped the offset is at most K_s/(M_r K_P) per mode.
+    On the nonlinear plant the centrifugal term θ̇²Gδ makes Q drift slightly
+    while the hub moves; the tests measure both.
+    """
+    law = check_choice("law", law, ("paper", "paper-saturated", "zero-offset", "no-integral"))
+    kp, lam, phi = check_positive("kp", kp), check_positive("lam", lam), check_positive("phi", phi)
+    ki, ks = check_positive("ki", ki), check_positive("ks", ks)
+    _check_link(link)
+    n = link.n_modes
+    t = np.asarray(response.time, dtype=float)
+    labels = list(response.output_labels)
+
+    def out(name):
+        if name not in labels:
+            raise ValueError(f"response has no output {name!r} (needed by predicted_offset); its "
+                             f"outputs are {labels}.")
+        return np.asarray(response.outputs[labels.index(name)], dtype=float)
+
+    d_l, dd_l = _mode_labels(n)
+    sig = np.array([out(f"sigma_{i + 1}") for i in range(n)])
+    inside = np.all(np.abs(sig) < 1.0, axis=0)
+    if not inside[-1]:
+        raise ValueError("The response ends outside the boundary layer (|sigma| >= 1 at the "
+                         "final time): no final offset can be predicted from it.")
+    outside = np.nonzero(~inside)[0]
+    k0 = int(outside[-1] + 1) if outside.size else 0
+    signs = coupling_signs(link).astype(float)
+    if law in ("zero-offset", "no-integral"):
+        return OffsetPrediction(0.0, np.zeros(n), np.full(n, np.nan), float(t[k0]))
+    states = list(getattr(response, "state_labels", None) or [])
+    idx = [next((j for j, s in enumerate(states) if s.endswith(f"integral_{i + 1}")), None)
+           for i in range(n)]
+    if all(j is not None for j in idx):
+        X = np.asarray(response.states, dtype=float)
+        I0 = np.array([X[j, k0] for j in idx])
+    elif n == 1:
+        # inside the layer u_f = -K_s s (sigma + K_I I) (unclipped)
+        I0 = np.array([(-out("u_f")[k0] / (ks * signs[0]) - sig[0, k0]) / ki])
+    else:
+        raise ValueError("response has no integral states; with several modes they are needed "
+                         "(simulate the python-control loop).")
+    M, K, D = link.mass_matrix(), link.stiffness_matrix()[1:, 1:], link.damping_matrix()[1:, 1:]
+    thd = out("theta_dot")[k0]
+    d = np.array([out(s)[k0] for s in d_l])
+    dd = np.array([out(s)[k0] for s in dd_l])
+    Q = M[1:, 0] * thd + M[1:, 1:] @ dd + (D - K / lam) @ d + (K * phi / lam) @ I0
+    I_inf = (lam / phi) * np.linalg.solve(K, Q)
+    rho = ki * I_inf
+    if law == "paper-saturated":
+        rho = np.clip(rho, -1.0, 1.0)
+    e_inf = ks * float(signs @ rho) / (float(M[0, 0]) * kp)
+    return OffsetPrediction(e_inf, I_inf, Q, float(t[k0]))
 
 
 # --------------------------------------------------------------------------
@@ -539,16 +701,23 @@ def _check_block(role, sys, output, available,
                          f"available signals are {sorted(available)}.")
 
 
-def wire_hybrid(link_sys, pd, smc, ref_all, name, **kwargs):
+def wire_hybrid(link_sys, pd, smc, ref_all, name, actuation="hub", **kwargs):
     """Interconnect ``link`` + ``pd`` + ``smc`` with τ = u_r + u_f (the hybrid loop's wiring).
 
     Shared by :func:`hybrid_loop` and :func:`flexctl.fuzzy_loops.sampled_hybrid_loop` (which
     passes sampled blocks and ``dt``); ``kwargs`` go to ``control.interconnect``. Inputs: the
     reference signals of ``ref_all`` that a block reads; outputs: the link's, then ``tau``,
     ``u_r``, ``u_f``, ``theta_error`` and the blocks' extra outputs (e.g. ``sigma_i``).
+    With ``actuation="modal"`` the hub gets τ = u_r alone and each ``link.f_delta_i`` the
+    smc's ``f_delta_i`` (not physically realizable).
     """
     refs = [s for s in ref_all if s in pd.input_labels or s in smc.input_labels]
-    connections = [["link.tau", f"{pd.name}.u_r", f"{smc.name}.u_f"]]
+    if actuation == "modal":
+        forces = [s for s in link_sys.input_labels if s != "tau"]
+        connections = [["link.tau", f"{pd.name}.u_r"]] + [
+            [f"link.{s}", f"{smc.name}.{s}"] for s in forces]
+    else:
+        connections = [["link.tau", f"{pd.name}.u_r", f"{smc.name}.u_f"]]
     for block in (pd, smc):
         for s in block.input_labels:
             if s not in ref_all:
@@ -571,7 +740,7 @@ REFERENCE_SIGNALS = ("theta_ref", "theta_ref_dot", "theta_ref_ddot")
 
 
 def resolve_hybrid_blocks(link, link_sys, pd, smc, plant, *, dt=0,
-                          dt_reason="to be wired with the continuous link"):
+                          dt_reason="to be wired with the continuous link", actuation="hub"):
     """Default, validate and name-check the pd / smc blocks of a hybrid loop.
 
     Shared by :func:`hybrid_loop` and :func:`flexctl.fuzzy_loops.sampled_hybrid_loop`.
@@ -581,7 +750,7 @@ def resolve_hybrid_blocks(link, link_sys, pd, smc, plant, *, dt=0,
     if pd is _DEFAULT:
         pd = augmented_pd(link, nonlinear=(plant == "nonlinear"))
     if smc is _DEFAULT:
-        smc = pi_smc(link)
+        smc = pi_smc(link, actuation=actuation)
     ref_all = list(REFERENCE_SIGNALS)
     available = set(link_sys.output_labels) | set(ref_all)
     _check_block("pd", pd, "u_r", available, dt_reason)
@@ -595,13 +764,20 @@ def resolve_hybrid_blocks(link, link_sys, pd, smc, plant, *, dt=0,
     else:
         _check_block("smc", smc, "u_f", available, dt_reason)
         law = getattr(smc, "law", None)
+        if actuation == "modal":
+            missing = [s for s in link_sys.input_labels if s != "tau" and s not in smc.output_labels]
+            if missing:
+                raise ValueError(f"actuation='modal' needs an smc with outputs {missing} (the modal "
+                                 "forces), e.g. pi_smc(link, actuation='modal'); its outputs are "
+                                 f"{smc.output_labels}.")
     if len({link_sys.name, pd.name, smc.name}) < 3:
         raise ValueError(f"pd and smc need distinct names other than 'link'; got pd.name = "
                          f"{pd.name!r}, smc.name = {smc.name!r}.")
     return pd, smc, law, ref_all
 
 
-def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid"):
+def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid", *,
+                actuation="hub"):
     """Closed loop of the link with the hybrid controller τ = u_r + u_f.
 
     Parameters
@@ -619,6 +795,14 @@ def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid
         ``link.nonlinear()`` or ``link.linear()``.
     name : str, optional
         Name of the loop.
+    actuation : {"hub", "modal"}, optional
+        ``"hub"`` (default, physical): one hub motor applies τ = u_r + u_f
+        (eq. 11, B = [1, 0]ᵀ). ``"modal"``: the hub gets τ = u_r and u_f acts
+        as a generalized force on the modal equation (U = [u_r, u_f], the
+        reading under which the paper's hybrid figures are reproduced) —
+        **not physically realizable with one hub motor**. The default smc is
+        then ``pi_smc(link, actuation="modal")``; the output ``tau`` is the hub
+        torque u_r and ``u_f`` the modal force.
 
     Returns
     -------
@@ -651,8 +835,11 @@ def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid
     """
     _check_link(link)
     plant = check_choice("plant", plant, PLANTS)
-    link_sys = link.nonlinear(name="link") if plant == "nonlinear" else link.linear(name="link")
-    pd, smc, law, ref_all = resolve_hybrid_blocks(link, link_sys, pd, smc, plant)
+    actuation = check_choice("actuation", actuation, ACTUATIONS)
+    link_sys = (link.nonlinear(name="link", actuation=actuation) if plant == "nonlinear"
+                else link.linear(name="link", actuation=actuation))
+    pd, smc, law, ref_all = resolve_hybrid_blocks(link, link_sys, pd, smc, plant,
+                                                  actuation=actuation)
 
     #  theta_ref (+ _dot, _ddot)
     #  ----------+--------------------------------------------> (+) --> theta_error
@@ -673,13 +860,14 @@ def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid
     # Explicit connections (a list of sources sums them: tau = u_r + u_f) keep
     # the loop at three blocks: fewer blocks mean fewer passes of
     # python-control's output propagation per right-hand-side evaluation.
-    loop = wire_hybrid(link_sys, pd, smc, ref_all, name)
+    loop = wire_hybrid(link_sys, pd, smc, ref_all, name, actuation)
     needs_fixed = any(getattr(s, SOLVER_ATTR, "adaptive") == "fixed-step" for s in (pd, smc))
     setattr(loop, SOLVER_ATTR, "fixed-step" if needs_fixed else "adaptive")
     # Fixed-step bound: the fastest open-loop mode resolved with ω·h ≤ 0.5.
     setattr(loop, STEP_ATTR, 0.5 / float(np.max(link.frequencies())))
     loop.law = law
     loop.plant = plant
+    loop.actuation = actuation
     return loop
 
 

@@ -17,7 +17,8 @@ import numpy as np
 
 from ._validate import check_choice, check_nonnegative, check_positive, check_real
 
-__all__ = ["StepMetrics", "step_metrics", "step_metrics_arrays", "SETTLE_ABOUT", "METRIC_FIELDS"]
+__all__ = ["StepMetrics", "step_metrics", "step_metrics_arrays", "SETTLE_ABOUT", "METRIC_FIELDS",
+           "SETTLING_BANDS"]
 
 #: What the settling band is centred on.
 SETTLE_ABOUT = ("reference", "final")
@@ -60,6 +61,12 @@ class StepMetrics:
         Start of the residual window [s].
     final_time : float
         Last time of the response [s].
+    settling_time_2pct, settling_time_5pct : float
+        Settling time in a ±2 % / ±5 % band about the reference [s] (NaN if
+        not settled at the final time), whatever ``band`` is.
+    settling_time_final_2pct, settling_time_final_5pct : float
+        The same about the final value θ(t_f), as ``control.step_info`` [s]
+        (NaN when θ(t_f) = 0).
     """
 
     reference: float
@@ -79,11 +86,18 @@ class StepMetrics:
     residual_vibration: float
     residual_after: float
     final_time: float
+    settling_time_2pct: float = float("nan")
+    settling_time_5pct: float = float("nan")
+    settling_time_final_2pct: float = float("nan")
+    settling_time_final_5pct: float = float("nan")
 
     def as_dict(self) -> dict:
         """Return the metrics as a plain ``{field: value}`` dict."""
         return dataclasses.asdict(self)
 
+
+#: The fixed settling bands reported beside ``band`` (fractions), by field suffix.
+SETTLING_BANDS = {"2pct": 0.02, "5pct": 0.05}
 
 #: Field names of :class:`StepMetrics` (the keys of :func:`step_metrics_arrays`).
 METRIC_FIELDS = tuple(f.name for f in dataclasses.fields(StepMetrics))
@@ -197,23 +211,35 @@ def step_metrics_arrays(t, theta, reference=1.0, band=0.02, *, tau=None, w_tip=N
     return out
 
 
+def _settling(t, y, c, band):
+    """Interpolated time after which each row of y (B, T) stays within band·|c| of c (B,); NaN if not."""
+    nb, nt = y.shape
+    rows = np.arange(nb)
+    lim = band * np.abs(c)
+    outside = np.abs(y - c[:, None]) >= lim[:, None]
+    last = nt - 1 - outside[:, ::-1].argmax(axis=1)
+    k = np.minimum(last, nt - 2)
+    d0, d1 = np.abs(y[rows, k] - c), np.abs(y[rows, k + 1] - c)
+    frac = np.where(d0 != d1, (d0 - lim) / (d0 - d1), 1.0)
+    settling = t[k] + np.minimum(np.maximum(frac, 0.0), 1.0) * (t[k + 1] - t[k])
+    return np.where(outside.any(axis=1), np.where(last == nt - 1, np.nan, settling), t[0])
+
+
 def _block_metrics(t, th, ref, band, tau, w, residual_after, settle_about):
     nb, nt = th.shape
     sgn = np.where(ref > 0, 1.0, -1.0)
     y = sgn[:, None] * th
     r = np.abs(ref)
     c = r if settle_about == "reference" else y[:, -1]
-    rows = np.arange(nb)
     with np.errstate(divide="ignore", invalid="ignore"):
         rise = _first_crossing(t, y, 0.9 * c) - _first_crossing(t, y, 0.1 * c)
-        lim = band * np.abs(c)
-        outside = np.abs(y - c[:, None]) >= lim[:, None]
-        last = nt - 1 - outside[:, ::-1].argmax(axis=1)
-        k = np.minimum(last, nt - 2)
-        d0, d1 = np.abs(y[rows, k] - c), np.abs(y[rows, k + 1] - c)
-        frac = np.where(d0 != d1, (d0 - lim) / (d0 - d1), 1.0)
-        settling = t[k] + np.minimum(np.maximum(frac, 0.0), 1.0) * (t[k + 1] - t[k])
-        settling = np.where(outside.any(axis=1), np.where(last == nt - 1, np.nan, settling), t[0])
+        settling = _settling(t, y, c, band)
+        fixed = {}
+        for suffix, b in SETTLING_BANDS.items():
+            fixed[f"settling_time_{suffix}"] = _settling(t, y, r, b)
+            fin = y[:, -1]
+            fixed[f"settling_time_final_{suffix}"] = np.where(fin != 0.0,
+                                                               _settling(t, y, fin, b), np.nan)
         overshoot = np.maximum(0.0, 100.0 * (y.max(axis=1) - c) / c)
         undershoot = np.maximum(0.0, 100.0 * (-y.min(axis=1)) / c)
 
@@ -241,6 +267,7 @@ def _block_metrics(t, th, ref, band, tau, w, residual_after, settle_about):
         "ise": _trapz(e ** 2, t), "itae": _trapz((t - t[0]) * ae, t), "peak_torque": peak_tau,
         "mean_torque": mean_tau, "peak_tip_deflection": peak_w, "residual_vibration": resid,
         "residual_after": np.full(nb, residual_after), "final_time": np.full(nb, t[-1]),
+        **fixed,
     }
     bad = ~np.all(np.isfinite(th), axis=1)
     if bad.any():

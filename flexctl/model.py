@@ -31,12 +31,19 @@ from ._validate import check_choice, check_finite_array, check_int
 from .beam import MAX_MODES, ModeShapes
 from .params import TABLE1, LinkParams
 
-__all__ = ["FlexibleLink", "paper_link", "SHAPES", "PAYLOADS", "PARAM_PREFIX", "LinkArrays",
+__all__ = ["FlexibleLink", "paper_link", "SHAPES", "PAYLOADS", "ACTUATIONS", "PARAM_PREFIX",
+           "LinkArrays", "modal_force_labels",
            "link_state_derivative", "link_output", "rigid_inertia", "hub_coriolis",
            "stack_link_arrays"]
 
 SHAPES = ("clamped-free", "clamped-mass")
 PAYLOADS = ("consistent", "paper")
+#: Where the inputs act: ``"hub"`` — the motor torque τ alone (eq. 11,
+#: B = [1, 0 … 0]ᵀ, the physical link); ``"modal"`` — τ plus a generalized force
+#: f_i on each modal equation (inputs ``f_delta_i``; B = I), the reading under
+#: which the paper's hybrid results are reproduced. One hub motor cannot apply
+#: f_i: ``"modal"`` is not physically realizable.
+ACTUATIONS = ("hub", "modal")
 #: Prefix of the link's keys in a python-control ``params`` dict (the
 #: namespace is flat across an interconnect, so the prefix keeps the link's
 #: keys apart from controller parameters).
@@ -124,7 +131,12 @@ def stack_link_arrays(arrays, index=None) -> LinkArrays:
                       pick("M0invT"), pick("G"), pick("m00"), pick("C"))
 
 
-def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True):
+def modal_force_labels(n_modes: int) -> list[str]:
+    """Names of the generalized modal forces of ``actuation="modal"``: f_delta_1..n."""
+    return [f"f_delta_{i + 1}" for i in range(n_modes)]
+
+
+def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True, force=None):
     """ẋ of the link for x = (q, q̇) and hub torque τ: the one right-hand side of the model.
 
     Parameters
@@ -138,6 +150,9 @@ def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True):
         (:func:`stack_link_arrays`).
     nonlinear : bool, optional
         Include the δ-dependent inertia, Coriolis and centrifugal terms.
+    force : ndarray, shape (n, *batch), optional
+        Generalized forces f on the modal equations (``actuation="modal"``,
+        not physically realizable with a hub motor); None: none.
 
     Returns
     -------
@@ -145,7 +160,7 @@ def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True):
 
     Notes
     -----
-    q̈ = −M₀⁻¹K q − M₀⁻¹D q̇ + M₀⁻¹e₁ τ (the linear model) plus, when
+    q̈ = −M₀⁻¹K q − M₀⁻¹D q̇ + M₀⁻¹e₁ τ (+ M₀⁻¹[0; f]) (the linear model) plus, when
     ``nonlinear``, the configuration-dependent part: with g = δᵀGδ the
     inertia is M(δ) = M₀ + g e₁e₁ᵀ, the hub gets −2θ̇ δᵀGδ̇ and the modes
     +θ̇² Gδ, and M(δ)⁻¹ = M₀⁻¹ − g u uᵀ/(1 + g u₀) with u = M₀⁻¹e₁
@@ -156,6 +171,8 @@ def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True):
     nq = m.n_modes + 1
     q, qd = x[:nq], x[nq:]
     acc = mv(m.Al, x) + m.u * tau
+    if force is not None:
+        acc = acc + mv(m.M0invT[:, 1:], force)
     if nonlinear:
         d, thd, dd = q[1:], qd[0], qd[1:]
         Gd = mv(m.G, d)
@@ -205,7 +222,8 @@ class FlexibleLink:
         ``"consistent"``: the full payload kinetic energy
         ½ m_p [(Lθ̇ + ẇ_L)² + w_L²θ̇²] + ½ J_p (θ̇ + ẇ'_L)².
         ``"paper"``: the paper's T_p = ½ m_p ẇ_L² + ½ J_p θ̇² (no m_p L φ_i(L)
-        coupling, J_p standing for the payload's rigid inertia).
+        coupling), its J_p being the payload's rigid inertia about the hub,
+        m_p L² + ``payload_inertia`` (Table 1 prints m_p L² = 0.067).
     name : str, optional
         Name of the IO systems made by :meth:`linear` and :meth:`nonlinear`.
 
@@ -214,7 +232,7 @@ class FlexibleLink:
     Consistent model (GUIDE §1):
     M_θθ = J_h + ρL³/3 + m_p L² + J_p, M_θi = ρ∫xφ_i + m_p L φ_i(L) + J_p φ'_i(L),
     M_ij = ρ∫φ_iφ_j + m_p φ_i(L)φ_j(L) + J_p φ'_i(L)φ'_j(L), K_ij = EI∫φ''_iφ''_j,
-    G = ρ∫φφᵀ + m_p φ_L φ_Lᵀ. Paper model: M_θθ = J_h + J_p + ρL³/3,
+    G = ρ∫φφᵀ + m_p φ_L φ_Lᵀ. Paper model: M_θθ = J_h + ρL³/3 + m_p L² + J_p,
     M_θi = ρ∫xφ_i, M_ij = ρ∫φ_iφ_j + m_p φ_i(L)φ_j(L), G = ρ∫φφᵀ.
     D = diag(0, d, …, d). Assumed-mode frequencies are Rayleigh–Ritz upper
     bounds of :func:`flexctl.exact_frequencies`.
@@ -266,7 +284,8 @@ class FlexibleLink:
                     + p.payload_inertia * np.outer(dphi_L, dphi_L))
             G = p.rho * phi_phi + p.payload_mass * np.outer(phi_L, phi_L)
         else:
-            M[0, 0] = p.hub_inertia + p.payload_inertia + p.rho * L**3 / 3
+            # The paper's J_p is the payload's rigid inertia about the hub: m_p L² (+ its own).
+            M[0, 0] = p.hub_inertia + p.rho * L**3 / 3 + p.payload_mass * L**2 + p.payload_inertia
             m_tf = p.rho * x_phi
             M_ff = p.rho * phi_phi + p.payload_mass * np.outer(phi_L, phi_L)
             G = p.rho * phi_phi
@@ -401,8 +420,10 @@ class FlexibleLink:
         x = np.concatenate([np.asarray(q, dtype=float), np.asarray(qd, dtype=float)], axis=-1)
         return self.state_derivative(x, tau, nonlinear)[..., nq:]
 
-    def state_derivative(self, x, tau, nonlinear: bool = True) -> np.ndarray:
+    def state_derivative(self, x, tau, nonlinear: bool = True, force=None) -> np.ndarray:
         """ẋ for x = (q, q̇) (..., 2(n+1)) and torque τ (...): the one RHS of the model.
+
+        ``force`` (n,) or (..., n): generalized modal forces (``actuation="modal"``).
 
         Used by :meth:`nonlinear`, :meth:`accelerations` and the sampled
         plants; leading axes of ``x`` and ``tau`` batch. It calls
@@ -411,12 +432,15 @@ class FlexibleLink:
         """
         x = np.asarray(x, dtype=float)
         tau = np.asarray(tau, dtype=float)
-        if x.ndim == 1 and tau.ndim == 0:
-            return link_state_derivative(x, tau, self._arrays, nonlinear)
-        shape = np.broadcast_shapes(x.shape[:-1], tau.shape)
+        f = None if force is None else np.asarray(force, dtype=float)
+        if x.ndim == 1 and tau.ndim == 0 and (f is None or f.ndim == 1):
+            return link_state_derivative(x, tau, self._arrays, nonlinear, f)
+        shape = np.broadcast_shapes(x.shape[:-1], tau.shape, () if f is None else f.shape[:-1])
         xs = np.moveaxis(np.broadcast_to(x, shape + x.shape[-1:]), -1, 0)
+        fs = None if f is None else np.moveaxis(np.broadcast_to(f, shape + f.shape[-1:]), -1, 0)
         m = self._arrays.with_batch_axes(len(shape))
-        return np.moveaxis(link_state_derivative(xs, np.broadcast_to(tau, shape), m, nonlinear), 0, -1)
+        return np.moveaxis(link_state_derivative(xs, np.broadcast_to(tau, shape), m, nonlinear, fs),
+                           0, -1)
 
     def energy(self, x) -> np.ndarray:
         """Total mechanical energy T + V, J, at states x (..., 2(n+1)) (nonlinear model)."""
@@ -459,36 +483,54 @@ class FlexibleLink:
         return model
 
 
-    def linear(self, name: str | None = None) -> ct.StateSpace:
+    def input_labels(self, actuation: str = "hub") -> list[str]:
+        """Input names: ``["tau"]`` (hub) or ``["tau", "f_delta_1", …]`` (modal)."""
+        actuation = check_choice("actuation", actuation, ACTUATIONS)
+        return ["tau"] + (modal_force_labels(self.n_modes) if actuation == "modal" else [])
+
+    def linear(self, name: str | None = None, actuation: str = "hub") -> ct.StateSpace:
         """Linearized model about rest (q = q̇ = 0) as a named ``control.StateSpace``.
 
         Input ``tau`` (N·m); outputs :attr:`output_labels`; states
         :attr:`state_labels`. A = [[0, I], [−M₀⁻¹K, −M₀⁻¹D]], B = [0; M₀⁻¹e₁].
+
+        ``actuation="modal"`` adds the inputs ``f_delta_i`` (generalized forces
+        on the modal equations, B = [0; M₀⁻¹]): the reading under which the
+        paper's hybrid figures are reproduced, **not physically realizable**
+        with one hub motor (see :data:`ACTUATIONS`).
         """
-        return ct.ss(self._A.copy(), self._Bv[:, None].copy(), self._C,
-                     np.zeros((self._C.shape[0], 1)), inputs=["tau"],
-                     outputs=self.output_labels, states=self.state_labels,
+        inputs = self.input_labels(actuation)
+        nq = self.n_modes + 1
+        B = np.zeros((2 * nq, len(inputs)))
+        B[:, 0] = self._Bv
+        if actuation == "modal":
+            B[nq:, 1:] = self._M0inv[:, 1:]
+        return ct.ss(self._A.copy(), B, self._C, np.zeros((self._C.shape[0], len(inputs))),
+                     inputs=inputs, outputs=self.output_labels, states=self.state_labels,
                      name=name or self.name)
 
-    def nonlinear(self, name: str | None = None) -> ct.NonlinearIOSystem:
+    def nonlinear(self, name: str | None = None, actuation: str = "hub") -> ct.NonlinearIOSystem:
         """Nonlinear model (Coriolis and centrifugal terms) as a ``control.NonlinearIOSystem``.
 
-        Same signals as :meth:`linear`. Its params are the LinkParams fields
-        with prefix ``link_`` (e.g. ``link_EI``); passing new values to
+        Same signals as :meth:`linear` (``actuation="modal"`` adds the inputs
+        ``f_delta_i``, not physically realizable). Its params are the LinkParams
+        fields with prefix ``link_`` (e.g. ``link_EI``); passing new values to
         ``control.input_output_response(..., params=...)`` rebuilds the model.
         """
         fixed = getattr(self, "_printed", False)
+        inputs = self.input_labels(actuation)
+        modal = actuation == "modal"
 
         def updfcn(t, x, u, params):
             model = self if fixed else self._model_for(params)
-            return model.state_derivative(x, u[0])
+            return model.state_derivative(x, u[0], force=u[1:] if modal else None)
 
         def outfcn(t, x, u, params):
             # The output map (φ(L), φ''(0), L) depends on the params too.
             model = self if fixed else self._model_for(params)
             return link_output(x, model._arrays)
 
-        return ct.nlsys(updfcn, outfcn, inputs=["tau"], outputs=self.output_labels,
+        return ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=self.output_labels,
                         states=self.state_labels, params={} if fixed else self.system_params(),
                         name=name or self.name)
 

@@ -9,7 +9,8 @@ from pathlib import Path
 
 from ._validate import check_nonnegative, check_positive
 
-__all__ = ["LinkParams", "TABLE1", "load_params"]
+__all__ = ["LinkParams", "TABLE1", "TABLE1_CENTROIDAL_JP", "DE_LUCA_SICILIANO_1989",
+           "DE_LUCA_SICILIANO_1989_IMPERIAL", "from_imperial", "load_params"]
 
 
 @dataclass(frozen=True)
@@ -37,8 +38,10 @@ class LinkParams:
     payload_mass : float, optional
         Tip payload mass m_p, kg, in [0, inf).
     payload_inertia : float, optional
-        Tip payload moment of inertia J_p about its own centre, kg·m², in
-        [0, inf).
+        Tip payload's own (centroidal) moment of inertia J_p about an axis
+        through its centre parallel to the hub axis, kg·m², in [0, inf). Its
+        inertia about the hub axis, m_p L², is counted through
+        ``payload_mass``: do not add it here (see :data:`TABLE1`).
     damping : float, optional
         Modal viscous damping coefficient d, in [0, inf) (N·m·s per unit modal
         coordinate); the modal block of the damping matrix is D_ff = d·I and
@@ -167,9 +170,70 @@ def load_params(path) -> LinkParams:
         raise ValueError(f"Parameter file {str(path)!r}: {exc}") from exc
 
 
-#: The paper's Table 1 (Azad, Tokhi & Anand 2003): a 1.22 m aluminium-like
-#: beam on a 1.35 kg·m² hub with a 45 g payload of 0.067 kg·m² inertia and
-#: modal damping 0.1.
+#: Exact conversion factors of the imperial (US customary) units.
+_FT = 0.3048                      # m per ft (exact)
+_LBF = 4.4482216152605            # N per lbf (exact: 0.45359237 kg × 9.80665 m/s²)
+_SLUG = _LBF / _FT                # kg per slug = 1 lbf·s²/ft = 14.593902937…
+_IMPERIAL_TO_SI = {
+    "length": _FT,                # ft → m
+    "rho": _SLUG / _FT,           # slug/ft → kg/m
+    "EI": _LBF * _FT**2,          # lbf·ft² → N·m²
+    "hub_inertia": _SLUG * _FT**2,  # slug·ft² → kg·m²
+    "hub_mass": _SLUG,            # slug → kg
+    "payload_mass": _SLUG,        # slug → kg
+    "payload_inertia": _SLUG * _FT**2,  # slug·ft² → kg·m²
+    "damping": 1.0,               # modal damping, taken as given
+}
+
+
+def from_imperial(**values) -> LinkParams:
+    """:class:`LinkParams` from imperial values (ft, slug/ft, lbf·ft², slug·ft², slug).
+
+    Parameters
+    ----------
+    **values : float
+        The :class:`LinkParams` fields in imperial units: ``length`` [ft],
+        ``rho`` [slug/ft], ``EI`` [lbf·ft²], ``hub_inertia`` and
+        ``payload_inertia`` [slug·ft²], ``hub_mass`` and ``payload_mass``
+        [slug]; ``damping`` is passed through unchanged.
+
+    Returns
+    -------
+    LinkParams
+        In SI units. Factors: 1 ft = 0.3048 m, 1 lbf = 4.4482216152605 N,
+        1 slug = 1 lbf·s²/ft = 14.5939029372 kg (all exact by definition).
+
+    Examples
+    --------
+    >>> from flexctl.params import from_imperial
+    >>> round(from_imperial(length=4.0, rho=0.005, EI=28.6, hub_inertia=1.0).length, 4)
+    1.2192
+    """
+    unknown = sorted(set(values) - set(_IMPERIAL_TO_SI))
+    if unknown:
+        raise TypeError(f"from_imperial got unknown field(s) {unknown}; fields are "
+                        f"{list(_IMPERIAL_TO_SI)}.")
+    return LinkParams(**{k: check_nonnegative(k, v) * _IMPERIAL_TO_SI[k] for k, v in values.items()})
+
+
+#: The paper's Table 1 (Azad, Tokhi & Anand 2003), read consistently: a 1.22 m
+#: beam of 0.24 kg/m and EI = 11.82 N·m² on a 1.35 kg·m² hub, a 45 g tip payload
+#: and modal damping 0.1.
+#:
+#: **The printed "payload inertia 0.067 kg·m²" is m_p L²** (0.045 × 1.22² =
+#: 0.06698), the payload's inertia about the hub axis, not its own centroidal
+#: inertia: a 45 g payload with its own 0.067 kg·m² would need a radius of
+#: gyration of 1.22 m, the length of the link. The paper's printed
+#: m₁₁ = 1.5623 = J_h + ρL³/3 + m_p L² confirms it (eq. 6, T_p = ½ m_p ẇ_L² +
+#: ½ J_p θ̇², uses J_p for the payload's rigid inertia about the hub). Since
+#: :class:`LinkParams` counts m_p L² through ``payload_mass`` and
+#: ``payload_inertia`` is the centroidal part, Table 1 reads
+#: ``payload_inertia = 0``: both payload models then give m₁₁ = 1.5622 and the
+#: consistent first mode is 13.97 rad/s (exact continuum). The old reading, which
+#: counted m_p L² twice (m₁₁ = 1.629, first mode 10.04 rad/s), is
+#: :data:`TABLE1_CENTROIDAL_JP`. Table 1 matches the one-link arm of De Luca &
+#: Siciliano (1989) in SI units to rounding (:data:`DE_LUCA_SICILIANO_1989`).
+#: ``hub_mass`` (2 kg, Table 1) has no effect on the dynamics (w(0) = 0).
 TABLE1 = LinkParams(
     length=1.22,
     rho=0.24,
@@ -177,6 +241,32 @@ TABLE1 = LinkParams(
     hub_inertia=1.35,
     hub_mass=2.0,
     payload_mass=0.045,
-    payload_inertia=0.067,
+    payload_inertia=0.0,
     damping=0.1,
 )
+
+#: Table 1 with the printed 0.067 kg·m² taken as the payload's *own* inertia —
+#: the reading of flexctl before 2026-12-16, kept for comparison. It counts the
+#: payload's m_p L² twice (m₁₁ = 1.629 kg·m² against the printed 1.5623).
+TABLE1_CENTROIDAL_JP = TABLE1.replace(payload_inertia=0.067)
+
+#: The one-link arm of De Luca & Siciliano, "Trajectory control of a non-linear
+#: one-link flexible arm", Int. J. Control 50(5), 1989, in imperial units, with
+#: its own payload inertia. The imperial values other than the payload inertia
+#: (0.00852 slug·ft², as cited in flexctl issue 10) are Table 1 converted back
+#: and rounded (4 ft, 1 slug·ft² hub); the source paper was not available to
+#: check them here, which is why only the conversion, not the source, is tested.
+DE_LUCA_SICILIANO_1989_IMPERIAL = {
+    "length": 4.0,               # ft
+    "rho": 0.005012,             # slug/ft
+    "EI": 28.60,                 # lbf·ft²
+    "hub_inertia": 0.9957,       # slug·ft²
+    "payload_mass": 0.003083,    # slug
+    "payload_inertia": 0.00852,  # slug·ft²
+}
+
+#: :data:`DE_LUCA_SICILIANO_1989_IMPERIAL` in SI (:func:`from_imperial`):
+#: L = 1.2192 m, ρ = 0.2400 kg/m, EI = 11.819 N·m², J_h = 1.3500 kg·m²,
+#: m_p = 0.04499 kg, J_p = 0.011551 kg·m² (the payload's own inertia), with
+#: Table 1's modal damping 0.1 (the source's damping is not used here).
+DE_LUCA_SICILIANO_1989 = from_imperial(**DE_LUCA_SICILIANO_1989_IMPERIAL, damping=0.1)

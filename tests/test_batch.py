@@ -45,11 +45,15 @@ TOL = {
     "pd": (1e-6, 1e-4),
     "zero-offset": (1e-4, 1e-2),
     "paper": (2e-3, 2e-2),
+    "paper-saturated": (2e-3, 2e-2),     # the paper law's (same layer crossings): 3.1e-4 rad measured
+    "no-integral": (1e-5, 1e-3),         # measured 1.8e-6 rad, 3.2e-4 N m
+    "modal": (1e-6, 1e-5),               # paper law, modal force: 4.8e-9 rad, 1.1e-7 N m
     "sign": (1e-12, 1e-9),
     "fuzzy": (1e-12, 1e-9),
 }
 #: ... and of the metrics computed from those runs (relative).
-TOL_METRICS = {"pd": 1e-5, "zero-offset": 1e-3, "paper": 1e-3}
+TOL_METRICS = {"pd": 1e-5, "zero-offset": 1e-3, "paper": 1e-3, "paper-saturated": 1e-3,
+               "no-integral": 1e-4, "modal": 1e-6}
 
 
 @pytest.fixture(scope="module")
@@ -337,13 +341,16 @@ def test_compare_engines_agree_and_return_the_same_responses():
     ref = compare(None, engine="python-control", **kw)
     assert set(fast.responses) == set(ref.responses) == {
         (p, c) for p in ("consistent", "paper") for c in CONTROLLERS}
-    family = {"hybrid (zero-offset)": "zero-offset", "hybrid (paper law)": "paper",
-              "hybrid (sign law)": "sign", "fuzzy (PI+D)^2": "fuzzy", "PD only": "pd"}
+
+    def family(ctrl):
+        fam, law, act = CONTROLLERS[ctrl]
+        return fam if fam in ("fuzzy", "pd") else ("modal" if act == "modal" else law)
+
     for key, r in ref.responses.items():
         b = fast.responses[key]
         assert isinstance(b, ct.TimeResponseData)
         assert list(b.output_labels) == list(r.output_labels)
-        law = family[key[1]]
+        law = family(key[1])
         tol_th, tol_tau = TOL[law]
         assert np.max(np.abs(b.outputs["theta"] - r.outputs["theta"])) <= tol_th, key
         assert np.max(np.abs(b.outputs["tau"] - r.outputs["tau"])) <= tol_tau, key

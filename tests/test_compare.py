@@ -9,7 +9,13 @@ import pytest
 from conftest import assert_cli_fails_with_one_line
 
 from flexctl.cli import main
-from flexctl.comparison import CONTROLLERS, check_claims, compare
+from flexctl.comparison import (
+    CONTROLLERS,
+    OWN_HYBRID_CLAIMS,
+    check_claims,
+    claims_by_reading,
+    compare,
+)
 from flexctl.metrics import step_metrics
 
 TF = 1.5
@@ -30,7 +36,7 @@ def test_cli_writes_every_promised_file(run):
         for fig in ("fig4_tracking", "fig5_vibration", "fig6_torque", "fig7_errors"):
             p = out / f"{fig}_{plant}.png"
             assert p.exists() and p.stat().st_size > 10_000, p
-    for table in ("metrics", "claims"):
+    for table in ("metrics", "claims", "claims_by_reading"):
         for ext in ("md", "csv", "json"):
             assert (out / f"{table}.{ext}").exists()
 
@@ -41,12 +47,15 @@ def test_csv_metrics_equal_metrics_of_the_responses(run):
         rows = list(csv.DictReader(fh))
     assert {(r["plant"], r["controller"]) for r in rows} == {
         (p, c) for p in ("consistent", "paper") for c in CONTROLLERS}
-    # recompute two rows from fresh responses with the library (same settings as the CLI)
-    res = compare(None, plant="paper", tf=TF, controllers=["hybrid (zero-offset)", "fuzzy (PI+D)^2"],
-                  figures=False)
+    # recompute every row of one plant from fresh responses with the library (same settings)
+    res = compare(None, plant="paper", tf=TF, figures=False)
     for (plant, ctrl), resp in res.responses.items():
         m = step_metrics(resp, 1.0, 0.02, residual_after=min(3.0, TF / 2))
+        m5 = step_metrics(resp, 1.0, 0.05, residual_after=min(3.0, TF / 2))
         row = next(r for r in rows if r["plant"] == plant and r["controller"] == ctrl)
+        for col, val in [("settling_2pct_s", m.settling_time), ("settling_5pct_s", m5.settling_time)]:
+            assert (row[col] == "" and math.isnan(val)) or float(row[col]) == pytest.approx(
+                val, rel=1e-9), (ctrl, col)
         for col, val in [("iae", m.iae), ("itae", m.itae), ("peak_torque_Nm", m.peak_torque),
                          ("mean_torque_Nm", m.mean_torque), ("overshoot_pct", m.overshoot),
                          ("steady_state_error_rad", m.steady_state_error),
@@ -71,16 +80,53 @@ def test_json_and_markdown_agree(run):
 
 def test_claims_follow_their_rules():
     res = compare(None, plant="consistent", tf=10.0,
-                  controllers=["hybrid (paper law)", "hybrid (zero-offset)"], figures=False)
-    claims = {c["claim"]: c for c in check_claims(res.responses, res.metrics)}
+                  controllers=["hybrid (paper law)", "hybrid (zero-offset)",
+                               "hybrid (paper law, modal force)"], figures=False)
+    claims = {f"{c['controller']}: {c['claim']}": c for c in check_claims(res.responses, res.metrics)}
     m = res.metrics[("consistent", "hybrid (paper law)")]
     # the literal PI integral leaves a hub offset: the zero-error claim cannot hold
     assert abs(m.steady_state_error) > 0.1
     assert not claims["hybrid (paper law): zero steady-state error after about 3 s"]["held"]
+    # the paper's 2.5 s is judged at the 5 % band, with the 2 % value beside it
     mz = res.metrics[("consistent", "hybrid (zero-offset)")]
     c = claims["hybrid (zero-offset): settles in 2.5 s"]
-    assert c["held"] == (mz.settling_time <= 2.75)
-    assert f"{mz.settling_time:.3g}" in c["measured"]
+    assert c["band"] == "5 %"
+    assert c["held"] == (mz.settling_time_5pct <= 2.75)
+    assert f"{mz.settling_time_5pct:.3g} s at 5 %" in c["measured"]
+    assert f"{mz.settling_time_2pct:.3g} s at 2 %" in c["measured"]
+    # the modal reading is named as not physically realizable, and meets the hybrid's own claims
+    modal = [v for k, v in claims.items() if k.startswith("hybrid (paper law, modal force)")]
+    assert all("not physically realizable" in c["reading"] for c in modal)
+    assert all(claims[f"hybrid (paper law, modal force): {n}"]["held"] for n in OWN_HYBRID_CLAIMS)
+    assert not any(claims[f"hybrid (paper law): {n}"]["held"] for n in OWN_HYBRID_CLAIMS)
+
+
+def test_every_claim_row_carries_its_band_and_reading(run):
+    out, _ = run
+    with open(out / "claims.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows
+    for r in rows:
+        assert r["band"] in ("2 %", "5 %", "—"), r
+        assert r["reading"] and ("hub motor" in r["reading"] or "modal force" in r["reading"]), r
+        if "settles" in r["claim"]:
+            assert r["band"] == "5 %"
+    readings = {r["reading"] for r in rows}
+    assert any("not physically realizable" in x for x in readings)
+
+
+def test_verdict_counts_the_claims_table():
+    res = compare(None, plant="paper", tf=10.0, figures=False,
+                  controllers=["hybrid (paper law)", "hybrid (paper law, modal force)",
+                               "fuzzy (PI+D)^2"])
+    by = {r["controller"]: r for r in claims_by_reading(res.claims)}
+    modal = by["hybrid (paper law, modal force)"]
+    assert modal["own_held"] == sum(c["held"] for c in res.claims
+                                    if c["controller"] == "hybrid (paper law, modal force)"
+                                    and c["claim"] in OWN_HYBRID_CLAIMS)
+    assert f"hold {modal['own_held']} of 4 on the paper plant" in res.verdict[0]
+    assert "NOT physically realizable" in res.verdict[0]
+    assert any(f"paper {by['hybrid (paper law)']['own_held']}" in line for line in res.verdict)
 
 
 @pytest.mark.parametrize("argv", [

@@ -7,6 +7,7 @@ incremental PI.  Measured numbers are asserted tightly with the value in the
 test name or message, so a change of behaviour shows.
 """
 
+import math
 from dataclasses import replace
 
 import control as ct
@@ -21,6 +22,7 @@ from flexctl.fuzzy_loops import (
     design_preset,
     fast_response,
     fuzzy_loop,
+    hybrid_peak_torque,
     sampled_hybrid_loop,
     torque_alternation,
     tune_fuzzy,
@@ -108,15 +110,15 @@ def test_preset_is_the_design_written_out(table1):
 
 
 def test_preset_equivalent_pid_by_hand(table1):
-    J = 1.62924584                      # M_theta_theta(0) of Table 1 (printed by the model)
-    assert float(table1.rigid_inertia(None)) == pytest.approx(J, rel=1e-8)
+    J = 1.35 + 0.24 * 1.22**3 / 3 + 0.045 * 1.22**2   # M_theta_theta(0) of Table 1 by hand
+    assert float(table1.rigid_inertia(None)) == pytest.approx(J, rel=1e-12)
     hub = PAPER_FUZZY.hub.equivalent()
-    # omega_r = 3 rad/s, zeta = 1, T_i = 2 s: K_P = 9 J, K_D = 6 J, K_I = K_P / 2.
-    assert hub.kp == pytest.approx(9 * J, rel=1e-9)
-    assert hub.kd == pytest.approx(6 * J, rel=1e-9)
-    assert hub.ki == pytest.approx(4.5 * J, rel=1e-9)
+    # omega_r = 4 rad/s, zeta = 1, T_i = 1 s: K_P = 16 J, K_D = 8 J, K_I = K_P / 1.
+    assert hub.kp == pytest.approx(16 * J, rel=1e-9)
+    assert hub.kd == pytest.approx(8 * J, rel=1e-9)
+    assert hub.ki == pytest.approx(16 * J, rel=1e-9)
     vib = PAPER_FUZZY.vib.equivalent()
-    assert (vib.kp, vib.ki, vib.kd) == pytest.approx((70.0, 0.0, 18.0), rel=1e-12)
+    assert (vib.kp, vib.ki, vib.kd) == pytest.approx((95.0, 0.0, 19.0), rel=1e-12)
 
 
 def test_other_period_keeps_the_equivalent_pid(table1):
@@ -128,8 +130,8 @@ def test_other_period_keeps_the_equivalent_pid(table1):
 
 
 def test_vibration_design_poles_match_python_control(table1):
-    d = vibration_design(table1, 3.0)
-    assert (d["vib_kp"], d["vib_kd"]) == (70.0, 18.0)
+    d = vibration_design(table1, 4.0)
+    assert (d["vib_kp"], d["vib_kd"]) == (95.0, 19.0)
     # Independent: the same linear loop closed by python-control's feedback().
     J = float(table1.rigid_inertia(None))
     s = vibration_sign(table1)
@@ -142,13 +144,14 @@ def test_vibration_design_poles_match_python_control(table1):
         gain = ct.ss(np.zeros((0, 0)), np.zeros((0, row.shape[1])), np.zeros((1, 0)), row)
         return ct.feedback(plant, gain, sign=+1)     # tau = row @ y
 
-    poles = np.sort_complex(ct.poles(closed([-9 * J, -6 * J, -s * 70.0, -s * 18.0])))
+    # omega_r = 4: K_P = 16 J, K_D = 8 J
+    poles = np.sort_complex(ct.poles(closed([-16 * J, -8 * J, -s * 95.0, -s * 19.0])))
     assert np.allclose(poles, np.sort_complex(d["poles"]), atol=1e-9)
     zeta = -poles.real / np.abs(poles)
     assert zeta.min() == pytest.approx(d["zeta_min"], abs=1e-9)
-    assert d["zeta_min"] > 0.88                       # measured 0.886
+    assert d["zeta_min"] > 0.90                       # measured 0.910
     # The derived sign is what makes it damp: flipped, the same gains are unstable.
-    assert np.max(ct.poles(closed([-9 * J, -6 * J, s * 70.0, s * 18.0])).real) > 0
+    assert np.max(ct.poles(closed([-16 * J, -8 * J, s * 95.0, s * 19.0])).real) > 0
 
 
 # --------------------------------------------------------------------------
@@ -185,7 +188,7 @@ def test_first_torque_is_the_clipped_proportional_jump(fuzzy_table1):
     expected = h.kupi * F_ref(h.ki * 1.0, h.kp * 1.0 / DT, h.L)
     assert expected == pytest.approx(h.kupi * (h.L + h.ki) / 2)   # z clipped to L, x < z
     assert out(fuzzy_table1, "tau")[0] == pytest.approx(expected, rel=1e-12)
-    assert expected == pytest.approx(9.7901, abs=1e-4)
+    assert expected == pytest.approx(6.2990, abs=1e-4)
 
 
 def test_fast_response_equals_the_interconnect(table1, fuzzy_table1):
@@ -245,18 +248,20 @@ def test_sampled_hybrid_error_is_first_order_in_T(table1):
 # The vibration loop
 # --------------------------------------------------------------------------
 def test_vibration_loop_damps_and_flipped_sign_does_not(table1, fuzzy_table1, hub_only_table1):
-    with_vib = step_metrics(fuzzy_table1).residual_vibration          # 5.47e-5 m
-    hub_only = step_metrics(hub_only_table1).residual_vibration       # 4.02e-3 m
+    with_vib = step_metrics(fuzzy_table1).residual_vibration          # 1.22e-4 m
+    hub_only = step_metrics(hub_only_table1).residual_vibration       # 9.84e-4 m (8.1x)
     flipped = step_metrics(fast_response(fuzzy_loop(table1, vib_sign=+1), 5.0))
-    assert with_vib < hub_only / 50, (with_vib, hub_only)
+    assert with_vib < hub_only / 8, (with_vib, hub_only)
     assert flipped.residual_vibration > hub_only, (flipped.residual_vibration, hub_only)
     assert out(hub_only_table1, "u_f").max() == out(hub_only_table1, "u_f").min() == 0.0
 
 
 def test_no_torque_alternation_with_linear_d_blocks(fuzzy_table1):
     alt = torque_alternation(fuzzy_table1)
-    assert alt.sign_changes == 0
-    assert alt.amplitude < 3e-8            # 9.6e-9 N m measured (noise; L_d = 1e4 gives ~3e-6)
+    # One turn of tau (an extremum) is one sign change of its increments; the (-1)^n
+    # mode gives one per sample (> 1000 with L_d = 300, below). Measured: 1.
+    assert alt.sign_changes <= 1
+    assert alt.amplitude < 3e-8            # 2.2e-8 N m measured (noise; L_d = 1e4 gives ~3e-6)
 
 
 def test_nonlinear_d_block_leaves_an_alternating_torque(table1):
@@ -284,14 +289,14 @@ def test_without_integral_the_clipped_jump_is_never_recovered(table1, ratio, e_s
 # --------------------------------------------------------------------------
 MEASURED = {
     # settling 2 %, overshoot %, final error rad, peak |tau| N m, mean |tau| N m, residual m
-    "table1": (3.84166, 3.28731, -3.6401e-5, 9.79014, 0.307225, 5.4664e-5),
-    "paper": (4.14602, 3.95100, -3.5753e-5, 9.79014, 0.302432, 5.8751e-5),
+    "table1": (3.18368, 5.60173, 2.8218e-6, 6.29898, 0.316129, 1.2185e-4),
+    "paper": (3.03946, 5.97150, 3.5229e-7, 6.29898, 0.333121, 1.8716e-4),
 }
 
 
 @pytest.mark.parametrize("which", ["table1", "paper"],
-                         ids=["table1-settles-3.842s-error-3.6e-5rad",
-                              "paper_link-settles-4.146s-error-3.6e-5rad"])
+                         ids=["table1-settles-3.184s-error-2.8e-6rad",
+                              "paper_link-settles-3.039s-error-3.5e-7rad"])
 def test_fuzzy_step_metrics_equal_the_measured_values(which, request):
     resp = request.getfixturevalue(f"fuzzy_{which}")
     m = step_metrics(resp)
@@ -320,26 +325,33 @@ def test_linear_plant_gives_nearly_the_same_step(table1, fuzzy_table1):
 # Tuning
 # --------------------------------------------------------------------------
 def test_small_tuning_grid_picks_the_preset_and_prunes_by_first_torque(table1):
-    res = tune_fuzzy(table1, omegas=(3.0,), integral_times=(2.0,), L_ratios=(1 / 3, 1 / 2),
-                     L_vibs=(1000.0, 1.0e6))
+    res = tune_fuzzy(table1, omegas=(4.0,), integral_times=(1.0,), L_ratios=(1 / 8, 1 / 4),
+                     L_vibs=(4000.0, 1.0e6), vib_integral_times=(math.inf, 8.0))
     assert res.design == PAPER_FUZZY_DESIGN
-    assert res.score == pytest.approx(0.92569, abs=1e-4)
-    pruned = [r for r in res.rows if r.get("L_ratio") == 0.5]
+    assert res.score == pytest.approx(1.07629, abs=1e-4)
+    pruned = [r for r in res.rows if r.get("L_ratio") == 0.25]
     assert len(pruned) == 1 and not pruned[0]["feasible"] and "score" not in pruned[0]
-    h = design_preset(replace(PAPER_FUZZY_DESIGN, L_ratio=0.5), table1).hub
+    h = design_preset(replace(PAPER_FUZZY_DESIGN, L_ratio=0.25), table1).hub
     assert pruned[0]["first_torque"] == pytest.approx(h.kupi * (h.L + h.ki) / 2, rel=1e-12)
-    assert pruned[0]["first_torque"] == pytest.approx(14.678, abs=1e-3)   # > the 10 N m cap
+    # > the default cap: the hybrid's peak torque M_theta_theta(0) K_P = 7.811 N m
+    assert pruned[0]["first_torque"] == pytest.approx(12.548, abs=1e-3)
+    cap = hybrid_peak_torque(table1)
+    assert cap == pytest.approx((1.35 + 0.24 * 1.22**3 / 3 + 0.045 * 1.22**2) * 5.0, rel=1e-12)
+    assert all(r["peak_torque"] <= cap for r in res.rows if r["feasible"])
+    # the vibration integral was tried and measured worse (FuzzyPreset's stage-2 table)
+    with_int = [r for r in res.rows if r.get("vib_integral_time") == 8.0]
+    assert with_int and all(r["score"] > res.score for r in with_int)
 
 
 @pytest.mark.slow
 def test_full_tuning_reproduces_the_preset():
     res = tune_fuzzy()
     assert res.design == PAPER_FUZZY_DESIGN
-    assert res.score == pytest.approx(0.92569, abs=1e-4)
+    assert res.score == pytest.approx(1.07629, abs=1e-4)
     simulated = [r for r in res.rows if "score" in r]
-    assert (len(res.rows), len(simulated)) == (115, 55)
+    assert (len(res.rows), len(simulated)) == (131, 67)
     ranked = sorted(simulated, key=lambda r: r["score"])
-    assert [round(r["score"], 3) for r in ranked[:4]] == [0.926, 1.003, 1.003, 1.135]
+    assert [round(r["score"], 3) for r in ranked[:4]] == [1.076, 1.082, 1.096, 1.098]
 
 
 # --------------------------------------------------------------------------

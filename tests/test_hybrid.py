@@ -36,8 +36,8 @@ from flexctl.simulation import simulate
 
 LINKS = {"table1": lambda: FlexibleLink(TABLE1, 1), "paper": paper_link}
 
-# Table 1 by hand: J_h + ρL³/3 + m_p L² + J_p.
-M_TT_TABLE1 = 1.35 + 0.24 * 1.22**3 / 3 + 0.045 * 1.22**2 + 0.067
+# Table 1 by hand: J_h + ρL³/3 + m_p L² (+ J_p = 0: the printed 0.067 is m_p L² itself).
+M_TT_TABLE1 = 1.35 + 0.24 * 1.22**3 / 3 + 0.045 * 1.22**2
 
 
 def _linearized(loop):
@@ -167,15 +167,15 @@ class TestCouplingSign:
     def test_table1_coupling_by_hand(self):
         M = FlexibleLink(TABLE1, 1).mass_matrix()
         b = -M[0, 1] / (M[0, 0] * M[1, 1] - M[0, 1] ** 2)
-        assert b == pytest.approx(-0.37672, rel=1e-4)
+        assert b == pytest.approx(-0.53625, rel=1e-4)
         assert coupling_signs(FlexibleLink(TABLE1, 1)).tolist() == [-1]
 
     def test_three_modes_have_their_own_signs(self):
-        # Table 1, 3 modes: (M⁻¹)[1:, 0] = (−0.386, −0.184, +0.065): mode 3 flips.
+        # Table 1, 3 modes: (M⁻¹)[1:, 0] = (−0.538, +0.095, −0.034): modes 2 and 3 differ.
         link = FlexibleLink(TABLE1, 3)
         b = np.linalg.solve(link.mass_matrix(), [1.0, 0.0, 0.0, 0.0])[1:]
-        assert b == pytest.approx([-0.3861, -0.1841, 0.0646], abs=5e-4)
-        assert coupling_signs(link).tolist() == [-1, -1, 1]
+        assert b == pytest.approx([-0.5384, 0.0948, -0.0344], abs=5e-4)
+        assert coupling_signs(link).tolist() == [-1, 1, -1]
 
 
 class TestPISMCByHand:
@@ -223,9 +223,11 @@ class TestPISMCByHand:
 
     def test_three_modes_summed_with_own_signs(self):
         smc = pi_smc(FlexibleLink(TABLE1, 3), law="paper")
-        # σ = (0.1, 0, 0.2), I = 0: u_f = −4 [(−1)(0.1) + (−1)(0) + (+1)(0.2)] = −0.4
+        # σ = (0.1, 0, 0.2), I = 0, s = (−1, +1, −1):
+        # u_f = −4 [(−1)(0.1) + (+1)(0) + (−1)(0.2)] = +1.2
+        assert coupling_signs(FlexibleLink(TABLE1, 3)).tolist() == [-1, 1, -1]
         y = smc.output(0.0, [0.0, 0.0, 0.0], [0.001, 0.0, 0.002, 0.0, 0.0, 0.0])
-        assert y[0] == pytest.approx(-0.4)
+        assert y[0] == pytest.approx(1.2)
         np.testing.assert_allclose(y[1:], [0.1, 0.0, 0.2])
 
     def test_integral_resets_to_zero_outside_layer(self):
@@ -385,11 +387,11 @@ def test_hybrid_cuts_residual_vibration_tenfold(name):
 # Measured ratio PD-only / literal law of the residual RMS after 3 s. The literal
 # law's residual is mostly quasi-static bending: its hub is still decelerating
 # (creeping towards the offset), not ringing.
-PAPER_LAW_RESIDUAL_RATIO = {"table1": 6.93, "paper": 15.47}
+PAPER_LAW_RESIDUAL_RATIO = {"table1": 6.03, "paper": 15.47}
 
 
 @pytest.mark.parametrize("name, expected", list(PAPER_LAW_RESIDUAL_RATIO.items()),
-                         ids=["table1_6.9x", "paper_link_15.5x"])
+                         ids=["table1_6.0x", "paper_link_15.5x"])
 def test_paper_law_residual_vibration_ratio(name, expected):
     ratio = _residual(_sim(name, "pd")) / _residual(_sim(name, "paper"))
     assert ratio == pytest.approx(expected, rel=0.02), ratio
@@ -403,12 +405,13 @@ def test_zero_offset_reaches_the_reference(name):
 
 # Measured: the literal law's integral keeps what it gathered and holds the hub
 # moving (linearized, it has a pole at 0 and a slow one at -0.27/s): at 10 s
-# the hub is at 2.789 rad (Table 1) / 2.704 rad (paper_link), still creeping.
-PAPER_LAW_ERROR_AT_10S = {"table1": -1.789, "paper": -1.704}
+# the hub is at 2.255 rad (Table 1) / 2.704 rad (paper_link), still creeping
+# (towards 2.344 / 2.924 rad: predicted_offset, tests/test_fidelity.py).
+PAPER_LAW_ERROR_AT_10S = {"table1": -1.255, "paper": -1.704}
 
 
 @pytest.mark.parametrize("name, expected", list(PAPER_LAW_ERROR_AT_10S.items()),
-                         ids=["table1_error_-1.789rad", "paper_link_error_-1.704rad"])
+                         ids=["table1_error_-1.255rad", "paper_link_error_-1.704rad"])
 def test_paper_law_leaves_measured_hub_error(name, expected):
     resp = _sim(name, "paper")
     error = float(resp.outputs["theta_error"][-1])
@@ -458,4 +461,5 @@ def test_flipped_sign_pumps_the_mode_in_simulation(name):
 
 
 def test_laws_tuple():
-    assert SMC_LAWS[0] == "zero-offset" and set(SMC_LAWS) == {"zero-offset", "paper", "sign"}
+    assert SMC_LAWS[0] == "zero-offset" and set(SMC_LAWS) == {
+        "zero-offset", "paper", "paper-saturated", "no-integral", "sign"}

@@ -216,7 +216,7 @@ def test_mode_parameters_of_link_and_loop():
     _, loop = pd_only_linear_loop(1)
     m = mode_parameters(loop)
     assert m.omega.size == 1                                   # rigid poles are real
-    assert 9.5 < m.omega[0] < 10.0 and 0.02 < m.zeta[0] < 0.08
+    assert 13.5 < m.omega[0] < 14.0 and 0.02 < m.zeta[0] < 0.08   # 13.87 rad/s, 0.036
     with pytest.raises(ValueError, match="no oscillatory pole"):
         mode_parameters(ct.tf([1], [1, 3, 2]))
 
@@ -234,10 +234,24 @@ def test_design_shaper_cancels_the_closed_loop_mode_in_simulation():
         shaped = step_metrics(resp, residual_after=3.0)
         assert shaped.residual_vibration < 0.06 * plain.residual_vibration
         assert abs(shaped.steady_state_error) < 1e-3
-        # the PD's kick is split over the impulses: ZV peaks at the first (A_0 of the kick)
-        assert shaped.peak_torque < 0.6 * plain.peak_torque
-        if kind == "zv":
-            assert shaped.peak_torque == pytest.approx(s.amplitudes[0] * plain.peak_torque, rel=1e-6)
+        # the PD's kick is split over the impulses; by superposition (the loop is
+        # linear) the shaped torque is sum_i A_i tau(t - t_i) of the plain one, each
+        # delayed jump sampled as the one-sample ramp centred on t_i that
+        # shape_reference documents (a moving average of the plain response over
+        # one output step). Measured: ZV 0.616, ZVD 0.570 of the plain peak (the
+        # second ZV impulse, half a period = 0.23 s later, lands before the first
+        # one's torque has decayed).
+        t = np.linspace(0, 8, 16001)
+        tau = np.asarray(ct.forced_response(loop, t, np.ones(t.size)).outputs[
+            list(loop.output_labels).index("tau")])
+        step = resp.time[1] - resp.time[0]
+        offsets = np.linspace(-step / 2, step / 2, 101)
+        sup = sum(a * (np.interp(t - ti, t, tau, left=0.0) if ti == 0 else
+                       np.mean([np.interp(t - ti - u, t, tau, left=0.0) for u in offsets], axis=0))
+                  for a, ti in zip(s.amplitudes, s.times, strict=True))
+        sup = np.interp(resp.time, t, sup)          # on the response's own samples
+        assert shaped.peak_torque == pytest.approx(np.max(np.abs(sup)), rel=2e-3)
+        assert shaped.peak_torque < 0.62 * plain.peak_torque
 
 
 def test_design_shaper_several_modes():

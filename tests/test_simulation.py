@@ -121,10 +121,10 @@ def test_loop_metadata_selects_solver():
 
 
 def test_sign_law_loop_step_follows_fastest_mode():
-    link = FlexibleLink(TABLE1, 3)  # highest mode 130 rad/s: 0.5/130 = 3.8 ms < 5 ms
+    link = FlexibleLink(TABLE1, 3)  # highest mode 255.9 rad/s: 0.5/255.9 = 1.95 ms < 5 ms
     resp = simulate(hybrid_loop(link, smc=pi_smc(link, law="sign")), tf=0.02)
     assert resp.solver["solver"] == "fixed-step"
-    assert resp.solver["step"] == pytest.approx(OUTPUT_STEP / 2)
+    assert resp.solver["step"] == pytest.approx(OUTPUT_STEP / 3)   # 3 steps per 5 ms sample
     assert FIXED_STEP == 5e-3
 
 
