@@ -377,13 +377,14 @@ def _figures(responses, plants, controllers, reference, band):
     figs = {}
     for plant in plants:
         for key, (title, panels) in specs.items():
-            fig, axes = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+            fig, axes = plt.subplots(2, 1, figsize=(10.5, 6.5), sharex=True)
             for ax, (sig, scale, ylabel, sub) in zip(axes, panels, strict=True):
                 for ctrl in controllers:
                     r = responses.get((plant, ctrl))
                     if r is None:
                         continue
-                    ax.plot(r.time, _sig(r, sig, scale), label=ctrl, **_STYLE.get(ctrl, {}))
+                    label = ctrl + (" [not realizable]" if CONTROLLERS[ctrl][2] == "modal" else "")
+                    ax.plot(r.time, _sig(r, sig, scale), label=label, **_STYLE.get(ctrl, {}))
                 if sig == "theta":
                     ax.axhline(reference, color="k", lw=0.8, label="reference")
                     ax.axhspan(reference * (1 - band), reference * (1 + band), color="0.85",
@@ -395,7 +396,7 @@ def _figures(responses, plants, controllers, reference, band):
                 ax.set_title(sub, fontsize="medium", loc="left")
                 ax.grid(True, lw=0.4)
             axes[-1].set_xlabel("time t (s)")
-            axes[0].legend(fontsize="small", ncol=2)
+            axes[0].legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
             fig.suptitle(f"{title}, 1 rad step — plant: {plant}")
             fig.tight_layout()
             figs[f"{key}_{plant}"] = fig

@@ -22,14 +22,17 @@ import scipy.linalg
 from scipy.optimize import brentq
 
 from flexctl import MAX_MODES, TABLE1, LinkParams, ModeShapes, exact_betas, exact_frequencies
+from flexctl.params import TABLE1_CENTROIDAL_JP
 
 #: A hub this heavy is the clamped root to rounding (ρL³/J_h ≈ 1e-13).
 CLAMPED = 1e12
 
 ARMS = {
-    "table1": TABLE1,
+    "table1": TABLE1,  # no payload inertia of its own since issue 10
     "heavy-payload": TABLE1.replace(payload_mass=0.5, payload_inertia=0.01),
     "light-hub": TABLE1.replace(hub_inertia=0.02),
+    # the old reading of Table 1 (J_p = 0.067 of its own): keeps a large tip inertia tested
+    "centroidal-jp": TABLE1_CENTROIDAL_JP,
 }
 
 
@@ -179,10 +182,23 @@ def test_interlacing_between_clamped_and_pinned():
 
 # ------------------------------------------------------------ finite elements
 def test_fe_reference_converges():
-    # The FE reference itself: 60 and 100 elements agree to 1e-7 (h⁴ convergence).
-    a = fe_frequencies(TABLE1, 3, 60)
-    b = fe_frequencies(TABLE1, 3, 100)
-    np.testing.assert_allclose(a, b, rtol=1e-7)
+    """The FE reference itself: h⁴ convergence, and 60 elements good to well below 1e-6.
+
+    Since issue 10 Table 1's mode 3 is at 255.9 rad/s (130.4 with J_p = 0.067), so its
+    60-element error is larger: 60 and 100 elements now differ by 1.23e-7 in mode 3
+    (the old check "agree to 1e-7" no longer holds for it; modes 1, 2: 8.5e-8, 1.4e-8).
+    Measured: halving h (30 → 60 → 120 elements) divides the change of mode 3 by 16.01;
+    the Richardson estimate (f₃₀ − f₆₀)/15 of the 60-element error is 9.4e-10, 1.5e-8,
+    1.41e-7 (modes 1–3), a seventh of the 1e-6 the comparisons below use.
+    """
+    a, b, c = (fe_frequencies(TABLE1, 3, n) for n in (30, 60, 120))
+    assert (a[2] - b[2]) / (b[2] - c[2]) == pytest.approx(16.0, rel=0.02)
+    # consistent-mass Hermite elements converge from above (mode 1: within rounding, ~1e-8)
+    assert np.all(a[1:] > b[1:])
+    assert np.all(np.abs(a - b) / 15 / b < 2e-7)
+    # 60 vs 100 elements: the change of mode 3 is the h⁴ prediction (1 − 0.6⁴) e₆₀
+    d = fe_frequencies(TABLE1, 3, 100)
+    assert b[2] / d[2] - 1 == pytest.approx((1 - 0.6**4) * (a[2] - b[2]) / 15 / b[2], rel=0.02)
 
 
 @pytest.mark.parametrize("arm", ARMS)
@@ -235,8 +251,8 @@ def test_clamped_free_shapes_are_the_textbook_ones():
 
 SHAPE_CASES = {
     "clamped-free": (0.0, 0.0),
-    "tip-mass": (TABLE1.payload_mass, 0.0),
-    "table1": (TABLE1.payload_mass, TABLE1.payload_inertia),
+    "tip-mass": (TABLE1.payload_mass, 0.0),  # = Table 1 since issue 10 (its own J_p is 0)
+    "centroidal-jp": (TABLE1_CENTROIDAL_JP.payload_mass, TABLE1_CENTROIDAL_JP.payload_inertia),
     "heavy": (0.5, 0.01),
 }
 
@@ -296,15 +312,15 @@ def test_shapes_orthonormality(case):
     np.testing.assert_allclose(Kn, np.diag(s.betas**4) @ G / rho, atol=1e-9 * np.abs(Kn).max())
 
 
-def test_max_modes_shapes_stay_orthonormal():
-    s = ModeShapes(TABLE1.length, TABLE1.rho, MAX_MODES, TABLE1.payload_mass,
-                   TABLE1.payload_inertia)
-    xg, wg = _gauss(TABLE1.length, 600)
+@pytest.mark.parametrize("p", [TABLE1, TABLE1_CENTROIDAL_JP], ids=["table1", "centroidal-jp"])
+def test_max_modes_shapes_stay_orthonormal(p):
+    s = ModeShapes(p.length, p.rho, MAX_MODES, p.payload_mass, p.payload_inertia)
+    xg, wg = _gauss(p.length, 600)
     phi = s(xg)
     np.testing.assert_allclose(phi**2 @ wg, 1.0, rtol=1e-10)
-    phiL, dphiL = s(TABLE1.length, 0)[:, 0], s(TABLE1.length, 1)[:, 0]
-    G = (TABLE1.rho * (phi * wg) @ phi.T + TABLE1.payload_mass * np.outer(phiL, phiL)
-         + TABLE1.payload_inertia * np.outer(dphiL, dphiL))
+    phiL, dphiL = s(p.length, 0)[:, 0], s(p.length, 1)[:, 0]
+    G = (p.rho * (phi * wg) @ phi.T + p.payload_mass * np.outer(phiL, phiL)
+         + p.payload_inertia * np.outer(dphiL, dphiL))
     assert np.abs(G - np.diag(np.diag(G))).max() < 1e-10
 
 

@@ -14,8 +14,10 @@ def test_model_prints_matrices_frequencies_and_zeros(capsys):
     assert main(["model", "--modes", "2"]) == 0
     out = capsys.readouterr().out
     assert "M (delta = 0)" in out and "K =" in out and "D =" in out
-    # exact first two frequencies of Table 1 (hub + beam + payload continuum)
-    assert "10.041375" in out and "28.901224" in out
+    # exact first two frequencies of Table 1 (hub + beam + payload continuum; checked
+    # against finite elements in test_beam): 13.973869, 88.064362 rad/s since issue 10
+    # (10.041375, 28.901224 with the old J_p = 0.067)
+    assert "13.973869" in out and "88.064362" in out
     assert "y_tip: NON-MINIMUM PHASE" in out
     assert "theta: minimum phase" in out
 

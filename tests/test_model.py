@@ -3,6 +3,9 @@
 Independent truths used here:
 
 * the paper's printed matrices (section 5) and hand arithmetic for m11;
+  since issue 10 the paper payload's J_p is its rigid inertia about the hub,
+  m_p L² + payload_inertia (M_θθ = J_h + ρL³/3 + m_p L² + J_p,
+  T_p = ½ m_p ẇ_L² + ½ (m_p L² + J_p) θ̇²: a definition change, written here);
 * mode shapes built in this file on the cosh/sinh basis (the module uses an
   exponential basis) with scipy ``quad`` integrals, and the textbook
   clamped-free identities K_ii = EI β_i⁴, |φ_i(L)| = 2/√L, |φ_i''(0)| = 2β_i²/√L;
@@ -25,16 +28,21 @@ from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
 
 from flexctl import MAX_MODES, TABLE1, FlexibleLink, exact_frequencies, paper_link
+from flexctl.params import TABLE1_CENTROIDAL_JP
 
 PRINTED_M = np.array([[1.5623, 0.1837], [0.1837, 0.3910]])
 PRINTED_D = np.array([[0.0, 0.0], [0.0, 0.1]])
 PRINTED_K = np.array([[0.0, 0.0], [0.0, 31.6931]])
 
 ARMS = {
-    "table1": TABLE1,
+    "table1": TABLE1,  # no payload inertia of its own since issue 10
     "heavy-payload": TABLE1.replace(payload_mass=0.5, payload_inertia=0.01),
     "light-hub": TABLE1.replace(hub_inertia=0.02),
+    # the old reading of Table 1 (J_p = 0.067 of its own): keeps a large tip inertia tested
+    "centroidal-jp": TABLE1_CENTROIDAL_JP,
 }
+#: Table 1 and the old reading with a large tip inertia (so J_p terms stay exercised).
+TIP_CASES = {"table1": TABLE1, "centroidal-jp": TABLE1_CENTROIDAL_JP}
 
 
 # ------------------------------------------------------------ independent shapes
@@ -110,7 +118,8 @@ def ref_matrices(p, n, payload, m_shape, j_shape):
                      + p.payload_inertia * np.outer(dphiL, dphiL))
         G = p.rho * pp + p.payload_mass * np.outer(phiL, phiL)
     else:
-        M[0, 0] = p.hub_inertia + p.payload_inertia + p.rho * L**3 / 3
+        # paper payload (issue 10): J_p of the paper = m_p L² + the payload's own inertia
+        M[0, 0] = p.hub_inertia + p.rho * L**3 / 3 + p.payload_mass * L**2 + p.payload_inertia
         M[0, 1:] = p.rho * xphi
         M[1:, 1:] = p.rho * pp + p.payload_mass * np.outer(phiL, phiL)
         G = p.rho * pp
@@ -124,20 +133,32 @@ def ref_matrices(p, n, payload, m_shape, j_shape):
 def test_paper_payload_reproduces_printed_mass_matrix():
     link = FlexibleLink(TABLE1, 1, "clamped-mass", "paper")
     M = link.mass_matrix()
-    assert np.all(np.abs(M - PRINTED_M) <= 0.5e-4)
-    np.testing.assert_array_equal(np.round(M, 4), PRINTED_M)
+    # m12, m22 to the printed four decimals
+    assert np.all(np.abs(M - PRINTED_M)[[0, 1, 1], [1, 0, 1]] <= 0.5e-4)
+    np.testing.assert_array_equal(np.round(M, 4)[[0, 1, 1], [1, 0, 1]], [0.1837, 0.1837, 0.3910])
+    # m11 = 1.56224584 rounds to 1.5622, not the printed 1.5623 (measured since issue 10,
+    # 5.4e-5 off): the paper added Table 1's m_p L² rounded to 0.067 (0.066978 exactly);
+    # with that rounding the printed value comes out.
+    assert round(M[0, 0], 4) == 1.5622
+    assert round(M[0, 0] - 0.045 * 1.22**2 + 0.067, 4) == PRINTED_M[0, 0]
 
 
 def test_m11_by_hand():
-    # m11 = J_h + J_p + ρL³/3 = 1.35 + 0.067 + 0.24·1.22³/3 = 1.56226784
+    # Paper payload since issue 10 (definition change): m11 = J_h + ρL³/3 + m_p L² + J_p
+    # = 1.35 + 0.24·1.22³/3 + 0.045·1.22² + 0 = 1.56224584 (was J_h + 0.067 + ρL³/3).
     link = FlexibleLink(TABLE1, 1, "clamped-mass", "paper")
-    assert link.mass_matrix()[0, 0] == pytest.approx(1.35 + 0.067 + 0.24 * 1.22**3 / 3, rel=1e-14)
-    assert link.mass_matrix()[0, 0] == pytest.approx(1.56226784, abs=1e-8)
+    by_hand = 1.35 + 0.24 * 1.22**3 / 3 + 0.045 * 1.22**2
+    assert link.mass_matrix()[0, 0] == pytest.approx(by_hand, rel=1e-14)
+    assert link.mass_matrix()[0, 0] == pytest.approx(1.56224584, abs=1e-8)
+    # the payload's own inertia adds on top (old reading of Table 1: 1.62924584)
+    old = FlexibleLink(TABLE1_CENTROIDAL_JP, 1, "clamped-mass", "paper")
+    assert old.mass_matrix()[0, 0] == pytest.approx(by_hand + 0.067, rel=1e-14)
 
 
-def test_paper_payload_matrices_match_independent_shapes():
+@pytest.mark.parametrize("arm", TIP_CASES)
+def test_paper_payload_matrices_match_independent_shapes(arm):
     # clamped-mass shape with the tip mass alone (no J_p), ∫φ² = 1
-    p = TABLE1
+    p = TIP_CASES[arm]
     M, K, G, s = ref_matrices(p, 1, "paper", p.payload_mass, 0.0)
     link = FlexibleLink(p, 1, "clamped-mass", "paper")
     np.testing.assert_allclose(link.mass_matrix(), M, rtol=1e-11, atol=1e-13)
@@ -194,9 +215,10 @@ def test_paper_link_is_exactly_the_printed_model():
 
 
 # ------------------------------------------------------------ consistent matrices
+@pytest.mark.parametrize("arm", TIP_CASES)
 @pytest.mark.parametrize("shapes", ["clamped-free", "clamped-mass"])
-def test_consistent_matrices_match_independent_shapes(shapes):
-    p = TABLE1
+def test_consistent_matrices_match_independent_shapes(shapes, arm):
+    p = TIP_CASES[arm]
     n = 3
     m_s, j_s = (0.0, 0.0) if shapes == "clamped-free" else (p.payload_mass, p.payload_inertia)
     M, K, G, _ = ref_matrices(p, n, "consistent", m_s, j_s)
@@ -251,21 +273,22 @@ def test_assumed_modes_are_upper_bounds_and_decrease(arm, shapes):
         prev = f
 
 
-@pytest.mark.parametrize("arm", ["table1", "heavy-payload", "no-tip-inertia"])
+@pytest.mark.parametrize("arm", ["table1", "heavy-payload", "centroidal-jp"])
 def test_clamped_mass_converges_by_four_modes(arm):
-    p = ARMS.get(arm, TABLE1.replace(payload_inertia=0.0))
+    p = ARMS[arm]
     exact = exact_frequencies(p, 3)
     f = FlexibleLink(p, 4, "clamped-mass").frequencies()[:3]
     assert np.all(np.abs(f / exact - 1) < 1e-5)
 
 
 def test_clamped_mass_light_hub_needs_five_modes():
-    """J_h = 0.02: the clamped shapes fit a nearly pinned root poorly.
+    """J_h = 0.02 with the large tip inertia J_p = 0.067 (the old Table 1 reading):
+    the clamped shapes fit a nearly pinned root poorly.
 
     Measured relative errors of modes 1–3: n = 4: 4.1e-7, 1.40e-5, 1.92e-5
     (modes 2, 3 miss 1e-5); n = 5: 6.5e-8, 2.2e-6, 3.0e-6.
     """
-    p = ARMS["light-hub"]
+    p = TABLE1_CENTROIDAL_JP.replace(hub_inertia=0.02)
     exact = exact_frequencies(p, 3)
     err4 = FlexibleLink(p, 4, "clamped-mass").frequencies()[:3] / exact - 1
     err5 = FlexibleLink(p, 5, "clamped-mass").frequencies()[:3] / exact - 1
@@ -273,12 +296,51 @@ def test_clamped_mass_light_hub_needs_five_modes():
     assert np.all(err5 < 1e-5)
 
 
+def test_clamped_mass_light_hub_needs_four_modes_on_table1():
+    """J_h = 0.02 on Table 1 (no payload inertia of its own since issue 10).
+
+    The conclusion changed with issue 10: four modes now suffice (five were needed
+    with J_p = 0.067, test above). Measured relative errors of modes 1–3: n = 3:
+    1.48e-5, 3.85e-5, 4.25e-5 (all miss 1e-5); n = 4: 2.03e-6, 5.16e-6, 4.83e-6. The
+    light hub still costs modes: Table 1's own hub meets 1e-5 from n = 1 (6.1e-6).
+    """
+    p = ARMS["light-hub"]
+    exact = exact_frequencies(p, 3)
+    err3 = FlexibleLink(p, 3, "clamped-mass").frequencies() / exact - 1
+    err4 = FlexibleLink(p, 4, "clamped-mass").frequencies()[:3] / exact - 1
+    np.testing.assert_allclose(err3, [1.4832e-5, 3.8527e-5, 4.2504e-5], rtol=2e-3)
+    np.testing.assert_allclose(err4, [2.0275e-6, 5.1632e-6, 4.8292e-6], rtol=2e-3)
+    assert np.all(err3 > 1e-5) and np.all(err4 < 1e-5)
+    assert FlexibleLink(TABLE1, 1).frequencies()[0] / exact_frequencies(TABLE1, 1)[0] - 1 < 1e-5
+
+
 def test_clamped_free_converges_slowly_on_table1():
-    # Relative error of modes 1–3, measured (README / closing note table).
+    """Relative error of modes 1–3, measured (README / closing note table).
+
+    Since issue 10 Table 1 has no payload inertia of its own and the clamped-free
+    shapes (which lack only the 45 g tip mass) do far better than before (mode 1 at
+    n = 1: 2.4e-3, was 8.2e-2 with J_p = 0.067; test below). They still converge
+    slowly, algebraically, against the clamped-mass shapes: at n = 5 their errors are
+    ≥ 1e5 times larger (1.7e-10, 1.9e-10, 1.9e-10 for clamped-mass).
+    """
     exact = exact_frequencies(TABLE1, 3)
-    expected = {1: [8.199e-2], 3: [2.563e-2, 1.981e-1, 3.253e-1], 5: [1.517e-2, 1.076e-1, 1.567e-1]}
+    expected = {1: [2.4491e-3], 3: [1.1253e-4, 2.3214e-3, 1.2279e-2],
+                5: [2.4981e-5, 5.1477e-4, 2.5184e-3]}
     for n, err in expected.items():
         f = FlexibleLink(TABLE1, n, "clamped-free").frequencies()[:3]
+        np.testing.assert_allclose(f / exact[:len(f)] - 1, err, rtol=2e-3)
+    err_cm = FlexibleLink(TABLE1, 5, "clamped-mass").frequencies()[:3] / exact - 1
+    assert np.all(np.asarray(expected[5]) > 1e5 * err_cm)
+
+
+def test_clamped_free_converges_slowly_with_centroidal_jp():
+    # The old Table 1 reading: the clamped-free shapes miss the 0.067 kg·m² tip inertia
+    # (J_p ≈ 0.15 ρL³) in their boundary conditions: mode 1 still 1.5 % high at n = 5.
+    p = TABLE1_CENTROIDAL_JP
+    exact = exact_frequencies(p, 3)
+    expected = {1: [8.199e-2], 3: [2.563e-2, 1.981e-1, 3.253e-1], 5: [1.517e-2, 1.076e-1, 1.567e-1]}
+    for n, err in expected.items():
+        f = FlexibleLink(p, n, "clamped-free").frequencies()[:3]
         np.testing.assert_allclose(f / exact[:len(f)] - 1, err, rtol=2e-3)
 
 
@@ -309,8 +371,11 @@ class Energy:
         if self.link.payload == "consistent":
             tip = (0.5 * p.payload_mass * ((p.length * th_d + wL_d) ** 2 + wL**2 * th_d**2)
                    + 0.5 * p.payload_inertia * (th_d + dwL_d) ** 2)
-        else:  # T_p = ½ m_p ẇ_L² + ½ J_p θ̇²
-            tip = 0.5 * p.payload_mass * wL_d**2 + 0.5 * p.payload_inertia * th_d**2
+        else:
+            # T_p = ½ m_p ẇ_L² + ½ J_p θ̇² with the paper's J_p the payload's rigid inertia
+            # about the hub, m_p L² + its own inertia (issue 10: a definition change)
+            j_paper = p.payload_mass * p.length**2 + p.payload_inertia
+            tip = 0.5 * p.payload_mass * wL_d**2 + 0.5 * j_paper * th_d**2
         return 0.5 * p.hub_inertia * th_d**2 + beam + tip
 
     def potential(self, q):
@@ -322,16 +387,19 @@ class Energy:
         return self.kinetic(x[..., :nq], x[..., nq:]) + self.potential(x[..., :nq])
 
 
+@pytest.mark.parametrize("arm", TIP_CASES)
 @pytest.mark.parametrize("payload", ["consistent", "paper"])
-def test_energy_method_matches_integral(payload):
-    link = FlexibleLink(TABLE1, 3, payload=payload)
+def test_energy_method_matches_integral(payload, arm):
+    link = FlexibleLink(TIP_CASES[arm], 3, payload=payload)
     rng = np.random.default_rng(1)
     x = rng.normal(size=(20, 8)) * np.array([1, 0.05, 0.01, 0.002, 2, 0.5, 0.5, 0.5])
     np.testing.assert_allclose(link.energy(x), Energy(link).total(x), rtol=1e-12)
 
 
-# The paper payload's 2-mode model has an 89 rad/s second mode (three times the
-# consistent one): its 2-mode runs are slow, its 1-mode runs fast.
+# The paper payload's 2-mode model has an 88.9 rad/s second mode; since issue 10 the
+# consistent one has 88.1 rad/s too (28.9 before), so both 2-mode runs take ~0.7 s:
+# the consistent one runs by default, the paper's stays in the slow set (its 1-mode
+# run is fast).
 ENERGY_CASES = [("consistent", 2), ("paper", 1),
                 pytest.param("paper", 2, marks=pytest.mark.slow)]
 
@@ -386,25 +454,25 @@ def test_power_balance_along_forced_damped_trajectory(payload, n):
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.floats(-1, 1), min_size=8, max_size=8),
        st.floats(-5, 5), st.sampled_from(["consistent", "paper"]),
-       st.sampled_from(["clamped-mass", "clamped-free"]))
-def test_power_balance_pointwise(v, tau, payload, shapes):
+       st.sampled_from(["clamped-mass", "clamped-free"]), st.sampled_from(list(TIP_CASES)))
+def test_power_balance_pointwise(v, tau, payload, shapes, arm):
     # Directional derivative of the independent energy along ẋ (complex step, exact).
-    link = _LINKS[(payload, shapes)]
+    link = _LINKS[(arm, payload, shapes)]
     x = np.array(v) * np.array([3, 0.05, 0.01, 0.002, 4, 1.0, 1.0, 1.0])
     xdot = link.state_derivative(x, tau)
     h = 1e-30
-    E = _ENERGY[(payload, shapes)]
+    E = _ENERGY[(arm, payload, shapes)]
     dEdt = E.total(x + 1j * h * xdot).imag / h
     dVdt = E.potential(x[:4] + 1j * h * xdot[:4]).imag / h  # for the rounding scale
     qd = x[4:]
-    expected = tau * qd[0] - TABLE1.damping * np.sum(qd[1:] ** 2)
+    expected = tau * qd[0] - link.params.damping * np.sum(qd[1:] ** 2)
     # rounding scale: the power terms, dV/dt and the size of dT/dt's parts (M q̇)·q̈
-    scale = (abs(tau * qd[0]) + TABLE1.damping * np.sum(qd[1:] ** 2) + abs(dVdt)
+    scale = (abs(tau * qd[0]) + link.params.damping * np.sum(qd[1:] ** 2) + abs(dVdt)
              + 2.0 * np.abs(qd).max() * np.abs(xdot[4:]).max())
     assert abs(dEdt - expected) <= 1e-10 * scale + 1e-14
 
 
-_LINKS = {(pl, sh): FlexibleLink(TABLE1, 3, sh, pl)
+_LINKS = {(arm, pl, sh): FlexibleLink(p, 3, sh, pl) for arm, p in TIP_CASES.items()
           for pl in ("consistent", "paper") for sh in ("clamped-mass", "clamped-free")}
 _ENERGY = {k: Energy(v) for k, v in _LINKS.items()}
 
@@ -430,16 +498,17 @@ def _lagrange_accelerations(E, q, qd, tau, d):
     return np.linalg.solve(M, force)
 
 
+@pytest.mark.parametrize("arm", TIP_CASES)
 @pytest.mark.parametrize("payload", ["consistent", "paper"])
-def test_accelerations_are_euler_lagrange(payload):
-    link = _LINKS[(payload, "clamped-mass")]
-    E = _ENERGY[(payload, "clamped-mass")]
+def test_accelerations_are_euler_lagrange(payload, arm):
+    link = _LINKS[(arm, payload, "clamped-mass")]
+    E = _ENERGY[(arm, payload, "clamped-mass")]
     rng = np.random.default_rng(7)
     for _ in range(5):
         q = rng.normal(size=4) * [1.0, 0.05, 0.01, 0.002]
         qd = rng.normal(size=4) * [3.0, 1.0, 1.0, 1.0]
         tau = rng.normal()
-        ref = _lagrange_accelerations(E, q, qd, tau, TABLE1.damping)
+        ref = _lagrange_accelerations(E, q, qd, tau, link.params.damping)
         got = link.accelerations(q, qd, tau)
         np.testing.assert_allclose(got, ref, rtol=1e-8, atol=1e-9 * np.abs(ref).max())
     # batched evaluation equals the loop

@@ -1,7 +1,9 @@
 """LinkParams, TABLE1 and load_params: values, immutability, validation, TOML files.
 
 Truths used here: the paper's Table 1 as printed (paper section 5 / Table 1),
-hand arithmetic, and TOML text written by the test itself.
+hand arithmetic, the definitions of the imperial units, the paper's printed
+mass matrix, a finite-element model (test_beam) and TOML text written by the
+test itself.
 """
 
 import dataclasses
@@ -10,27 +12,134 @@ import re
 
 import numpy as np
 import pytest
+from test_beam import clamped_tip_mass_roots, fe_frequencies
 
-from flexctl import TABLE1, LinkParams, load_params
+from flexctl import TABLE1, FlexibleLink, LinkParams, exact_frequencies, load_params
+from flexctl.params import (
+    DE_LUCA_SICILIANO_1989,
+    DE_LUCA_SICILIANO_1989_IMPERIAL,
+    TABLE1_CENTROIDAL_JP,
+    from_imperial,
+)
 
 # Table 1 of the paper (Azad et al. 2003), typed in from the paper.
 PAPER_TABLE1 = dict(length=1.22, rho=0.24, EI=11.82, hub_mass=2.0, hub_inertia=1.35,
                     payload_mass=0.045, payload_inertia=0.067, damping=0.1)
+# Issue 10: the printed "payload inertia 0.067 kg·m²" is m_p L² = 0.045·1.22² = 0.06698,
+# the payload's inertia about the hub axis. LinkParams counts m_p L² through payload_mass
+# and payload_inertia is the payload's own (centroidal) inertia, so TABLE1 holds 0 there.
+TABLE1_FIELDS = PAPER_TABLE1 | {"payload_inertia": 0.0}
 
 POSITIVE = ("length", "rho", "EI", "hub_inertia")
 NONNEGATIVE = ("hub_mass", "payload_mass", "payload_inertia", "damping")
 
 
 def test_table1_is_the_printed_table():
-    assert TABLE1.as_dict() == PAPER_TABLE1
+    # Every printed value but the payload inertia, which is read as m_p L² (issue 10) ...
+    assert TABLE1.as_dict() == TABLE1_FIELDS
+    # ... and the printed 0.067 is m_p L² rounded to the three printed decimals.
+    assert round(0.045 * 1.22**2, 3) == PAPER_TABLE1["payload_inertia"]
+    # The literal reading (0.067 as the payload's own inertia) is kept for comparison.
+    assert TABLE1_CENTROIDAL_JP.as_dict() == PAPER_TABLE1
 
 
 def test_derived_quantities_by_hand():
-    # ρL = 0.24·1.22; J_h + ρL³/3 + m_p L² + J_p = 1.35 + 0.14526784 + 0.066978 + 0.067.
+    # ρL = 0.24·1.22; J_h + ρL³/3 + m_p L² + J_p = 1.35 + 0.14526784 + 0.066978 + 0.
     assert TABLE1.beam_mass == pytest.approx(0.2928, rel=1e-12)
-    by_hand = 1.35 + 0.24 * 1.22**3 / 3 + 0.045 * 1.22**2 + 0.067
+    by_hand = 1.35 + 0.24 * 1.22**3 / 3 + 0.045 * 1.22**2 + 0.0
     assert TABLE1.rigid_inertia == pytest.approx(by_hand, rel=1e-14)
-    assert TABLE1.rigid_inertia == pytest.approx(1.62924584, abs=1e-8)
+    assert TABLE1.rigid_inertia == pytest.approx(1.56224584, abs=1e-8)
+    # the old reading adds the 0.067 on top of m_p L² (counting it twice): 1.62924584
+    assert TABLE1_CENTROIDAL_JP.rigid_inertia == pytest.approx(by_hand + 0.067, rel=1e-14)
+    assert TABLE1_CENTROIDAL_JP.rigid_inertia == pytest.approx(1.62924584, abs=1e-8)
+
+
+# ---------------------------------------------------------------- issue 10: Table 1's J_p
+def _m11_by_hand():
+    # J_h + ρL³/3 + m_p L² (TABLE1's own payload inertia is 0) = 1.35 + 0.14526784 + 0.066978
+    return 1.35 + 0.24 * 1.22**3 / 3 + 0.045 * 1.22**2
+
+
+@pytest.mark.parametrize("payload", ["consistent", "paper"])
+def test_table1_m11_is_the_printed_one_in_both_payload_models(payload):
+    for n in (1, 3):
+        m11 = FlexibleLink(TABLE1, n, payload=payload).mass_matrix()[0, 0]
+        assert m11 == pytest.approx(_m11_by_hand(), rel=1e-14)
+        assert round(m11, 4) == 1.5622
+    # The printed 1.5623 is this sum with m_p L² rounded to Table 1's 0.067.
+    assert round(_m11_by_hand() - 0.045 * 1.22**2 + 0.067, 4) == 1.5623
+
+
+def test_table1_consistent_m12_exceeds_the_printed_one_by_the_payload_coupling():
+    consistent = FlexibleLink(TABLE1, 1)
+    paper = FlexibleLink(TABLE1, 1, payload="paper")
+    # same clamped-mass shape (tip mass only: TABLE1's own J_p is 0) in both models
+    np.testing.assert_array_equal(consistent.phi_tip, paper.phi_tip)
+    coupling = 0.045 * 1.22 * consistent.phi_tip[0]  # m_p L φ(L), φ(L) = 1.831877
+    m12_c, m12_p = consistent.mass_matrix()[0, 1], paper.mass_matrix()[0, 1]
+    assert m12_c - m12_p == pytest.approx(coupling, abs=1e-12)
+    assert round(m12_p, 4) == 0.1837  # the printed m12 (paper model: ρ∫xφ only)
+    assert round(m12_c - coupling, 4) == 0.1837
+    assert round(m12_c, 4) == 0.2842  # 0.18367 + 0.10057
+
+
+def test_table1_first_exact_frequency():
+    # 13.973869 rad/s (10.041375 with the old J_p = 0.067): hub + beam + 45 g payload.
+    # Physically sensible: it lies between the clamped-hub limit (β₁L = 1.66155 for
+    # m_p/ρL = 0.154: (1.66155/1.22)²·√(EI/ρ) = 13.017 rad/s) and the massless-hub
+    # limit (60.61 rad/s), close to the former since J_h = 1.35 ≫ ρL³/3 = 0.145.
+    w1 = exact_frequencies(TABLE1, 1)[0]
+    assert w1 == pytest.approx(13.973869, abs=1e-6)
+    assert w1 == pytest.approx(fe_frequencies(TABLE1, 1, 60)[0], rel=1e-7)  # test_beam's FEM
+    beta_l = clamped_tip_mass_roots(1, 0.045 / (0.24 * 1.22))[0]  # test_beam's root finder
+    assert beta_l == pytest.approx(1.6615548, abs=1e-7)
+    clamped = (beta_l / 1.22) ** 2 * math.sqrt(11.82 / 0.24)
+    assert exact_frequencies(TABLE1.replace(hub_inertia=1e12), 1)[0] == pytest.approx(
+        clamped, rel=1e-7)
+    assert clamped < w1 < exact_frequencies(TABLE1.replace(hub_inertia=1e-9), 1)[0]
+    assert exact_frequencies(TABLE1_CENTROIDAL_JP, 1)[0] == pytest.approx(10.041375, abs=1e-6)
+
+
+@pytest.mark.parametrize("payload", ["consistent", "paper"])
+def test_centroidal_jp_gives_the_old_m11(payload):
+    # 1.35 + 0.14526784 + 0.066978 + 0.067 = 1.62924584, i.e. 1.629 (m_p L² counted twice)
+    m11 = FlexibleLink(TABLE1_CENTROIDAL_JP, 1, payload=payload).mass_matrix()[0, 0]
+    assert m11 == pytest.approx(_m11_by_hand() + 0.067, rel=1e-14)
+    assert round(m11, 3) == 1.629
+
+
+# Imperial units from their definitions (written here, not the library's constants).
+FT = 0.3048                       # m
+LBF = 0.45359237 * 9.80665        # N: the pound-mass times standard gravity
+SLUG = LBF / FT                   # kg: 1 slug = 1 lbf·s²/ft
+TO_SI = {"length": FT, "rho": SLUG / FT, "EI": LBF * FT**2, "hub_inertia": SLUG * FT**2,
+         "payload_mass": SLUG, "payload_inertia": SLUG * FT**2}
+
+
+def test_de_luca_siciliano_1989_imperial_to_si():
+    assert SLUG == pytest.approx(14.5939029372, rel=1e-11)
+    imperial = DE_LUCA_SICILIANO_1989_IMPERIAL
+    assert set(imperial) == set(TO_SI)
+    assert imperial["payload_inertia"] == 0.00852  # slug·ft², the value cited in issue 10
+    for key, value in imperial.items():
+        assert getattr(DE_LUCA_SICILIANO_1989, key) == pytest.approx(value * TO_SI[key],
+                                                                     rel=1e-13), key
+    assert from_imperial(**imperial).replace(damping=0.1) == DE_LUCA_SICILIANO_1989
+    assert DE_LUCA_SICILIANO_1989.damping == 0.1
+    # Table 1 is this arm in SI, rounded (all within 0.07 %) ...
+    for key in ("length", "rho", "EI", "hub_inertia", "payload_mass"):
+        assert getattr(DE_LUCA_SICILIANO_1989, key) == pytest.approx(getattr(TABLE1, key),
+                                                                     rel=5e-3), key
+    # ... except the payload's own inertia: 0.00852 slug·ft² = 0.011552 kg·m², which is
+    # neither TABLE1's 0 nor the printed 0.067 (5.8 times larger).
+    assert DE_LUCA_SICILIANO_1989.payload_inertia == pytest.approx(0.011552, abs=5e-7)
+    assert TABLE1.payload_inertia == 0.0
+    assert 0.067 / DE_LUCA_SICILIANO_1989.payload_inertia == pytest.approx(5.8, abs=0.05)
+
+
+def test_from_imperial_rejects_unknown_fields():
+    with pytest.raises(TypeError, match=r"unknown field\(s\) \['lenght'\]"):
+        from_imperial(lenght=4.0)
 
 
 def test_defaults_are_zero():
@@ -52,7 +161,7 @@ def test_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         TABLE1.payload_mass = 0.0
     assert TABLE1.length == 1.22
-    assert hash(TABLE1) == hash(LinkParams(**PAPER_TABLE1))
+    assert hash(TABLE1) == hash(LinkParams(**TABLE1_FIELDS))
 
 
 def test_replace_returns_modified_copy():

@@ -194,7 +194,22 @@ def test_flexible_link_if_available():
     res = ct.input_output_response(sd, t[:n], U[:n], return_states=True)
     ref = ivp_samples(nl, t[:n], U[:n], np.zeros(nl.nstates), nl.params)
     scale = np.max(np.abs(ref), axis=1, keepdims=True)
-    assert np.max(np.abs(res.states - ref) / scale) < 1e-7
+    err = np.max(np.abs(res.states - ref) / scale)
+    # Since issue 10 Table 1's second mode is at 88.06 rad/s (28.90 before): the default
+    # rule still takes one substep (rho dt / 0.1 = 0.88) but |lambda| h = 0.088, and the
+    # error of the fastest mode (delta_2_dot) is 3.6e-6 (was 1.8e-8, under the old 1e-7).
+    # Check it against the bound of rk4_substeps' Notes, rho t_f (rho h)^4 / 120 = 6.6e-6,
+    # with rho from the eigenvalues of the linearization computed here ...
+    rho = np.abs(np.linalg.eigvals(lin.A)).max()
+    assert rho == pytest.approx(88.064, abs=1e-3)
+    assert sd.substeps == 1
+    assert err < rho * t[n - 1] * (rho * dt) ** 4 / 120
+    # ... and the O(h^4) convergence: 4 substeps bring it under the old 1e-7 (1.4e-8).
+    res4 = ct.input_output_response(sampled(nl, dt, substeps=4), t[:n], U[:n],
+                                    return_states=True)
+    err4 = np.max(np.abs(res4.states - ref) / scale)
+    assert err4 < 1e-7
+    assert err4 < err / 128          # 4^4 = 256 in the limit (measured 258)
 
 
 @pytest.mark.parametrize(

@@ -12,6 +12,11 @@ Independent truths used here:
   left free: v(0) = 0, v(L) = 0, EI v''(L) + J_p s² v'(L) = 0, v'''(L) = 0
   (m_p and J_h drop out). The zeros of τ → θ are, likewise, the frequencies of
   the beam clamped at the hub, i.e. exact_frequencies with J_h → ∞.
+
+Since issue 10 Table 1 has no payload inertia of its own (the printed 0.067 kg·m²
+is m_p L²): its tip zeros are the no-tip-inertia ones (a real RHP zero from n = 1).
+The tip-inertia physics is kept on the old reading, TABLE1_CENTROIDAL_JP (J_p =
+0.067 of its own: a near-axis pair, and a real RHP zero only from n = 2).
 """
 
 import functools
@@ -31,8 +36,10 @@ from flexctl import (
     siso,
     transmission_zeros,
 )
+from flexctl.params import TABLE1_CENTROIDAL_JP
 
-NO_TIP_INERTIA = TABLE1.replace(payload_inertia=0.0)
+NO_TIP_INERTIA = TABLE1.replace(payload_inertia=0.0)  # == TABLE1 since issue 10
+TIP_INERTIA = TABLE1_CENTROIDAL_JP  # Table 1 with J_p = 0.067 of its own (the old reading)
 
 
 # ------------------------------------------------------------ continuum tip zeros
@@ -73,11 +80,13 @@ def continuum_tip_zeros(p, kind, upto):
 
 
 def test_continuum_reference_values():
-    # Guard the reference: Table 1 has one imaginary pair below 1000 rad/s and real
-    # pairs at 90.0, 371.5, …; without tip inertia there is no imaginary pair.
-    np.testing.assert_allclose(continuum_tip_zeros(TABLE1, "imag", 1000), [17.634087],
+    # Guard the reference: with J_p = 0.067 there is one imaginary pair below 1000 rad/s
+    # and real pairs at 90.0, 371.5, …; without tip inertia (Table 1 since issue 10)
+    # there is no imaginary pair and the real pairs are at 52.7, 285.0, ….
+    assert NO_TIP_INERTIA == TABLE1
+    np.testing.assert_allclose(continuum_tip_zeros(TIP_INERTIA, "imag", 1000), [17.634087],
                                rtol=1e-6)
-    np.testing.assert_allclose(continuum_tip_zeros(TABLE1, "real", 1000),
+    np.testing.assert_allclose(continuum_tip_zeros(TIP_INERTIA, "real", 1000),
                                [90.00309, 371.50921, 837.29194], rtol=1e-6)
     assert continuum_tip_zeros(NO_TIP_INERTIA, "imag", 1000).size == 0
     np.testing.assert_allclose(continuum_tip_zeros(NO_TIP_INERTIA, "real", 300),
@@ -101,6 +110,7 @@ def _first_rhp_real(z):
 
 # ------------------------------------------------------------ tip: non-minimum phase
 def test_no_tip_inertia_real_rhp_zero_from_one_mode():
+    # Table 1 itself since issue 10 (with J_p = 0.067: from n = 2 only, test below).
     measured = {1: 44.4427, 2: 57.4285, 3: 56.1380, 4: 56.2584, 5: 56.2371}  # damping 0.1
     for n, value in measured.items():
         link = FlexibleLink(NO_TIP_INERTIA, n)
@@ -129,21 +139,22 @@ def test_no_tip_inertia_undamped_converges_to_continuum():
     assert err[5] < 5e-5
 
 
-def test_table1_tip_zeros():
+def test_tip_inertia_tip_zeros():
+    # (Was test_table1_tip_zeros: Table 1 had this J_p = 0.067 before issue 10.)
     # n = 1: the heavy tip inertia keeps the s² coefficient positive: a lightly
     # damped pair near the axis, no RHP zero.
-    link1 = FlexibleLink(TABLE1, 1)
+    link1 = FlexibleLink(TIP_INERTIA, 1)
     z1 = transmission_zeros(link1)
     assert_same_roots(z1, [-0.31463884 - 22.05296612j, -0.31463884 + 22.05296612j], rtol=1e-8)
     assert is_minimum_phase(link1)
     M, D, K = link1.mass_matrix(), link1.damping_matrix(), link1.stiffness_matrix()
-    L, phiL = TABLE1.length, link1.phi_tip[0]
+    L, phiL = TIP_INERTIA.length, link1.phi_tip[0]
     assert_same_roots(z1, np.roots([L * M[1, 1] - phiL * M[0, 1], L * D[1, 1], L * K[1, 1]]),
                       rtol=1e-10)
     # n ≥ 2: a real RHP zero appears (damping 0.1, measured)
     measured = {2: 69.512742, 3: 103.726949, 4: 93.855544, 5: 94.768058, 6: 94.5712}
     for n, value in measured.items():
-        link = FlexibleLink(TABLE1, n)
+        link = FlexibleLink(TIP_INERTIA, n)
         z = transmission_zeros(link)
         assert not is_minimum_phase(link)
         assert _first_rhp_real(z) == pytest.approx(value, rel=1e-6)
@@ -152,10 +163,11 @@ def test_table1_tip_zeros():
         assert near.size == 2 and np.all(near.real < 0) and np.all(near.real > -0.2)
 
 
-def test_table1_undamped_tip_zeros_converge_to_continuum():
-    real_ref = continuum_tip_zeros(TABLE1, "real", 200)[0]  # 90.00309
-    imag_ref = continuum_tip_zeros(TABLE1, "imag", 200)[0]  # 17.634087
-    p = TABLE1.replace(damping=0.0)
+def test_tip_inertia_undamped_tip_zeros_converge_to_continuum():
+    # (Was test_table1_undamped_tip_zeros_converge_to_continuum, J_p = 0.067.)
+    real_ref = continuum_tip_zeros(TIP_INERTIA, "real", 200)[0]  # 90.00309
+    imag_ref = continuum_tip_zeros(TIP_INERTIA, "imag", 200)[0]  # 17.634087
+    p = TIP_INERTIA.replace(damping=0.0)
     # measured first real zero: 68.11, 95.95, 89.44, 90.12, 89.97 (n = 2..6)
     err_r, err_i = [], []
     for n in range(2, 7):
@@ -187,12 +199,13 @@ def test_theta_minimum_phase_for_every_n(payload, shapes):
         assert is_minimum_phase(link, "theta")
 
 
+@pytest.mark.parametrize("arm", [TABLE1, TIP_INERTIA], ids=["table1", "tip-inertia"])
 @pytest.mark.parametrize("payload", ["consistent", "paper"])
-def test_undamped_theta_zeros_are_clamped_frequencies(payload):
+def test_undamped_theta_zeros_are_clamped_frequencies(payload, arm):
     # Constraining θ = 0 clamps the beam at the hub; with clamped-mass shapes of the
     # same tip (J_p included only for the consistent payload) they are exact.
-    p = TABLE1.replace(damping=0.0)
-    clamped = TABLE1.replace(hub_inertia=1e12)
+    p = arm.replace(damping=0.0)
+    clamped = arm.replace(hub_inertia=1e12)
     if payload == "paper":
         clamped = clamped.replace(payload_inertia=0.0)
     for n in (1, 3, 5):
