@@ -273,8 +273,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("sweep", help="parameter/gain grid or Monte Carlo study: metrics CSV and figure")
-    p.add_argument("--controller", choices=("hybrid", "hybrid-paper", "hybrid-sign", "fuzzy", "pd",
-                                            "all"), default="all",
+    from .sweeps import SWEEP_CONTROLLERS
+
+    p.add_argument("--controller", choices=(*SWEEP_CONTROLLERS, "all"), default="all",
                    help="controller(s) (hybrid = zero-offset law; all = hybrid, fuzzy, pd)")
     p.add_argument("--payload", metavar="A:B:N", help="payload mass grid, kg (e.g. 0:0.5:6)")
     p.add_argument("--ei-scale", metavar="A:B:N", help="EI scale grid (e.g. 0.8:1.2:5)")

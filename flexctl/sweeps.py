@@ -37,6 +37,8 @@ __all__ = ["sweep", "SweepResult", "SWEEP_CONTROLLERS", "SCALE_SUFFIX", "parse_r
 SWEEP_CONTROLLERS = {
     "hybrid": ("hybrid", "zero-offset"),
     "hybrid-paper": ("hybrid", "paper"),
+    "hybrid-paper-saturated": ("hybrid", "paper-saturated"),
+    "hybrid-no-integral": ("hybrid", "no-integral"),
     "hybrid-sign": ("hybrid", "sign"),
     "fuzzy": ("fuzzy", "zero-offset"),
     "pd": ("pd", "zero-offset"),
@@ -236,7 +238,8 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
         the design is the full grid (the product of the value lists).
     controllers : str or sequence of str, optional
         Names of :data:`SWEEP_CONTROLLERS` (``"hybrid"`` is the zero-offset
-        law; also ``"hybrid-paper"``, ``"hybrid-sign"``, ``"fuzzy"``, ``"pd"``)
+        law; also ``"hybrid-paper"``, ``"hybrid-paper-saturated"``, ``"hybrid-no-integral"``,
+        ``"hybrid-sign"``, ``"fuzzy"``, ``"pd"``)
         or ``"all"`` (hybrid, fuzzy, pd).
     monte_carlo : int, optional
         Draw this many points uniformly over [min, max] of each grid entry

@@ -72,7 +72,7 @@ def test_modal_reading_tracks_the_rigid_design(modal_paper):
     t = np.asarray(modal_paper.time)
     e = 1.0 - _theta(modal_paper)
     ref = np.array([_rigid_error(x) for x in t])
-    assert np.max(np.abs(e - ref)) < 2e-3
+    assert np.max(np.abs(e - ref)) < 2e-4                      # 6.5e-5 rad measured
 
 
 @pytest.mark.parametrize("law", ["paper", "paper-saturated", "no-integral", "zero-offset"])
