@@ -5,50 +5,100 @@ Built on python-control: the link is a ``control.StateSpace`` /
 loops are wired with ``control.interconnect``.
 """
 
-from .analysis import AnalysisResult, analyze, channel_tf, pole_zero_table
-from .batch import BatchResult, simulate_batch
-from .beam import MAX_MODES, ModeShapes, exact_betas, exact_frequencies
-from .comparison import CompareResult, compare
-from .fuzzy import fuzzy_increment, fuzzy_rule_base, lukasiewicz_or, skfuzzy_increment
-from .fuzzy_controller import PIDGains, equivalent_pid, fuzzy_pid
-from .fuzzy_loops import (
-    PAPER_FUZZY,
-    FuzzyPreset,
-    fast_response,
-    fuzzy_loop,
-    sampled_hybrid_loop,
-    torque_alternation,
-    tune_fuzzy,
-    vibration_sign,
-)
-from .hybrid import SMC_LAWS, augmented_pd, coupling_signs, hybrid_loop, pi_smc
-from .lqr import TorqueMatch, lqr_controller, lqr_gain, lqr_loop, lqr_weights, match_peak_torque
-from .metrics import StepMetrics, step_metrics, step_metrics_arrays
-from .model import PAYLOADS, SHAPES, FlexibleLink, paper_link
-from .params import TABLE1, LinkParams, load_params
-from .sampling import rk4_substeps, sampled, zoh_matrices
-from .shaping import (
-    Shaper,
-    design_shaper,
-    residual_vibration,
-    shape_reference,
-    shaped_response,
-    shaped_step,
-    zv_shaper,
-    zvd_shaper,
-)
-from .shaping import convolve as convolve_shapers
-from .simulation import SimulationError, simulate
-from .sweeps import SweepResult, sweep
-from .zeros import is_minimum_phase, siso, transmission_zeros
+import importlib
 
 __version__ = "0.1.0"
+
+#: Public name → (module, attribute). The package imports lazily (PEP 562, as scipy
+#: does): ``import flexctl`` and ``flexctl --help`` load no numpy or python-control; the first
+#: access to a name imports its module.
+_LAZY = {
+    "AnalysisResult": ("analysis", "AnalysisResult"),
+    "analyze": ("analysis", "analyze"),
+    "channel_tf": ("analysis", "channel_tf"),
+    "pole_zero_table": ("analysis", "pole_zero_table"),
+    "BatchResult": ("batch", "BatchResult"),
+    "simulate_batch": ("batch", "simulate_batch"),
+    "MAX_MODES": ("beam", "MAX_MODES"),
+    "ModeShapes": ("beam", "ModeShapes"),
+    "exact_betas": ("beam", "exact_betas"),
+    "exact_frequencies": ("beam", "exact_frequencies"),
+    "CompareResult": ("comparison", "CompareResult"),
+    "compare": ("comparison", "compare"),
+    "fuzzy_increment": ("fuzzy", "fuzzy_increment"),
+    "fuzzy_rule_base": ("fuzzy", "fuzzy_rule_base"),
+    "lukasiewicz_or": ("fuzzy", "lukasiewicz_or"),
+    "skfuzzy_increment": ("fuzzy", "skfuzzy_increment"),
+    "PIDGains": ("fuzzy_controller", "PIDGains"),
+    "equivalent_pid": ("fuzzy_controller", "equivalent_pid"),
+    "fuzzy_pid": ("fuzzy_controller", "fuzzy_pid"),
+    "PAPER_FUZZY": ("fuzzy_loops", "PAPER_FUZZY"),
+    "FuzzyPreset": ("fuzzy_loops", "FuzzyPreset"),
+    "fast_response": ("fuzzy_loops", "fast_response"),
+    "fuzzy_loop": ("fuzzy_loops", "fuzzy_loop"),
+    "sampled_hybrid_loop": ("fuzzy_loops", "sampled_hybrid_loop"),
+    "torque_alternation": ("fuzzy_loops", "torque_alternation"),
+    "tune_fuzzy": ("fuzzy_loops", "tune_fuzzy"),
+    "vibration_sign": ("fuzzy_loops", "vibration_sign"),
+    "SMC_LAWS": ("hybrid", "SMC_LAWS"),
+    "augmented_pd": ("hybrid", "augmented_pd"),
+    "coupling_signs": ("hybrid", "coupling_signs"),
+    "hybrid_loop": ("hybrid", "hybrid_loop"),
+    "pi_smc": ("hybrid", "pi_smc"),
+    "TorqueMatch": ("lqr", "TorqueMatch"),
+    "lqr_controller": ("lqr", "lqr_controller"),
+    "lqr_gain": ("lqr", "lqr_gain"),
+    "lqr_loop": ("lqr", "lqr_loop"),
+    "lqr_weights": ("lqr", "lqr_weights"),
+    "match_peak_torque": ("lqr", "match_peak_torque"),
+    "StepMetrics": ("metrics", "StepMetrics"),
+    "step_metrics": ("metrics", "step_metrics"),
+    "step_metrics_arrays": ("metrics", "step_metrics_arrays"),
+    "PAYLOADS": ("model", "PAYLOADS"),
+    "SHAPES": ("model", "SHAPES"),
+    "FlexibleLink": ("model", "FlexibleLink"),
+    "paper_link": ("model", "paper_link"),
+    "TABLE1": ("params", "TABLE1"),
+    "LinkParams": ("params", "LinkParams"),
+    "load_params": ("params", "load_params"),
+    "rk4_substeps": ("sampling", "rk4_substeps"),
+    "sampled": ("sampling", "sampled"),
+    "zoh_matrices": ("sampling", "zoh_matrices"),
+    "Shaper": ("shaping", "Shaper"),
+    "design_shaper": ("shaping", "design_shaper"),
+    "residual_vibration": ("shaping", "residual_vibration"),
+    "shape_reference": ("shaping", "shape_reference"),
+    "shaped_response": ("shaping", "shaped_response"),
+    "shaped_step": ("shaping", "shaped_step"),
+    "zv_shaper": ("shaping", "zv_shaper"),
+    "zvd_shaper": ("shaping", "zvd_shaper"),
+    "convolve_shapers": ("shaping", "convolve"),
+    "SimulationError": ("simulation", "SimulationError"),
+    "simulate": ("simulation", "simulate"),
+    "SweepResult": ("sweeps", "SweepResult"),
+    "sweep": ("sweeps", "sweep"),
+    "is_minimum_phase": ("zeros", "is_minimum_phase"),
+    "siso": ("zeros", "siso"),
+    "transmission_zeros": ("zeros", "transmission_zeros"),
+    "TABLE1_CENTROIDAL_JP": ("params", "TABLE1_CENTROIDAL_JP"),
+    "DE_LUCA_SICILIANO_1989": ("params", "DE_LUCA_SICILIANO_1989"),
+    "from_imperial": ("params", "from_imperial"),
+    "ACTUATIONS": ("vocabulary", "ACTUATIONS"),
+    "LAW_DESCRIPTIONS": ("vocabulary", "LAW_DESCRIPTIONS"),
+    "predicted_offset": ("hybrid", "predicted_offset"),
+    "OffsetPrediction": ("hybrid", "OffsetPrediction"),
+    "hybrid_peak_torque": ("fuzzy_loops", "hybrid_peak_torque"),
+}
+
 
 __all__ = [
     "__version__",
     # model
     "LinkParams",
     "TABLE1",
+    "TABLE1_CENTROIDAL_JP",
+    "DE_LUCA_SICILIANO_1989",
+    "from_imperial",
     "load_params",
     "FlexibleLink",
     "paper_link",
@@ -82,7 +132,12 @@ __all__ = [
     "pi_smc",
     "hybrid_loop",
     "coupling_signs",
+    "predicted_offset",
+    "OffsetPrediction",
     "SMC_LAWS",
+    "LAW_DESCRIPTIONS",
+    "ACTUATIONS",
+    "hybrid_peak_torque",
     # simulation and metrics
     "simulate",
     "SimulationError",
@@ -123,3 +178,17 @@ __all__ = [
     "match_peak_torque",
     "TorqueMatch",
 ]
+
+
+def __getattr__(name):
+    try:
+        module, attr = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'flexctl' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(f".{module}", __name__), attr)
+    globals()[name] = value          # cache: later look-ups are plain attribute access
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -88,14 +88,11 @@ from .model import (
 from .params import TABLE1
 from .sampling import rk4_step, rk4_substeps, zoh_matrices, zoh_step
 from .simulation import FIXED_STEP, MAX_STATE, OUTPUT_STEP, _grid
+from .vocabulary import CONTROLLER_MODELS, LAW_LEAKS, LOOPS, PI_LAWS, residual_window
 
 __all__ = ["simulate_batch", "BatchResult", "batch_params", "LOOPS", "CONTROLLER_MODELS",
            "METRIC_SIGNALS", "MEMORY_BUDGET"]
 
-#: Loop structures of :func:`simulate_batch`.
-LOOPS = ("hybrid", "pd", "fuzzy")
-#: Which model the controllers use when the plant parameters vary.
-CONTROLLER_MODELS = ("nominal", "plant")
 #: Outputs the metrics are computed from (always recorded).
 METRIC_SIGNALS = ("theta", "tau", "w_tip")
 #: Bytes of recorded time series per chunk of runs when ``chunk_size`` is None.
@@ -445,14 +442,14 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     tf = check_positive("tf", tf)
     max_state = check_positive("max_state", max_state)
     if residual_after is None:
-        residual_after = min(3.0, 0.5 * tf)
+        residual_after = residual_window(tf)
 
     actuation = check_choice("actuation", actuation, ACTUATIONS)
     if actuation == "modal" and loop != "hybrid":
         raise ValueError(f"actuation='modal' applies to the 'hybrid' loop only, got loop={loop!r}.")
     # law(s)
     laws = None
-    pi_laws = tuple(lw for lw in SMC_LAWS if lw != "sign")
+    pi_laws = PI_LAWS
     if loop == "hybrid":
         if isinstance(law, str):
             law = check_choice("law", law, SMC_LAWS)
@@ -583,7 +580,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         # The PI laws differ only in the washout (zero-offset), K_I (0 for no-integral)
         # and the clipping of rho (paper-saturated): per-run values of one structure.
         per = np.broadcast_to(np.array(laws if laws is not None else (law,)), (B,))
-        leak_all = np.where(per == "zero-offset", 1.0 / np.broadcast_to(table["washout"], (B,)), 0.0)
+        leak_all = np.where(np.isin(per, LAW_LEAKS), 1.0 / np.broadcast_to(table["washout"], (B,)), 0.0)
         ki_all = np.where(per == "no-integral", 0.0, np.broadcast_to(table["ki"], (B,)))
         sat_all = per == "paper-saturated"
     plant_arrays = [m.arrays for m in models]

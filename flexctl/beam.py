@@ -34,12 +34,14 @@ from scipy.optimize import brentq
 
 from ._validate import check_int, check_nonnegative, check_positive
 from .params import LinkParams
+from .vocabulary import MAX_MODES
 
 __all__ = ["exact_frequencies", "exact_betas", "ModeShapes", "MAX_MODES"]
 
 #: Largest number of modes any shape family supports here (quadrature and
 #: root-bracketing are sized for it).
-MAX_MODES = 30
+#: Largest number of assumed modes (:data:`flexctl.vocabulary.MAX_MODES`).
+MAX_MODES = MAX_MODES
 
 
 def _basis(beta: np.ndarray, x: np.ndarray, length: float, k: int) -> np.ndarray:

@@ -10,12 +10,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-import numpy as np
-
-from .beam import MAX_MODES, exact_frequencies
-from .model import PAYLOADS, SHAPES, FlexibleLink, paper_link
-from .params import TABLE1, load_params
-from .zeros import is_minimum_phase, transmission_zeros
+# Only the vocabulary at import time: `flexctl --help` must not load numpy or python-control;
+# each command imports what it uses.
+from .vocabulary import ENGINES, FORMATS, MAX_MODES, PAYLOADS, PLANT_CHOICES, SHAPES, SWEEP_CONTROLLERS
 
 __all__ = ["main", "build_parser"]
 
@@ -38,6 +35,14 @@ def _fmt_zeros(z):
 
 def cmd_model(args) -> int:
     """Print M, D, K, model vs exact frequencies and output zeros."""
+    import numpy as np
+
+    from .beam import exact_frequencies
+    from .model import FlexibleLink, paper_link
+    from .params import TABLE1, load_params
+    from .zeros import is_minimum_phase, transmission_zeros
+
+    np.set_printoptions(linewidth=120)
     if args.paper:
         link = paper_link()
         params = TABLE1
@@ -81,6 +86,7 @@ def cmd_analyze(args) -> int:
 
     matplotlib.use("Agg")
     from .analysis import analyze
+    from .params import TABLE1, load_params
     from .reporting import table_text
 
     t0 = time.perf_counter()
@@ -104,15 +110,19 @@ def cmd_compare(args) -> int:
 
     matplotlib.use("Agg")
     from .comparison import compare
+    from .params import load_params
     from .reporting import table_text
 
     t0 = time.perf_counter()
     formats = ("md", "csv") + (("json",) if args.format == "json" else ())
+    params = load_params(args.params) if args.params else None
     res = compare(args.out, plant=args.plant, tf=args.tf, dt=args.dt, formats=formats,
                   fig_formats=("png", "svg") if args.svg else ("png",), progress=_progress,
-                  engine=args.engine)
-    print(f"flexctl compare: the paper's 1 rad step, t_f = {args.tf:g} s. Table 1 read with "
-          "J_p = m_p L^2 (payload_inertia = 0).")
+                  engine=args.engine, params=params, n_modes=args.modes)
+    src = f"{args.params}" if args.params else ("Table 1 read with J_p = m_p L^2 "
+                                                "(payload_inertia = 0)")
+    print(f"flexctl compare: the paper's 1 rad step, t_f = {args.tf:g} s; consistent plant: {src}, "
+          f"{args.modes} mode{'s' if args.modes > 1 else ''}.")
     for line in res.verdict:
         print(f"  - {line}")
     print(f"Files: {args.out} (metrics, claims, claims_by_reading as .md/.csv; Figs. 4-7 per plant)\n")
@@ -139,8 +149,11 @@ def cmd_sweep(args) -> int:
     import time
 
     import matplotlib
+    import numpy as np
 
     matplotlib.use("Agg")
+    from .model import FlexibleLink
+    from .params import TABLE1, load_params
     from .sweeps import parse_range, sweep
 
     t0 = time.perf_counter()
@@ -230,8 +243,11 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``flexctl`` argument parser (subcommands)."""
+    from . import __version__
+
     parser = _Parser(prog="flexctl", description="Flexible-link manipulator toolbox "
                      "(model, control, analysis) on python-control.")
+    parser.add_argument("--version", action="version", version=f"flexctl {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("model", help="print M, D, K, frequencies (model vs exact) and zeros")
     p.add_argument("--modes", type=_positive_int, default=1, help="number of assumed modes")
@@ -260,21 +276,23 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("compare", help="reproduce the paper: hybrid vs fuzzy (PI+D)^2 on a 1 rad step")
     p.add_argument("--out", default="flexctl_out/compare", metavar="DIR",
                    help="output folder (default flexctl_out/compare)")
-    p.add_argument("--plant", choices=("consistent", "paper", "both"), default="both",
-                   help="consistent 1-mode model, the paper's printed matrices, or both (default)")
+    p.add_argument("--plant", choices=PLANT_CHOICES, default="both",
+                   help="consistent model of --params, the paper's printed matrices, or both (default)")
+    p.add_argument("--params", metavar="FILE.toml",
+                   help="link parameters of the consistent plant (default Table 1)")
+    p.add_argument("--modes", type=_positive_int, default=1,
+                   help="assumed modes of the consistent plant (default 1; the printed model has 1)")
     p.add_argument("--tf", type=_positive_float, default=10.0, help="final time, s (default 10)")
     p.add_argument("--dt", type=_positive_float, default=1e-3,
                    help="sample period of the fuzzy loop, s (default 0.001)")
-    p.add_argument("--format", choices=("md", "csv", "json"), default="md",
+    p.add_argument("--format", choices=FORMATS, default="md",
                    help="table format printed (md and csv files are always written; json on request)")
     p.add_argument("--svg", action="store_true", help="also write SVG figures")
-    p.add_argument("--engine", choices=("batch", "python-control"), default="batch",
+    p.add_argument("--engine", choices=ENGINES, default="batch",
                    help="simulation path: flexctl.simulate_batch (default) or python-control, one by one")
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("sweep", help="parameter/gain grid or Monte Carlo study: metrics CSV and figure")
-    from .sweeps import SWEEP_CONTROLLERS
-
     p.add_argument("--controller", choices=(*SWEEP_CONTROLLERS, "all"), default="all",
                    help="controller(s) (hybrid = zero-offset law; all = hybrid, fuzzy, pd)")
     p.add_argument("--payload", metavar="A:B:N", help="payload mass grid, kg (e.g. 0:0.5:6)")
@@ -305,7 +323,6 @@ def main(argv=None) -> int:
     """Entry point of the ``flexctl`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    np.set_printoptions(linewidth=120)
     try:
         return args.func(args)
     except (CLIError, ValueError, TypeError, OSError) as exc:

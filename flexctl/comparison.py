@@ -19,34 +19,24 @@ from ._validate import check_choice, check_positive
 from .metrics import step_metrics
 from .model import FlexibleLink, paper_link
 from .params import TABLE1
-from .reporting import FIG_FORMATS, FORMATS, prepare_out, save_figure, write_table
+from .reporting import prepare_out, save_figure, write_table
+from .vocabulary import (
+    CLAIM_HYBRIDS,
+    COMPARE_CONTROLLERS,
+    ENGINES,
+    FIG_FORMATS,
+    FORMATS,
+    PLANT_CHOICES,
+    residual_window,
+)
 
 __all__ = ["compare", "CompareResult", "CONTROLLERS", "CLAIM_HYBRIDS", "PLANT_CHOICES",
            "PAPER_CLAIMS", "OWN_HYBRID_CLAIMS", "plant_links", "check_claims", "claims_by_reading",
            "verdict", "reading", "metrics_rows", "ENGINES"]
 
-#: Controllers compared: key → (family, SMC law or None, actuation). The hybrid
-#: under each law with the physical hub motor (τ = u_r + u_f), the hybrid as the
-#: paper simulated it (u_f as a generalized force on the modal equation: not
-#: physically realizable with one hub motor), the fuzzy (PI+D)² stand-in (its
-#: scalings T, L, K_i, K_uPI, K_uD are flexctl's, not the paper's) and the PD
-#: baseline.
-CONTROLLERS = {
-    "PD only": ("pd", None, "hub"),
-    "hybrid (paper law)": ("hybrid", "paper", "hub"),
-    "hybrid (paper-saturated)": ("hybrid", "paper-saturated", "hub"),
-    "hybrid (no-integral)": ("hybrid", "no-integral", "hub"),
-    "hybrid (zero-offset)": ("hybrid", "zero-offset", "hub"),
-    "hybrid (sign law)": ("hybrid", "sign", "hub"),
-    "hybrid (paper law, modal force)": ("hybrid", "paper", "modal"),
-    "fuzzy (PI+D)^2": ("fuzzy", None, "hub"),
-}
-#: The hybrid controllers whose claims are judged (the sign law is for the chattering study).
-CLAIM_HYBRIDS = ("hybrid (paper law, modal force)", "hybrid (paper law)",
-                 "hybrid (paper-saturated)", "hybrid (no-integral)", "hybrid (zero-offset)")
-PLANT_CHOICES = ("consistent", "paper", "both")
-#: Simulation engines of :func:`compare`.
-ENGINES = ("batch", "python-control")
+#: Controllers compared (:data:`flexctl.vocabulary.COMPARE_CONTROLLERS`): key → (family,
+#: SMC law or None, actuation).
+CONTROLLERS = COMPARE_CONTROLLERS
 #: The paper's numbers (section 5 and conclusions), by controller family.
 PAPER_CLAIMS = {
     "hybrid": {"settling_time": 2.5, "steady_state_error": 0.0, "overshoot": 0.0},
@@ -78,17 +68,19 @@ def reading(controller: str) -> str:
     return f"{where}, {what}"
 
 
-def plant_links(plant: str = "both") -> dict[str, FlexibleLink]:
+def plant_links(plant: str = "both", params=None, n_modes: int = 1) -> dict[str, FlexibleLink]:
     """The plants of the comparison, by name.
 
-    ``"consistent"``: ``FlexibleLink(TABLE1, 1, "clamped-mass", "consistent")``
-    (the physics); ``"paper"``: :func:`flexctl.paper_link` (the printed
-    matrices); ``"both"``: both.
+    ``"consistent"``: ``FlexibleLink(params, n_modes, "clamped-mass", "consistent")``
+    (the physics; default Table 1, one mode); ``"paper"``: :func:`flexctl.paper_link`
+    (the printed 1-mode matrices, which ``params`` and ``n_modes`` do not change);
+    ``"both"``: both.
     """
     plant = check_choice("plant", plant, PLANT_CHOICES)
+    params = TABLE1 if params is None else params
     out = {}
     if plant in ("consistent", "both"):
-        out["consistent"] = FlexibleLink(TABLE1, 1, "clamped-mass", "consistent")
+        out["consistent"] = FlexibleLink(params, n_modes, "clamped-mass", "consistent")
     if plant in ("paper", "both"):
         out["paper"] = paper_link()
     return out
@@ -477,7 +469,7 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
             controllers=None, reference: float = 1.0, band: float = 0.02,
             residual_after: float = 3.0, formats=("md", "csv"), fig_formats=("png",),
             figures: bool = True, progress=None, engine: str = "batch",
-            workers=None, fuzzy_preset=None) -> CompareResult:
+            workers=None, fuzzy_preset=None, params=None, n_modes: int = 1) -> CompareResult:
     """Reproduce the paper's comparison on a step of ``reference`` rad.
 
     Parameters
@@ -526,6 +518,11 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         tuned by :func:`flexctl.tune_fuzzy` with the hybrid's own peak torque,
         7.81 N m, as its torque cap, so that the torque claims compare equal
         budgets).
+    params : LinkParams, optional
+        Parameters of the consistent plant (default :data:`flexctl.TABLE1`).
+    n_modes : int, optional
+        Assumed modes of the consistent plant (default 1); the printed model
+        ``paper_link()`` always has one.
 
     Returns
     -------
@@ -548,7 +545,7 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     ctrls = list(CONTROLLERS) if controllers is None else list(controllers)
     for c in ctrls:
         check_choice("controller", c, tuple(CONTROLLERS))
-    links = plant_links(plant)
+    links = plant_links(plant, params, n_modes)
     from .fuzzy_loops import PAPER_FUZZY, FuzzyPreset
 
     preset = PAPER_FUZZY if fuzzy_preset is None else fuzzy_preset
@@ -556,7 +553,7 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         raise TypeError(f"fuzzy_preset must be a FuzzyPreset, got {type(preset).__name__}.")
     outdir = prepare_out(out) if out is not None else None
     say = progress or (lambda msg: None)
-    res_after = min(residual_after, 0.5 * tf)
+    res_after = residual_window(tf, residual_after)
     t_start = time.perf_counter()
     responses, metrics, timings = {}, {}, {}
     if engine == "batch":

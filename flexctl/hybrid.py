@@ -37,7 +37,8 @@ import numpy as np
 
 from ._ops import clip, sign, where
 from ._validate import check_choice, check_positive
-from .model import ACTUATIONS, modal_force_labels
+from .model import modal_force_labels
+from .vocabulary import ACTUATIONS, LAW_DESCRIPTIONS, LAW_LEAKS, LAW_STATES, PLANTS, SMC_LAWS
 
 __all__ = [
     "augmented_pd",
@@ -60,19 +61,6 @@ __all__ = [
     "DEFAULT_RESET_TIME",
 ]
 
-#: Laws accepted by :func:`pi_smc` (the first is the default).
-SMC_LAWS = ("zero-offset", "paper", "paper-saturated", "no-integral", "sign")
-#: What each law is (used in labels and tables).
-LAW_DESCRIPTIONS = {
-    "paper": "the paper's eq. 30 taken literally (PI inside the layer, integral reset outside)",
-    "paper-saturated": "eq. 30 with rho clipped to [-1, 1] (eq. 30 calls rho a 'saturated PI "
-                       "function')",
-    "no-integral": "eq. 30 with K_I = 0: the saturated proportional law sat(sigma)",
-    "zero-offset": "flexctl's own modification: a leaky (washout) integral, not in the paper",
-    "sign": "the ideal discontinuous law of eq. 28, u_f = -K_s sgn(S)",
-}
-#: Plant variants accepted by :func:`hybrid_loop`.
-PLANTS = ("nonlinear", "linear")
 #: Attribute naming the integration a system needs: "adaptive" or "fixed-step".
 SOLVER_ATTR = "flexctl_solver"
 #: Attribute of a loop bounding the fixed integration step, s (ω_max·h ≤ 0.5).
@@ -423,7 +411,7 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
     **Sign.** The law is written for "u acting on δ": Ṡ_i = … + b_i τ with
     b_i = (M⁻¹)_{δ_iθ}. Fed straight into τ, −K_s ρ(S) gives
     S Ṡ ∋ −b K_s ρ S > 0 when b < 0 (it is < 0 for mode 1 of these shapes,
-    −0.377 on Table 1, −0.318 for ``paper_link()``), i.e. it pumps the mode
+    −0.536 on Table 1, −0.318 for ``paper_link()``), i.e. it pumps the mode
     instead of damping it. Multiplying by s_i = sgn b_i restores
     S_i Ṡ_i ∋ −|b_i| K_s ρ_i S_i ≤ 0. K_s keeps its unit (N·m).
 
@@ -450,9 +438,9 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
     M_δθ θ̈ = 0: the hub coasts while |u_r| < K_s, and the sliding surface
     has double-integrator zero dynamics. Every state with θ̇ = δ = 0 and
     |M_r K_P e| ≤ K_s is then a (Filippov) equilibrium, so the final hub
-    error is anywhere in |e| ≤ K_s/(M_r K_P) (0.49 rad on Table 1) and
+    error is anywhere in |e| ≤ K_s/(M_r K_P) (0.51 rad on Table 1) and
     depends on the switching details, i.e. on the integration step: on
-    Table 1, e(10 s) = −0.42 rad with RK4 at 1 ms and +0.002 rad at 5 ms.
+    Table 1, e(10 s) = −0.35 rad with RK4 at 1 ms and +0.20 rad at 5 ms.
     The law is for the chattering study, not for tracking.
 
     **Why the literal law leaves an offset.** Inside the layer, under a slow
@@ -461,22 +449,23 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
     the SMC keeps pushing the hub, and at rest the PD balances the constant
     u_f = −K_s K_I Σ s_i I_i with a hub error e = u_f/(M_r K_P). Linearized
     at rest the literal loop has an eigenvalue at 0 (a continuum of
-    equilibria) and a slow one at −0.27 /s; measured, θ(10 s) = 2.79 rad on
-    Table 1 (2.70 on ``paper_link()``) for a 1 rad step, still creeping.
+    equilibria) and a slow one at −0.34 /s; measured, θ(10 s) = 2.25 rad on
+    Table 1 (2.70 on ``paper_link()``) for a 1 rad step, still creeping
+    towards the closed form of :func:`predicted_offset` (2.34 / 2.92 rad).
 
     **Zero-offset design.** The washout İ = σ − I/T_w makes I a first-order
     lag of σ; a constant I would need a constant σ ≠ 0, i.e. a moving mode,
     so at rest u_f → 0 and e → 0 (one equilibrium, no zero eigenvalue).
-    Sweep of T_w (Table 1, 1 rad step, 10 s; PD alone: 3.21 s, 0.02 %,
-    4.3 mm):
+    Sweep of T_w (Table 1, 1 rad step, 10 s, :func:`flexctl.simulate_batch`;
+    PD alone: 3.19 s, 0.004 %, 2.3 mm):
 
     ==========  ======  ======  ======  ======  ======  ======
     T_w [s]     0.005   0.01    0.02    0.05    0.1     0.2
     ==========  ======  ======  ======  ======  ======  ======
-    t_s 2 % [s] 3.99    4.05    4.16    4.44    4.80    8.36
-    overshoot % 5.3     5.9     7.0     10.3    15.4    23.9
-    |e(10 s)|   3e-5    4e-5    8e-5    4e-4    2.2e-3  5.0e-3
-    RMS w [mm]  0.19    0.21    0.24    0.35    0.53    0.80
+    t_s 2 % [s] 3.40    3.53    3.71    4.08    4.48    6.74
+    overshoot % 2.4     2.7     3.5     5.7     9.5     15.9
+    |e(10 s)|   5e-6    7e-6    1.2e-5  5.5e-5  4.1e-4  2.6e-3
+    RMS w [mm]  0.080   0.084   0.095   0.14    0.22    0.37
     ==========  ======  ======  ======  ======  ======  ======
 
     (RMS w: tip deflection after 3 s.) Every metric improves as T_w → 0,
@@ -484,12 +473,13 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
     plant the integral's low-frequency action is only extra feedback of the
     hub acceleration (added virtual hub inertia), not damping. The default
     T_w = 0.02 s keeps a PI inside the layer (I is σ lagged by 20 ms, a
-    thirtieth of the 0.63 s mode period) with 18× less residual vibration
-    than PD alone, a final error below 1e-4 rad and 7 % overshoot, while
+    twentieth of the 0.45 s mode period) with 24× less residual vibration
+    than PD alone, a final error below 1e-4 rad and 3.5 % overshoot, while
     1/T_w = 50 /s keeps the equations non-stiff for RK45 (T_w = 1 ms costs
     ~6× the simulation time). Even without the integral the proportional
-    part adds the virtual inertia (K_s λ/Φ) M_δθ/K ≈ 2.4 kg·m² to the hub,
-    hence the ~5 % overshoot floor of the sweep.
+    part adds the virtual inertia (K_s λ/Φ) M_δθ/K ≈ 1.7 kg·m² to the hub,
+    hence the ~2 % overshoot floor of the sweep, which ``"no-integral"``
+    (K_I = 0, T_w → 0) reaches: 3.18 s, 2.1 %.
 
     Examples
     --------
@@ -520,14 +510,14 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
                              f"got {coupling_sign!r}.") from exc
         if not np.all(np.abs(signs) == 1.0):
             raise ValueError(f"coupling_sign must be +1 or -1 per mode, got {coupling_sign!r}.")
-    leak = 1.0 / washout if law == "zero-offset" else 0.0
+    leak = 1.0 / washout if law in LAW_LEAKS else 0.0
     d_labels, dd_labels = _mode_labels(n)
     f_labels = modal_force_labels(n) if modal else []
     outputs = ["u_f", *f_labels, *[f"sigma_{i + 1}" for i in range(n)]]
     sign_list = signs.tolist()
     n_out = len(outputs)
     n_f = len(f_labels)
-    n_states = n if law in ("paper", "paper-saturated", "zero-offset") else 0
+    n_states = n if law in LAW_STATES else 0
 
     # Plain-float loops over the modes: these run ~10 times per right-hand-side
     # evaluation of the loop, where numpy's per-call overhead on 1-element
@@ -562,7 +552,7 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
         setattr(sys, SOLVER_ATTR, "adaptive")
     sys.law, sys.coupling_sign = law, signs.astype(int)
     sys.lam, sys.phi, sys.ki, sys.ks = lam, phi, ki, ks
-    sys.washout = washout if law == "zero-offset" else None
+    sys.washout = washout if law in LAW_LEAKS else None
     sys.reset_time = reset_time if n_states else None
     sys.actuation = actuation
     return sys

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validate import check_choice, check_nonnegative, check_positive, check_real
+from .vocabulary import residual_window
 
 __all__ = ["StepMetrics", "step_metrics", "step_metrics_arrays", "SETTLE_ABOUT", "METRIC_FIELDS",
            "SETTLING_BANDS"]
@@ -122,7 +123,7 @@ def _trapz(y, t):
 
 
 def step_metrics_arrays(t, theta, reference=1.0, band=0.02, *, tau=None, w_tip=None,
-                        residual_after=3.0, settle_about="reference") -> dict:
+                        residual_after=None, settle_about="reference") -> dict:
     """The metrics of :class:`StepMetrics` for a batch of step responses on one time grid.
 
     The one implementation of the metrics: :func:`step_metrics` calls it
@@ -142,7 +143,8 @@ def step_metrics_arrays(t, theta, reference=1.0, band=0.02, *, tau=None, w_tip=N
     tau, w_tip : array_like, shape of ``theta``, optional
         Torque [N·m] and tip deflection [m]; their fields are NaN when absent.
     residual_after : float, optional
-        Start of the residual-vibration window, s, in [0, t[-1]).
+        Start of the residual-vibration window, s, in [0, t[-1]); default
+        min(3 s, half the run) (:func:`flexctl.vocabulary.residual_window`).
     settle_about : {"reference", "final"}, optional
         Centre of the settling band (see :func:`step_metrics`).
 
@@ -162,9 +164,11 @@ def step_metrics_arrays(t, theta, reference=1.0, band=0.02, *, tau=None, w_tip=N
     band = check_positive("band", band)
     if not band < 1.0:
         raise ValueError(f"band must be a fraction in (0, 1), got {band!r}.")
-    residual_after = check_nonnegative("residual_after", residual_after)
     settle_about = check_choice("settle_about", settle_about, SETTLE_ABOUT)
     t = np.asarray(t, dtype=float).reshape(-1)
+    if residual_after is None and t.size >= 2:
+        residual_after = t[0] + residual_window(t[-1] - t[0])
+    residual_after = check_nonnegative("residual_after", residual_after)
     theta = np.asarray(theta, dtype=float)
     single = theta.ndim == 1
     th = np.atleast_2d(theta)
@@ -290,7 +294,7 @@ def _signal(response, name, required):
     return y[labels.index(name)]
 
 
-def step_metrics(response, reference=1.0, band=0.02, *, residual_after=3.0,
+def step_metrics(response, reference=1.0, band=0.02, *, residual_after=None,
                  settle_about="reference", output="theta") -> StepMetrics:
     """Rise, settling, overshoot, error integrals, torque and vibration of a step response.
 
@@ -306,7 +310,8 @@ def step_metrics(response, reference=1.0, band=0.02, *, residual_after=3.0,
     band : float, optional
         Settling band as a fraction of |reference|, in (0, 1); default 2 %.
     residual_after : float, optional
-        Start of the residual-vibration window, s (≥ 0, before the final time).
+        Start of the residual-vibration window, s (≥ 0, before the final time);
+        default min(3 s, half the response), as :func:`flexctl.compare` uses.
     settle_about : {"reference", "final"}, optional
         Centre of the settling band: the reference (default; a response
         with a steady offset beyond the band never settles) or the final
@@ -353,9 +358,11 @@ def step_metrics(response, reference=1.0, band=0.02, *, residual_after=3.0,
     band = check_positive("band", band)
     if not band < 1.0:
         raise ValueError(f"band must be a fraction in (0, 1), got {band!r}.")
-    residual_after = check_nonnegative("residual_after", residual_after)
     settle_about = check_choice("settle_about", settle_about, SETTLE_ABOUT)
     t = np.asarray(response.time, dtype=float).reshape(-1)
+    if residual_after is None and t.size >= 2:
+        residual_after = float(t[0] + residual_window(t[-1] - t[0]))
+    residual_after = check_nonnegative("residual_after", residual_after)
     theta = _signal(response, output, required=True)
     if t.size < 2 or theta.size != t.size:
         raise ValueError(f"response must have at least 2 samples and one value per time point; "

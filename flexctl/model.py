@@ -30,20 +30,14 @@ from ._ops import dot, mv
 from ._validate import check_choice, check_finite_array, check_int
 from .beam import MAX_MODES, ModeShapes
 from .params import TABLE1, LinkParams
+from .vocabulary import ACTUATIONS, PAYLOADS, SHAPES
 
 __all__ = ["FlexibleLink", "paper_link", "SHAPES", "PAYLOADS", "ACTUATIONS", "PARAM_PREFIX",
            "LinkArrays", "modal_force_labels",
            "link_state_derivative", "link_output", "rigid_inertia", "hub_coriolis",
            "stack_link_arrays"]
 
-SHAPES = ("clamped-free", "clamped-mass")
-PAYLOADS = ("consistent", "paper")
-#: Where the inputs act: ``"hub"`` — the motor torque τ alone (eq. 11,
-#: B = [1, 0 … 0]ᵀ, the physical link); ``"modal"`` — τ plus a generalized force
-#: f_i on each modal equation (inputs ``f_delta_i``; B = I), the reading under
-#: which the paper's hybrid results are reproduced. One hub motor cannot apply
-#: f_i: ``"modal"`` is not physically realizable.
-ACTUATIONS = ("hub", "modal")
+
 #: Prefix of the link's keys in a python-control ``params`` dict (the
 #: namespace is flat across an interconnect, so the prefix keeps the link's
 #: keys apart from controller parameters).

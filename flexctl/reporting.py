@@ -13,10 +13,11 @@ import math
 import os
 from pathlib import Path
 
+from .vocabulary import FIG_FORMATS, FORMATS
+
 __all__ = ["prepare_out", "save_figure", "table_text", "write_table", "FORMATS", "FIG_FORMATS"]
 
-FORMATS = ("md", "csv", "json")
-FIG_FORMATS = ("png", "svg")
+
 
 
 def prepare_out(out) -> Path:

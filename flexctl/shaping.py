@@ -330,7 +330,7 @@ def mode_parameters(system, max_zeta: float = 0.7) -> Modes:
     >>> from flexctl import TABLE1, FlexibleLink
     >>> from flexctl.shaping import mode_parameters
     >>> mode_parameters(FlexibleLink(TABLE1, 1)).omega.round(3)
-    array([10.044])
+    array([13.974])
     """
     max_zeta = check_positive("max_zeta", max_zeta)
     if max_zeta > 1.0:

@@ -30,21 +30,14 @@ from .batch import METRIC_SIGNALS, batch_params, simulate_batch
 from .metrics import METRIC_FIELDS
 from .model import PARAM_PREFIX, FlexibleLink
 from .params import TABLE1
+from .vocabulary import SWEEP_ALL, SWEEP_CONTROLLERS, residual_window
 
 __all__ = ["sweep", "SweepResult", "SWEEP_CONTROLLERS", "SCALE_SUFFIX", "parse_range"]
 
-#: Controllers of a sweep: name → (loop, law) of :func:`flexctl.simulate_batch`.
-SWEEP_CONTROLLERS = {
-    "hybrid": ("hybrid", "zero-offset"),
-    "hybrid-paper": ("hybrid", "paper"),
-    "hybrid-paper-saturated": ("hybrid", "paper-saturated"),
-    "hybrid-no-integral": ("hybrid", "no-integral"),
-    "hybrid-sign": ("hybrid", "sign"),
-    "fuzzy": ("fuzzy", "zero-offset"),
-    "pd": ("pd", "zero-offset"),
-}
+#: Controllers of a sweep (:data:`flexctl.vocabulary.SWEEP_CONTROLLERS`).
+SWEEP_CONTROLLERS = SWEEP_CONTROLLERS
 #: What ``controllers="all"`` runs.
-ALL = ("hybrid", "fuzzy", "pd")
+ALL = SWEEP_ALL
 #: A grid key ``link_<field>_scale`` multiplies the nominal link's field (e.g. ``link_EI_scale``).
 SCALE_SUFFIX = "_scale"
 _METRICS = [k for k in METRIC_FIELDS if k not in ("reference", "settle_about")]
@@ -319,7 +312,7 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
     if out is not None:
         from .reporting import prepare_out
         outdir = prepare_out(out)
-    residual_after = min(3.0, 0.5 * tf) if residual_after is None else residual_after
+    residual_after = residual_window(tf) if residual_after is None else residual_after
     P = next(iter(points.values())).size
     base = {} if reference is None else {"reference": reference}
 

@@ -1,0 +1,104 @@
+"""The words flexctl's options accept, defined once.
+
+Every choice a function or the CLI accepts (shape families, payload models, actuation readings,
+sliding-mode laws, loop structures, comparison controllers, …) is a constant here. The modules that
+implement them import these constants (and re-export them under their historical names), and the
+CLI builds its ``choices`` from them, so a new law or reading is added in one place. This module
+imports nothing but the standard library: ``flexctl --help`` reads it without loading numpy or
+python-control.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "SHAPES", "PAYLOADS", "ACTUATIONS", "PLANTS", "MAX_MODES",
+    "SMC_LAWS", "PI_LAWS", "LAW_DESCRIPTIONS", "LAW_STATES", "LAW_LEAKS",
+    "LOOPS", "CONTROLLER_MODELS", "SWEEP_CONTROLLERS", "SWEEP_ALL",
+    "COMPARE_CONTROLLERS", "CLAIM_HYBRIDS", "PLANT_CHOICES", "ENGINES", "FORMATS", "FIG_FORMATS",
+    "residual_window",
+]
+
+#: Shape-function families of :class:`flexctl.FlexibleLink`.
+SHAPES = ("clamped-free", "clamped-mass")
+#: Payload models: the full kinetic energy, or the paper's T_p = ½ m_p ẇ_L² + ½ J_p θ̇².
+PAYLOADS = ("consistent", "paper")
+#: Where the inputs act: ``"hub"`` — the motor torque τ alone (eq. 11, B = [1, 0 … 0]ᵀ, the
+#: physical link); ``"modal"`` — τ plus a generalized force f_i on each modal equation (inputs
+#: ``f_delta_i``; B = I), the reading under which the paper's hybrid results are reproduced. One hub
+#: motor cannot apply f_i: ``"modal"`` is not physically realizable.
+ACTUATIONS = ("hub", "modal")
+#: Link model in a closed loop.
+PLANTS = ("nonlinear", "linear")
+#: Largest number of assumed modes.
+MAX_MODES = 30
+
+#: Sliding-mode laws of :func:`flexctl.pi_smc` (the first is the default).
+SMC_LAWS = ("zero-offset", "paper", "paper-saturated", "no-integral", "sign")
+#: The laws of the PI structure (one batch structure: they differ in leak, K_I and clipping).
+PI_LAWS = ("zero-offset", "paper", "paper-saturated", "no-integral")
+#: What each law is (used in labels and tables).
+LAW_DESCRIPTIONS = {
+    "paper": "the paper's eq. 30 taken literally (PI inside the layer, integral reset outside)",
+    "paper-saturated": "eq. 30 with rho clipped to [-1, 1] (eq. 30 calls rho a 'saturated PI "
+                       "function')",
+    "no-integral": "eq. 30 with K_I = 0: the saturated proportional law sat(sigma)",
+    "zero-offset": "flexctl's own modification: a leaky (washout) integral, not in the paper",
+    "sign": "the ideal discontinuous law of eq. 28, u_f = -K_s sgn(S)",
+}
+#: Laws whose controller has an integral state per mode.
+LAW_STATES = ("paper", "paper-saturated", "zero-offset")
+#: Laws whose integral leaks with 1/T_w (the others: no leak).
+LAW_LEAKS = ("zero-offset",)
+
+#: Loop structures of :func:`flexctl.simulate_batch`.
+LOOPS = ("hybrid", "pd", "fuzzy")
+#: Which model the controllers use when the plant parameters vary.
+CONTROLLER_MODELS = ("nominal", "plant")
+#: Controllers of a sweep: name → (loop, law) of :func:`flexctl.simulate_batch`.
+SWEEP_CONTROLLERS = {
+    "hybrid": ("hybrid", "zero-offset"),
+    "hybrid-paper": ("hybrid", "paper"),
+    "hybrid-paper-saturated": ("hybrid", "paper-saturated"),
+    "hybrid-no-integral": ("hybrid", "no-integral"),
+    "hybrid-sign": ("hybrid", "sign"),
+    "fuzzy": ("fuzzy", "zero-offset"),
+    "pd": ("pd", "zero-offset"),
+}
+#: What ``controllers="all"`` of a sweep runs.
+SWEEP_ALL = ("hybrid", "fuzzy", "pd")
+
+#: Controllers of :func:`flexctl.compare`: key → (family, SMC law or None, actuation). The hybrid
+#: under each law with the physical hub motor (τ = u_r + u_f), the hybrid as the paper simulated it
+#: (u_f as a generalized force on the modal equation: not physically realizable with one hub
+#: motor), the fuzzy (PI+D)² stand-in (its scalings T, L, K_i, K_uPI, K_uD are flexctl's, not the
+#: paper's) and the PD baseline.
+COMPARE_CONTROLLERS = {
+    "PD only": ("pd", None, "hub"),
+    "hybrid (paper law)": ("hybrid", "paper", "hub"),
+    "hybrid (paper-saturated)": ("hybrid", "paper-saturated", "hub"),
+    "hybrid (no-integral)": ("hybrid", "no-integral", "hub"),
+    "hybrid (zero-offset)": ("hybrid", "zero-offset", "hub"),
+    "hybrid (sign law)": ("hybrid", "sign", "hub"),
+    "hybrid (paper law, modal force)": ("hybrid", "paper", "modal"),
+    "fuzzy (PI+D)^2": ("fuzzy", None, "hub"),
+}
+#: The hybrid controllers whose claims are judged (the sign law is for the chattering study).
+CLAIM_HYBRIDS = ("hybrid (paper law, modal force)", "hybrid (paper law)",
+                 "hybrid (paper-saturated)", "hybrid (no-integral)", "hybrid (zero-offset)")
+#: Plants of :func:`flexctl.compare`.
+PLANT_CHOICES = ("consistent", "paper", "both")
+#: Simulation engines of :func:`flexctl.compare`.
+ENGINES = ("batch", "python-control")
+#: Table formats written by the studies.
+FORMATS = ("md", "csv", "json")
+#: Figure formats.
+FIG_FORMATS = ("png", "svg")
+
+
+def residual_window(tf: float, after: float = 3.0) -> float:
+    """Start of the residual-vibration window, s: ``after`` (3 s), or tf/2 for shorter runs.
+
+    The one rule used by :func:`flexctl.step_metrics`' callers, :func:`flexctl.compare`,
+    :func:`flexctl.simulate_batch` and :func:`flexctl.sweep`.
+    """
+    return min(after, 0.5 * tf)
