@@ -5,9 +5,11 @@ Built on python-control: the link is a ``control.StateSpace`` /
 loops are wired with ``control.interconnect``.
 """
 
+from . import identify
 from .analysis import AnalysisResult, analyze, channel_tf, pole_zero_table
 from .batch import BatchResult, simulate_batch
 from .beam import MAX_MODES, ModeShapes, exact_betas, exact_frequencies
+from .codegen import CController, ExportedC, export_c, run_closed_loop
 from .comparison import CompareResult, compare
 from .fuzzy import fuzzy_increment, fuzzy_rule_base, lukasiewicz_or, skfuzzy_increment
 from .fuzzy_controller import PIDGains, equivalent_pid, fuzzy_pid
@@ -22,6 +24,14 @@ from .fuzzy_loops import (
     vibration_sign,
 )
 from .hybrid import SMC_LAWS, augmented_pd, coupling_signs, hybrid_loop, pi_smc
+from .identify import (
+    FreeVibration,
+    LinkFit,
+    RigRecord,
+    fit_link,
+    free_vibration,
+    invert_frequency,
+)
 from .lqr import TorqueMatch, lqr_controller, lqr_gain, lqr_loop, lqr_weights, match_peak_torque
 from .metrics import StepMetrics, step_metrics, step_metrics_arrays
 from .model import PAYLOADS, SHAPES, FlexibleLink, paper_link
@@ -122,4 +132,16 @@ __all__ = [
     "lqr_loop",
     "match_peak_torque",
     "TorqueMatch",
+    # from model to rig: identification and C export
+    "identify",
+    "free_vibration",
+    "FreeVibration",
+    "invert_frequency",
+    "fit_link",
+    "LinkFit",
+    "RigRecord",
+    "export_c",
+    "ExportedC",
+    "CController",
+    "run_closed_loop",
 ]

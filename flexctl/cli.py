@@ -1,4 +1,4 @@
-"""Command line: ``flexctl model``, ``analyze``, ``compare``, ``sweep``.
+"""Command line: ``flexctl model``, ``analyze``, ``compare``, ``sweep``, ``export``.
 
 The CLI is a thin layer over the library: every number it prints comes from
 the same functions users import. Bad input exits with status 2 and a
@@ -177,6 +177,45 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_export(args) -> int:
+    """Write the sampled controller as C99 (one header, one source) into a folder."""
+    from .codegen import export_c
+    from .fuzzy_loops import fuzzy_loop, sampled_hybrid_loop
+    from .hybrid import augmented_pd, pi_smc
+
+    if args.paper:
+        link = paper_link()
+    else:
+        params = load_params(args.params) if args.params else TABLE1
+        link = FlexibleLink(params, args.modes, args.shapes, args.payload)
+    if args.controller == "fuzzy":
+        given = [o for o in ("kp", "kd", "lam", "phi", "ki", "ks", "washout") if getattr(args, o) is not None]
+        if given:
+            raise CLIError(f"--{given[0]} applies to the hybrid and pd controllers; the fuzzy "
+                           "controller uses flexctl.PAPER_FUZZY")
+        loop = fuzzy_loop(link, dt=args.dt)
+    else:
+        pd_kw = {k: getattr(args, k) for k in ("kp", "kd") if getattr(args, k) is not None}
+        pd = augmented_pd(link, **pd_kw)
+        smc = None
+        if args.controller == "hybrid":
+            smc_kw = {k: getattr(args, k) for k in ("lam", "phi", "ki", "ks", "washout")
+                      if getattr(args, k) is not None}
+            smc = pi_smc(link, law=args.law, **smc_kw)
+        loop = sampled_hybrid_loop(link, pd=pd, smc=smc, dt=args.dt)
+    code = export_c(loop, prefix=args.prefix, out_dir=args.out,
+                    precision="float" if args.float else "double")
+    sizes = code.sizes
+    print(f"{code.prefix}: {code.spec.design}")
+    print(f"sample period {code.spec.dt:g} s, {code.precision} arithmetic by default "
+          f"(-D{code.prefix.upper()}_USE_FLOAT=0/1 selects at compile time)")
+    print("measurements: " + ", ".join(f"{k}[{m}]" if m else k for k, m in code.measurements))
+    for path in code.paths:
+        print(f"  wrote {path} ({sizes[path.name]} bytes)")
+    print(f"build: cc -std=c99 -Wall -Wextra -Werror -pedantic -c {code.source_name}")
+    return 0
+
+
 def _positive_float(text):
     try:
         v = float(text)
@@ -291,6 +330,49 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also write theta, tau, w_tip of every run to NPZ files")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
+
+    from .hybrid import SMC_LAWS
+
+    p = sub.add_parser(
+        "export", help="write the sampled controller as portable C99 (a .h and a .c)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Write the digital controller that flexctl simulates (the sampled hybrid "
+                    "controller with any sliding-mode law, PD only, or the fuzzy (PI+D)^2) as one "
+                    "C99 header and one source: a measurement struct, a state struct, init and "
+                    "step(state, measurements) -> torque; no dynamic memory, libm fabs only, "
+                    "gains baked in.",
+        epilog="""examples:
+  flexctl export                                   # hybrid, zero-offset law, Table 1, 1 ms
+  flexctl export --law paper --out board/          # the paper's literal PI sliding mode
+  flexctl export --controller fuzzy --dt 0.002     # fuzzy (PI+D)^2 at 500 Hz
+  flexctl export --params rig.toml --kp 4 --kd 4 --prefix arm --float
+                                                   # gains for an identified link, float build
+  cc -std=c99 -Wall -Wextra -Werror -pedantic -c flexctl_out/export/flexctl_hybrid.c""")
+    p.add_argument("--controller", choices=("hybrid", "pd", "fuzzy"), default="hybrid",
+                   help="hybrid (augmented PD + sliding mode, default), pd (PD only), fuzzy")
+    p.add_argument("--law", choices=SMC_LAWS, default=SMC_LAWS[0],
+                   help=f"sliding-mode law of the hybrid controller (default {SMC_LAWS[0]})")
+    p.add_argument("--dt", type=_positive_float, default=1e-3,
+                   help="sample period of the board, s (default 0.001)")
+    p.add_argument("--prefix", default=None,
+                   help="C name prefix and file stem (default flexctl_hybrid / flexctl_pd / flexctl_fuzzy)")
+    p.add_argument("--out", default="flexctl_out/export", metavar="DIR",
+                   help="output folder (default flexctl_out/export)")
+    p.add_argument("--float", action="store_true",
+                   help="float arithmetic by default (small boards); double otherwise")
+    p.add_argument("--params", metavar="FILE.toml", help="link parameters the controller is "
+                   "designed on (default Table 1), e.g. those identified by flexctl.fit_link")
+    p.add_argument("--modes", type=_positive_int, default=1, help="number of assumed modes")
+    p.add_argument("--shapes", choices=SHAPES, default="clamped-mass",
+                   help="shape-function family (default clamped-mass)")
+    p.add_argument("--payload", choices=PAYLOADS, default="consistent",
+                   help="payload model (default consistent)")
+    p.add_argument("--paper", action="store_true", help="design on the paper's printed matrices")
+    for name, unit in (("kp", "1/s^2"), ("kd", "1/s"), ("lam", "1/s"), ("phi", "-"), ("ki", "1/s"),
+                       ("ks", "N m"), ("washout", "s")):
+        p.add_argument(f"--{name}", type=_positive_float, default=None,
+                       help=f"{name} ({unit}); default that of augmented_pd / pi_smc")
+    p.set_defaults(func=cmd_export)
     return parser
 
 

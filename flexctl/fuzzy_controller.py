@@ -258,5 +258,9 @@ def fuzzy_pid(kp, ki, kd, kupi, kud, L, dt, *, L_d=None, u_max=None, name=None,
     def outfcn(t, x, u, params):
         return np.array([step(x, u)[1]])
 
-    return ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=outputs,
-                    states=list(FUZZY_PID_STATES), dt=dt, name=name)
+    sys = ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=outputs,
+                   states=list(FUZZY_PID_STATES), dt=dt, name=name)
+    # the constants of the closures (read by flexctl.codegen.export_c)
+    sys.fuzzy_gains = {"kp": kp_, "ki": ki_, "kd": kd_, "kupi": kupi_, "kud": kud_, "L": L,
+                       "L_d": L_d, "u_max": u_max, "dt": dt}
+    return sys

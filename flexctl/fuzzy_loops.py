@@ -596,7 +596,9 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
         ``hybrid_loop(link, pd, smc, plant)`` (``theta_ref``; link outputs,
         ``tau``, ``u_r``, ``u_f``, ``theta_error``, and the smc's
         ``sigma_i``).  Attributes ``law``, ``plant``, ``substeps`` (RK4
-        substeps of each sampled block).
+        substeps of each sampled block) and ``hybrid_blocks`` (the continuous
+        pd and smc blocks, smc None for PD only; read by
+        :func:`flexctl.codegen.export_c`).
 
     Raises
     ------
@@ -653,6 +655,7 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
     loop.law = law
     loop.plant = plant
     loop.substeps = substeps
+    loop.hybrid_blocks = (pd, smc if has_smc else None)   # continuous blocks (for export_c)
     return loop
 
 

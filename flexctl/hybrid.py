@@ -280,6 +280,7 @@ def augmented_pd(link, kp=5.0, kd=5.0, *, omega=None, zeta=None, nonlinear=True,
     sys = ct.nlsys(None, outfcn, inputs=inputs, outputs=["u_r"], params={},
                    name=name)
     sys.kp, sys.kd, sys.nonlinear = kp, kd, nonlinear
+    sys.link = link       # the model of M_r and K_r (read by flexctl.codegen.export_c)
     setattr(sys, SOLVER_ATTR, "adaptive")
     return sys
 
