@@ -169,7 +169,7 @@ def _as_series(name, value, n=None):
     bad = ~np.isfinite(arr)
     if bad.any():
         k = int(np.argmax(bad))
-        raise ValueError(f"{name} must be finite; it has {arr[k]!r} at index {k}.")
+        raise ValueError(f"{name} must be finite; it has {float(arr[k])!r} at index {k}.")
     return arr
 
 
@@ -180,8 +180,8 @@ def _check_time(t, name="t", min_samples=3):
     d = np.diff(t)
     if not np.all(d > 0):
         k = int(np.argmax(~(d > 0)))
-        raise ValueError(f"{name} must be strictly increasing; {name}[{k + 1}] = {t[k + 1]!r} s "
-                         f"follows {name}[{k}] = {t[k]!r} s.")
+        raise ValueError(f"{name} must be strictly increasing; {name}[{k + 1}] = {float(t[k + 1])!r} s "
+                         f"follows {name}[{k}] = {float(t[k])!r} s.")
     return t
 
 
@@ -214,7 +214,9 @@ def _spectrum_peaks(tau, x, n_modes, omega_max):
     keep = (w > 1.5 * bin_w) & (w <= omega_max)
     spec_k = np.where(keep, spec, 0.0)
     peaks, _ = scipy.signal.find_peaks(spec_k, distance=max(1, int(2 * nfft / n)))
-    peaks = peaks[spec_k[peaks] > 0]
+    # a peak must stand above rounding: 1e-9 of the spectrum of a full-scale sinusoid
+    floor = 1e-9 * 0.25 * n * max(float(np.max(np.abs(x))), 1e-300)
+    peaks = peaks[spec_k[peaks] > floor]
     if peaks.size < n_modes:
         raise ValueError(f"The spectrum of signal has {peaks.size} peak(s) between "
                          f"{1.5 * bin_w:.4g} and {omega_max:.4g} rad/s; n_modes = {n_modes} needs as "
@@ -702,7 +704,7 @@ class RigRecord:
             bad = ~np.isfinite(arr)
             if bad.any():
                 k = int(np.argmax(bad))
-                raise ValueError(f"channel {key!r} has a non-finite value ({arr[k]!r}) at row {k} "
+                raise ValueError(f"channel {key!r} has a non-finite value ({float(arr[k])!r}) at row {k} "
                                  f"(t = {self._time[k]:.6g} s).")
             arr.setflags(write=False)
             data[key] = arr
@@ -911,7 +913,7 @@ class RigRecord:
         if not np.all(d > 0):
             k = int(np.argmax(~(d > 0)))
             raise ValueError(f"{where}, line {lines[k + 1]}, column 'time': time must be strictly "
-                             f"increasing, but {t[k + 1]!r} s follows {t[k]!r} s.")
+                             f"increasing, but {float(t[k + 1])!r} s follows {float(t[k])!r} s.")
         try:
             return cls(t, {n: values[:, j + 1] for j, n in enumerate(names[1:])},
                        gauge_distance=meta.get("gauge_distance"), name=path.name)
@@ -1431,11 +1433,12 @@ def fit_link(record, initial, free=("EI", "damping", "payload_mass"), n_modes=1,
         else:
             lo[i], hi[i] = 0.0, 100.0 * max(p0[i], scales[i])
         minimum = 0.0
-        if not (minimum <= lo[i] < hi[i]) or (k in _POSITIVE and lo[i] <= 0):
-            raise ValueError(f"bounds[{k!r}] = ({lo[i]!r}, {hi[i]!r}) must satisfy "
+        b_lo, b_hi, v0 = float(lo[i]), float(hi[i]), float(p0[i])
+        if not (minimum <= b_lo < b_hi) or (k in _POSITIVE and b_lo <= 0):
+            raise ValueError(f"bounds[{k!r}] = ({b_lo!r}, {b_hi!r}) must satisfy "
                              f"{'0 < lower' if k in _POSITIVE else '0 <= lower'} < upper.")
-        if not lo[i] <= p0[i] <= hi[i]:
-            raise ValueError(f"initial {k} = {p0[i]!r} is outside bounds[{k!r}] = ({lo[i]!r}, {hi[i]!r}).")
+        if not b_lo <= v0 <= b_hi:
+            raise ValueError(f"initial {k} = {v0!r} is outside bounds[{k!r}] = ({b_lo!r}, {b_hi!r}).")
 
     theta_in = "theta" in channels
     if rigid_start and theta_in and payload == "consistent":
