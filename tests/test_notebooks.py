@@ -42,7 +42,7 @@ run_all = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(run_all)
 
 LABS = ["01_modeling", "02_poles_zeros", "03_bode_rootlocus", "04_hybrid", "05_fuzzy",
-        "06_comparison", "07_beyond"]
+        "06_comparison", "07_beyond", "08_rig"]
 PATHS = run_all.notebook_paths()
 TIMINGS = {}
 
@@ -51,7 +51,7 @@ def _read(path):
     return nbformat.read(path, as_version=4)
 
 
-def test_the_seven_labs_are_there():
+def test_the_labs_are_there():
     assert [p.stem for p in PATHS] == LABS
 
 
