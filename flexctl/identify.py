@@ -79,7 +79,7 @@ class LogDecrement:
     n_peaks : int
         Peaks (maxima and minima) used.
     peak_times, peak_values : ndarray
-        Their times (s) and values (signal units, offset removed).
+        Their times (s, from the first sample) and values (signal units, offset removed).
     """
 
     omega: float
@@ -1218,15 +1218,12 @@ class _Simulator:
     def _accelerations(self, links, X):
         """q̈ (N, nq, B) at each sample (torque of that sample), by the model's right-hand side."""
         nq = self.n_modes + 1
-        m = stack_link_arrays([lk.arrays for lk in links])
-        xs = np.moveaxis(X, 0, -1)                      # (2nq, B, N)
-        B, N = xs.shape[1], xs.shape[2]
-        xs = xs.reshape(2 * nq, B * N)
-        m = stack_link_arrays([lk.arrays for lk in links for _ in range(N)]) if B > 1 else \
-            links[0].arrays.with_batch_axes(1)
-        tau = np.tile(self.tau, B)
-        d = link_state_derivative(xs, tau, m, self.nonlinear)[nq:]
-        return np.moveaxis(d.reshape(nq, B, N), -1, 0)
+        out = np.empty((X.shape[0], nq, len(links)))
+        for b, lk in enumerate(links):          # one model, all samples as its batch axis
+            xs = np.ascontiguousarray(X[:, :, b].T)                   # (2nq, N)
+            out[:, :, b] = link_state_derivative(xs, self.tau, lk.arrays.with_batch_axes(1),
+                                                 self.nonlinear)[nq:].T
+        return out
 
 
 def _rigid_start(record, initial, free, p0, lo, hi):

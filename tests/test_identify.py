@@ -322,3 +322,59 @@ def test_public_names():
         assert getattr(flexctl, name) is getattr(identify, name)
         assert name in flexctl.__all__
     assert "identify" in flexctl.__all__ and "export_c" in flexctl.__all__
+
+
+def test_fit_link_holds_and_plants():
+    # a continuous PD loop sampled every 1 ms: the torque is interpolated linearly between samples
+    truth = TABLE1.replace(EI=0.95 * TABLE1.EI)
+    res = flexctl.simulate_batch("pd", {"link_EI": truth.EI}, tf=1.5, output_step=1e-3, step=1e-3,
+                                 outputs="all")
+    rec = RigRecord.from_response(res.response(0), ("tau", "theta", "w_tip"))
+    rec = rec.with_noise({"w_tip": 1e-4, "theta": 1e-4}, seed=5)
+    fit = fit_link(rec, TABLE1, free="EI", hold="linear")
+    assert abs(fit.estimate["EI"] / truth.EI - 1) < 0.02
+    assert abs(fit.estimate["EI"] - truth.EI) < 3 * fit.se["EI"]
+    # the linear sampled plant (exact zero-order hold) fitted by the linear model, exactly
+    res = flexctl.simulate_batch("fuzzy", {"link_EI": truth.EI}, tf=1.5, plant="linear", outputs="all")
+    rec = RigRecord.from_response(res.response(0), ("tau", "theta", "w_tip"))
+    fit = fit_link(rec, TABLE1, free=("EI", "payload_mass"), plant="linear",
+                   sigma={"theta": 1e-5, "w_tip": 1e-5})
+    assert fit.estimate["EI"] == pytest.approx(truth.EI, rel=1e-6)
+    assert fit.estimate["payload_mass"] == pytest.approx(truth.payload_mass, rel=1e-6)
+
+
+def _three_links():
+    return [  # (truth, n_modes, experiment, record length s, tip noise m)
+        (TABLE1.replace(EI=0.9 * TABLE1.EI, payload_mass=0.25, damping=1.5 * TABLE1.damping), 1,
+         "fuzzy", 3.0, 1e-4),
+        (TABLE1.replace(EI=1.15 * TABLE1.EI, payload_mass=0.10, damping=0.5 * TABLE1.damping), 1,
+         "hybrid", 3.0, 1e-4),
+        (TABLE1.replace(EI=0.8 * TABLE1.EI, payload_mass=0.5, damping=2.0 * TABLE1.damping), 2,
+         "pd", 4.0, 2e-4),
+    ]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", range(3))
+def test_fit_link_on_three_synthetic_links(case):
+    # The links of benchmarks/rig.py: a digital controller designed on Table 1 runs a 1 rad step
+    # on the true link (sampled, 1 ms), measured by the encoder and a noisy tip sensor.
+    from flexctl.codegen import run_closed_loop
+    from flexctl.fuzzy_loops import fuzzy_loop, sampled_hybrid_loop
+    from flexctl.hybrid import augmented_pd, pi_smc
+
+    truth, n, experiment, tf, noise = _three_links()[case]
+    model, plant = flexctl.FlexibleLink(TABLE1, n), flexctl.FlexibleLink(truth, n)
+    if experiment == "fuzzy":
+        loop = fuzzy_loop(plant, *flexctl.PAPER_FUZZY.blocks())
+    else:
+        loop = sampled_hybrid_loop(plant, pd=augmented_pd(model),
+                                   smc=pi_smc(model) if experiment == "hybrid" else None)
+    run = run_closed_loop(loop, tf=tf)
+    rec = RigRecord(run.time, {k: run.outputs[k] for k in ("tau", "theta", "w_tip")})
+    rec = rec.with_noise({"w_tip": noise}, quantization={"theta": ENCODER_STEP}, seed=100 + case)
+    fit = fit_link(rec, TABLE1, n_modes=n)
+    for k, tol in (("EI", 0.02), ("payload_mass", 0.02), ("damping", 0.10)):
+        true = getattr(truth, k)
+        assert abs(fit.estimate[k] / true - 1) < tol
+        assert abs(fit.estimate[k] - true) < 3 * fit.se[k]
