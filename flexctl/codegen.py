@@ -29,6 +29,7 @@ a :class:`CController` — step by step against the loop's sampled plant.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import math
 import os
 import re
@@ -277,7 +278,7 @@ def controller_spec(loop_or_spec, dt=None, *, design=None):
         if dt is not None and not math.isclose(check_positive("dt", dt), spec.dt, rel_tol=1e-12):
             raise ValueError(f"dt = {dt!r} s differs from the spec's dt = {spec.dt!r} s.")
         if design is not None:
-            spec = _replace(spec, design=str(design))
+            spec = dataclasses.replace(spec, design=str(design))
         return spec
     if not isinstance(loop_or_spec, ct.InputOutputSystem):
         raise TypeError("loop_or_spec must be a loop made by flexctl.sampled_hybrid_loop, "
@@ -318,11 +319,6 @@ def controller_spec(loop_or_spec, dt=None, *, design=None):
         return _hybrid_from_blocks(pd, smc, dt, None, design)
     raise TypeError("loop_or_spec must be made by flexctl.sampled_hybrid_loop, flexctl.hybrid_loop "
                     "or flexctl.fuzzy_loop (it carries none of their attributes).")
-
-
-def _replace(spec, **changes):
-    import dataclasses
-    return dataclasses.replace(spec, **changes)
 
 
 # ==========================================================================
@@ -780,7 +776,7 @@ def export_c(loop_or_spec, dt=None, prefix=None, *, out_dir=None, precision="dou
                          measurements=meas, state=state)
     if out_dir is not None:
         paths = exported.write(out_dir)
-        exported = _replace(exported, paths=paths)
+        exported = dataclasses.replace(exported, paths=paths)
     return exported
 
 
