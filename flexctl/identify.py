@@ -1077,6 +1077,18 @@ class LinkFit:
                          + f" ({CHANNELS[_parse_channel_name(c)[0]][0]})")
         return "\n".join(lines)
 
+    def to_toml(self, path) -> Path:
+        """Write the fitted parameters as a ``[link]`` TOML file (:func:`flexctl.load_params`,
+        ``flexctl export --params``), the standard errors as comments; returns the path."""
+        path = Path(path)
+        lines = ["# LinkParams identified by flexctl.fit_link "
+                 f"({len(self.time)} samples, channels {', '.join(self.channels)})", "[link]"]
+        for k, v in self.params.as_dict().items():
+            note = f"   # ± {self.se[k]:.3g} (std. error)" if k in self.se else "   # fixed"
+            lines.append(f"{k} = {float(v)!r}{note}")
+        path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+        return path
+
     def figure(self, channels=None):
         """Measured vs model and the residual for each channel: a matplotlib Figure."""
         import matplotlib.pyplot as plt
@@ -1315,7 +1327,7 @@ def fit_link(record, initial, free=("EI", "damping", "payload_mass"), n_modes=1,
     -------
     LinkFit
         Estimates with standard errors and correlations, offsets, residuals, the identified
-        link; :meth:`LinkFit.report` and :meth:`LinkFit.figure`.
+        link; :meth:`LinkFit.report`, :meth:`LinkFit.figure` and :meth:`LinkFit.to_toml`.
 
     Raises
     ------

@@ -242,8 +242,9 @@ def test_fit_link_recovers_EI_damping_and_payload_mass(fit_a):
     assert np.all(np.abs(fit.correlation) <= 1.0 + 1e-12)
 
 
-def test_fit_link_report_and_figure(fit_a):
+def test_fit_link_report_figure_and_toml(fit_a, tmp_path):
     truth, _, fit = fit_a
+    assert flexctl.load_params(fit.to_toml(tmp_path / "rig.toml")) == fit.params
     rows = fit.table(truth)
     assert [r["parameter"] for r in rows] == ["EI", "damping", "payload_mass"]
     assert all(abs(r["z"]) < 3 for r in rows)
