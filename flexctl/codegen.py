@@ -389,7 +389,8 @@ def _lit(v) -> str:
 
 
 def _comment(text) -> str:
-    return " ".join(str(text).replace("*/", "* /").split())
+    """``text`` on one line, safe inside a C comment, without a final period."""
+    return " ".join(str(text).replace("*/", "* /").split()).rstrip(".")
 
 
 def _wrap(text, width=92, lead=" * "):
