@@ -88,6 +88,16 @@ _LAZY = {
     "predicted_offset": ("hybrid", "predicted_offset"),
     "OffsetPrediction": ("hybrid", "OffsetPrediction"),
     "hybrid_peak_torque": ("fuzzy_loops", "hybrid_peak_torque"),
+    "free_vibration": ("identify", "free_vibration"),
+    "FreeVibration": ("identify", "FreeVibration"),
+    "invert_frequency": ("identify", "invert_frequency"),
+    "fit_link": ("identify", "fit_link"),
+    "LinkFit": ("identify", "LinkFit"),
+    "RigRecord": ("identify", "RigRecord"),
+    "export_c": ("codegen", "export_c"),
+    "ExportedC": ("codegen", "ExportedC"),
+    "CController": ("codegen", "CController"),
+    "run_closed_loop": ("codegen", "run_closed_loop"),
 }
 
 
@@ -177,10 +187,27 @@ __all__ = [
     "lqr_loop",
     "match_peak_torque",
     "TorqueMatch",
+    # from model to rig: identification and C export
+    "identify",
+    "free_vibration",
+    "FreeVibration",
+    "invert_frequency",
+    "fit_link",
+    "LinkFit",
+    "RigRecord",
+    "export_c",
+    "ExportedC",
+    "CController",
+    "run_closed_loop",
 ]
+
+#: Public submodules reached as attributes (``flexctl.identify.fit_link``).
+_SUBMODULES = ("identify",)
 
 
 def __getattr__(name):
+    if name in _SUBMODULES:
+        return importlib.import_module(f".{name}", __name__)
     try:
         module, attr = _LAZY[name]
     except KeyError:
