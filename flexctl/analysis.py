@@ -148,9 +148,9 @@ def analyze(out=None, modes=3, payload: str = "consistent", params: LinkParams =
         ``table`` (rows of :func:`pole_zero_table`), ``links`` by n,
         ``figures`` by name (matplotlib figures) and ``files`` written.
 
-    Figures
-    -------
-    ``pzmap_theta``, ``pzmap_y_tip`` (all n overlaid; NMP zeros circled),
+    Notes
+    -----
+    Figures: ``pzmap_theta``, ``pzmap_y_tip`` (all n overlaid; NMP zeros circled),
     ``bode`` (τ → θ and τ → y_tip/L at the largest n), ``rlocus_theta``,
     ``rlocus_y_tip`` (PD loop closed on θ and on y_tip/L at the largest n).
     """

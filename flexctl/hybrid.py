@@ -459,14 +459,14 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
     Sweep of T_w (Table 1, 1 rad step, 10 s, :func:`flexctl.simulate_batch`;
     PD alone: 3.19 s, 0.004 %, 2.3 mm):
 
-    ==========  ======  ======  ======  ======  ======  ======
+    =========== ======  ======  ======  ======  ======  ======
     T_w [s]     0.005   0.01    0.02    0.05    0.1     0.2
-    ==========  ======  ======  ======  ======  ======  ======
+    =========== ======  ======  ======  ======  ======  ======
     t_s 2 % [s] 3.40    3.53    3.71    4.08    4.48    6.74
     overshoot % 2.4     2.7     3.5     5.7     9.5     15.9
     |e(10 s)|   5e-6    7e-6    1.2e-5  5.5e-5  4.1e-4  2.6e-3
     RMS w [mm]  0.080   0.084   0.095   0.14    0.22    0.37
-    ==========  ======  ======  ======  ======  ======  ======
+    =========== ======  ======  ======  ======  ======  ======
 
     (RMS w: tip deflection after 3 s.) Every metric improves as T_w → 0,
     where the law tends to the saturated P law sat(σ)(1 + K_I T_w): on this
@@ -605,7 +605,7 @@ def predicted_offset(response, link, *, kp=5.0, lam=10.0, phi=0.1, ki=10.0, ks=4
     On the linear plant with torque at the hub the modal equations are
     M_δθ θ̈ + M_δδ δ̈ + D δ̇ + K δ = 0. Inside the layer İ = σ = (λδ + δ̇)/Φ, so
 
-    .. math:: Q = M_{\\delta\theta}\\dot\theta + M_{\\delta\\delta}\\dot\\delta
+    .. math:: Q = M_{\\delta\\theta}\\dot\\theta + M_{\\delta\\delta}\\dot\\delta
               + (D - K/\\lambda)\\,\\delta + (K\\Phi/\\lambda)\\,I
 
     has Q̇ = −Kδ − (K/λ)δ̇ + (K/λ)(λδ + δ̇) = 0: it keeps its value from the
@@ -613,7 +613,7 @@ def predicted_offset(response, link, *, kp=5.0, lam=10.0, phi=0.1, ki=10.0, ks=4
     ρ∞ = K_I I∞ (clipped to ±1 for ``"paper-saturated"``), u_f∞ = −K_s Σ s_i ρ_i
     and the hub rests where the PD balances it, u_r = M_r K_P e∞ = −u_f∞:
 
-    .. math:: e_\\infty = K_s \\sum_i s_i\\,\rho_i(K_I I_{\\infty,i}) / (M_r K_P)
+    .. math:: e_\\infty = K_s \\sum_i s_i\\,\\rho_i(K_I I_{\\infty,i}) / (M_r K_P)
 
     (M_r = M_θθ(0)). With ρ clipped the offset is at most K_s/(M_r K_P) per mode.
     On the nonlinear plant the centrifugal term θ̇²Gδ makes Q drift slightly
