@@ -21,7 +21,9 @@ regenerates their outputs (full mode, one top-to-bottom run in a fresh kernel), 
    the numbers of fast-dependent cells by structure only (they come from shorter runs).
 
 3. checks what a course needs from each lab: learning goals at the top, 2–4 exercises at the
-   end, imports from flexctl, PNG figures, a modest size, and a README entry.
+   end (then the solutions, tagged ``solution``), imports from flexctl, PNG figures, a modest
+   size, and a README entry. The course kit itself (explorers, specs, solutions, the student
+   version) is tested in ``tests/test_course_kit.py``.
 
 Why not regenerate and compare bytes? Full-mode outputs take minutes and PNG bytes are not
 reproducible across machines; comparing code + output structure + the mode-independent text is
@@ -62,8 +64,10 @@ def test_lab_structure(path):
     cells = nb.cells
     assert cells[0].cell_type == "markdown" and "Learning goals" in cells[0].source, path.name
     assert cells[0].source.lstrip().startswith("# Lab"), "first cell: '# Lab N — title'"
-    last_md = [c for c in cells if c.cell_type == "markdown"][-1].source
-    assert "## Exercises" in last_md, "the last markdown cell holds the exercises"
+    # the solutions (cells tagged "solution", stripped by notebooks/make_student.py) come after
+    last_md = [c for c in cells if c.cell_type == "markdown"
+               and "solution" not in c.metadata.get("tags", [])][-1].source
+    assert "## Exercises" in last_md, "the last markdown cell (solutions aside) holds the exercises"
     exercises = re.findall(r"^\d+\. ", last_md.split("## Exercises", 1)[1], flags=re.M)
     assert 2 <= len(exercises) <= 4, f"{len(exercises)} exercises"
     code = "\n".join(c.source for c in cells if c.cell_type == "code")
