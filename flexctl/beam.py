@@ -33,7 +33,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ._validate import check_int, check_nonnegative, check_positive
-from .params import LinkParams
+from .params import SCALE_RANGE, LinkParams, check_payload
 
 __all__ = ["exact_frequencies", "exact_betas", "ModeShapes", "MAX_MODES"]
 
@@ -167,11 +167,13 @@ class ModeShapes:
     Parameters
     ----------
     length, rho : float
-        Beam length (m) and mass per length (kg/m).
+        Beam length (m) and mass per length (kg/m), each in [1e-30, 1e30]
+        (:data:`flexctl.params.SCALE_RANGE`).
     n : int
         Number of shapes, 1 to ``MAX_MODES``.
     tip_mass, tip_inertia : float, optional
-        Tip mass (kg) and inertia (kg·m²) used in the boundary conditions.
+        Tip mass (kg) and inertia (kg·m²) used in the boundary conditions,
+        in [0, 1e9 ρL] and [0, 1e9 ρL³] (:data:`flexctl.params.MAX_PAYLOAD_RATIO`).
 
     Attributes
     ----------
@@ -182,11 +184,13 @@ class ModeShapes:
     """
 
     def __init__(self, length, rho, n, tip_mass=0.0, tip_inertia=0.0):
-        self.length = check_positive("length", length)
-        self.rho = check_positive("rho", rho)
+        lo, hi = SCALE_RANGE
+        self.length = check_positive("length", length, lo=lo, hi=hi, unit="m")
+        self.rho = check_positive("rho", rho, lo=lo, hi=hi, unit="kg/m")
         self.n = check_int("n_modes", n, 1, MAX_MODES)
-        self.tip_mass = check_nonnegative("tip_mass", tip_mass)
-        self.tip_inertia = check_nonnegative("tip_inertia", tip_inertia)
+        self.tip_mass = check_nonnegative("tip_mass", tip_mass, hi=hi, unit="kg")
+        self.tip_inertia = check_nonnegative("tip_inertia", tip_inertia, hi=hi, unit="kg m^2")
+        check_payload("tip_mass", self.tip_mass, "tip_inertia", self.tip_inertia, self.rho, self.length)
         self.betas = _roots(self.n, self.length, self.rho, None, self.tip_mass, self.tip_inertia)
         coeffs = []
         for b in self.betas:

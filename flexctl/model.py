@@ -26,8 +26,9 @@ import control as ct
 import numpy as np
 import scipy.linalg
 
+from ._guards import check_finite_result
 from ._ops import dot, mv
-from ._validate import check_choice, check_finite_array, check_int
+from ._validate import check_bool, check_choice, check_finite_array, check_int, check_name, show
 from .beam import MAX_MODES, ModeShapes
 from .params import TABLE1, LinkParams
 
@@ -236,9 +237,7 @@ class FlexibleLink:
         self.n_modes = check_int("n_modes", n_modes, 1, MAX_MODES)
         self.shapes = check_choice("shapes", shapes, SHAPES)
         self.payload = check_choice("payload", payload, PAYLOADS)
-        if not isinstance(name, str) or not name:
-            raise TypeError(f"name must be a non-empty string, got {name!r}.")
-        self.name = name
+        self.name = check_name("name", name)
         p = params
         if shapes == "clamped-free":
             tip_m, tip_j = 0.0, 0.0
@@ -247,7 +246,11 @@ class FlexibleLink:
         else:
             tip_m, tip_j = p.payload_mass, 0.0
         self.mode_shapes = ModeShapes(p.length, p.rho, self.n_modes, tip_m, tip_j)
-        self._build_matrices()
+        try:
+            self._build_matrices()
+        except np.linalg.LinAlgError:
+            _model_error(self, "the mass matrix M is singular")
+        check_model(self)
 
     # ------------------------------------------------------------------ math
     def _build_matrices(self):
@@ -336,6 +339,7 @@ class FlexibleLink:
         if delta is not None:
             d = self._check_delta(delta)
             M[0, 0] += d @ self._G @ d
+            check_finite_result(M, "The mass matrix entries", "delta")
         return M
 
     def stiffness_matrix(self) -> np.ndarray:
@@ -365,21 +369,37 @@ class FlexibleLink:
         return self._arrays
 
     def rigid_inertia(self, delta=None):
-        """Hub-row inertia M_θθ(δ) = M_θθ(0) + δᵀGδ, kg·m² (vectorized over δ[..., n])."""
+        """Hub-row inertia M_θθ(δ) = M_θθ(0) + δᵀGδ, kg·m² (vectorized over δ[..., n]).
+
+        Called on every right-hand side of a simulation: the shape is checked,
+        non-finite values propagate (as the states of a diverging run).
+        """
         if delta is None:
             return float(self._M0[0, 0])
-        d = np.asarray(delta, dtype=float)
+        d = _signal_array("delta", delta, self.n_modes)
         if d.ndim > 1:
             d = np.moveaxis(d, -1, 0)
         return rigid_inertia(self._M0[0, 0], self._G, d)
 
     def hub_coriolis(self, delta, delta_dot, theta_dot):
-        """Hub-equation Coriolis torque 2 θ̇ δᵀGδ̇, N·m (vectorized over δ[..., n])."""
-        d = np.asarray(delta, dtype=float)
-        dd = np.asarray(delta_dot, dtype=float)
+        """Hub-equation Coriolis torque 2 θ̇ δᵀGδ̇, N·m (vectorized over δ[..., n]).
+
+        Shapes are checked; non-finite values propagate (see :meth:`rigid_inertia`).
+        """
+        d = _signal_array("delta", delta, self.n_modes)
+        dd = _signal_array("delta_dot", delta_dot, self.n_modes)
+        thd = _signal_array("theta_dot", theta_dot, None)
+        if d.shape != dd.shape:
+            raise ValueError(f"delta and delta_dot must have the same shape, got {d.shape} and "
+                             f"{dd.shape}.")
+        try:
+            np.broadcast_shapes(d.shape[:-1], thd.shape)
+        except ValueError:
+            raise ValueError(f"theta_dot of shape {thd.shape} does not broadcast with delta of shape "
+                             f"{d.shape} (one value per delta[..., :]).") from None
         if d.ndim > 1 or dd.ndim > 1:
             d, dd = np.moveaxis(np.atleast_1d(d), -1, 0), np.moveaxis(np.atleast_1d(dd), -1, 0)
-        return hub_coriolis(self._G, d, dd, np.asarray(theta_dot))
+        return hub_coriolis(self._G, d, dd, thd)
 
     def accelerations(self, q, qd, tau, nonlinear: bool = True) -> np.ndarray:
         """Generalized accelerations q̈ from the equations of motion.
@@ -398,8 +418,19 @@ class FlexibleLink:
         numpy.ndarray, shape (..., n+1)
         """
         nq = self.n_modes + 1
-        x = np.concatenate([np.asarray(q, dtype=float), np.asarray(qd, dtype=float)], axis=-1)
-        return self.state_derivative(x, tau, nonlinear)[..., nq:]
+        q = check_finite_array("q", q)
+        qd = check_finite_array("qd", qd)
+        for nm, a in (("q", q), ("qd", qd)):
+            if a.ndim == 0 or a.shape[-1] != nq:
+                raise ValueError(f"{nm} must have shape (..., {nq}) (theta and {self.n_modes} modal "
+                                 f"coordinates), got shape {a.shape}.")
+        if q.shape != qd.shape:
+            raise ValueError(f"q and qd must have the same shape, got {q.shape} and {qd.shape}.")
+        tau = check_finite_array("tau", tau)
+        nonlinear = check_bool("nonlinear", nonlinear)
+        x = np.concatenate([q, qd], axis=-1)
+        acc = self.state_derivative(x, tau, nonlinear)[..., nq:]
+        return check_finite_result(acc, "The accelerations", "q, qd or tau")
 
     def state_derivative(self, x, tau, nonlinear: bool = True) -> np.ndarray:
         """ẋ for x = (q, q̇) (..., 2(n+1)) and torque τ (...): the one RHS of the model.
@@ -409,38 +440,57 @@ class FlexibleLink:
         :func:`link_state_derivative` (the formula, in Notes there), which
         :func:`flexctl.simulate_batch` calls too, with the model's arrays.
         """
-        x = np.asarray(x, dtype=float)
-        tau = np.asarray(tau, dtype=float)
-        if x.ndim == 1 and tau.ndim == 0:
+        N = 2 * (self.n_modes + 1)
+        if not (type(x) is np.ndarray and x.dtype == np.float64):
+            x = _signal_array("x", x, N)
+        tau = np.asarray(tau, dtype=float) if isinstance(tau, (float, np.floating)) else \
+            _signal_array("tau", tau, None)
+        if x.ndim == 1 and tau.ndim == 0 and x.shape[0] == N:
             return link_state_derivative(x, tau, self._arrays, nonlinear)
-        shape = np.broadcast_shapes(x.shape[:-1], tau.shape)
+        if x.ndim == 0 or x.shape[-1] != N:
+            raise ValueError(f"x must have shape (..., {N}) (the states {self.state_labels}), got "
+                             f"shape {x.shape}.")
+        try:
+            shape = np.broadcast_shapes(x.shape[:-1], tau.shape)
+        except ValueError:
+            raise ValueError(f"tau of shape {tau.shape} does not broadcast with x of shape {x.shape} "
+                             f"(one torque per state x[..., :]).") from None
         xs = np.moveaxis(np.broadcast_to(x, shape + x.shape[-1:]), -1, 0)
         m = self._arrays.with_batch_axes(len(shape))
         return np.moveaxis(link_state_derivative(xs, np.broadcast_to(tau, shape), m, nonlinear), 0, -1)
 
     def energy(self, x) -> np.ndarray:
         """Total mechanical energy T + V, J, at states x (..., 2(n+1)) (nonlinear model)."""
-        x = np.asarray(x, dtype=float)
+        x = self._check_state(x)
         nq = self.n_modes + 1
         q, qd = x[..., :nq], x[..., nq:]
         d = q[..., 1:]
         g = np.einsum("...i,ij,...j->...", d, self._G, d)
         T = 0.5 * np.einsum("...i,ij,...j->...", qd, self._M0, qd) + 0.5 * g * qd[..., 0] ** 2
         V = 0.5 * np.einsum("...i,ij,...j->...", q, self._K, q)
-        return T + V
+        return check_finite_result(T + V, "The energy", "x")
 
     def output(self, x) -> np.ndarray:
         """Outputs (see :attr:`output_labels`) at states x (..., 2(n+1))."""
-        x = np.asarray(x, dtype=float)
+        x = self._check_state(x)
         if x.ndim == 1:
-            return link_output(x, self._arrays)
-        return np.moveaxis(link_output(np.moveaxis(x, -1, 0), self._arrays), 0, -1)
+            return check_finite_result(link_output(x, self._arrays), "The outputs", "x")
+        y = np.moveaxis(link_output(np.moveaxis(x, -1, 0), self._arrays), 0, -1)
+        return check_finite_result(y, "The outputs", "x")
 
     def _check_delta(self, delta):
         d = check_finite_array("delta", delta).reshape(-1)
         if d.shape != (self.n_modes,):
             raise ValueError(f"delta must have {self.n_modes} entries (one per mode), got {d.size}.")
         return d
+
+    def _check_state(self, x):
+        x = check_finite_array("x", x)
+        N = 2 * (self.n_modes + 1)
+        if x.ndim == 0 or x.shape[-1] != N:
+            raise ValueError(f"x must have shape (..., {N}) (the states {self.state_labels}), got "
+                             f"shape {x.shape}.")
+        return x
 
     # --------------------------------------------------------- IO systems
     def system_params(self) -> dict:
@@ -465,6 +515,7 @@ class FlexibleLink:
         Input ``tau`` (N·m); outputs :attr:`output_labels`; states
         :attr:`state_labels`. A = [[0, I], [−M₀⁻¹K, −M₀⁻¹D]], B = [0; M₀⁻¹e₁].
         """
+        check_name("name", name, allow_none=True)
         return ct.ss(self._A.copy(), self._Bv[:, None].copy(), self._C,
                      np.zeros((self._C.shape[0], 1)), inputs=["tau"],
                      outputs=self.output_labels, states=self.state_labels,
@@ -477,6 +528,7 @@ class FlexibleLink:
         with prefix ``link_`` (e.g. ``link_EI``); passing new values to
         ``control.input_output_response(..., params=...)`` rebuilds the model.
         """
+        check_name("name", name, allow_none=True)
         fixed = getattr(self, "_printed", False)
 
         def updfcn(t, x, u, params):
@@ -505,6 +557,60 @@ PAPER_D = np.array([[0.0, 0.0], [0.0, 0.1]])
 PAPER_K = np.array([[0.0, 0.0], [0.0, 31.6931]])
 
 
+def _signal_array(name, value, last):
+    """``value`` as a float array (non-finite allowed) whose last axis is ``last`` (None: any)."""
+    if isinstance(value, (str, bytes, dict)) or value is None or np.iscomplexobj(value):
+        raise TypeError(f"{name} must be a real number or an array of real numbers, got "
+                        f"{show(value)}.")
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise TypeError(f"{name} must be a real number or an array of real numbers, got "
+                        f"{show(value)}.") from None
+    if last is not None and (a.ndim == 0 or a.shape[-1] != last):
+        raise ValueError(f"{name} must have shape (..., {last}), got shape {a.shape}.")
+    return a
+
+
+def _blame(params: LinkParams) -> str:
+    """The parameter most likely to make the model singular or overflow (for messages)."""
+    p = params
+    ratios = {"payload_mass": p.payload_mass / (p.rho * p.length),
+              "payload_inertia": p.payload_inertia / (p.rho * p.length ** 3),
+              "hub_inertia": p.hub_inertia / (p.rho * p.length ** 3)}
+    worst = max(ratios, key=lambda k: abs(math.log10(ratios[k])) if ratios[k] > 0 else 0.0)
+    if ratios[worst] > 1e6 or ratios[worst] < 1e-6:
+        return f"{worst} (ratio to the beam's {'mass' if worst == 'payload_mass' else 'inertia'}: " \
+               f"{ratios[worst]:.3g})"
+    scale = {k: getattr(p, k) for k in ("length", "rho", "EI")}
+    worst = max(scale, key=lambda k: abs(math.log10(scale[k])))
+    return f"{worst} = {scale[worst]:g}"
+
+
+def _model_error(link, what):
+    raise ValueError(f"FlexibleLink({link.params!r}, n_modes={link.n_modes}): {what}; check "
+                     f"{_blame(link.params)}.")
+
+
+def check_model(link: FlexibleLink) -> None:
+    """Raise ``ValueError`` unless the model is regular: M, D, K finite, M symmetric positive
+    definite, the frequencies finite and positive; the message names the parameter to blame."""
+    M, K, D = link._M0, link._K, link._D
+    for nm, A in (("M", M), ("K", K), ("D", D), ("M^-1", link._M0inv)):
+        if not np.all(np.isfinite(A)):
+            _model_error(link, f"the matrix {nm} is not finite")
+    if not np.allclose(M, M.T, rtol=1e-12, atol=0.0):
+        _model_error(link, "the mass matrix M is not symmetric")
+    try:
+        np.linalg.cholesky(M)
+        w2 = scipy.linalg.eigh(K, M, eigvals_only=True)
+    except (np.linalg.LinAlgError, ValueError):
+        _model_error(link, "the mass matrix M is not positive definite")
+    w2 = np.sort(w2)[1:]
+    if not (np.all(np.isfinite(w2)) and np.all(w2 > 0)):
+        _model_error(link, f"the natural frequencies are not finite and positive (omega^2 = {w2})")
+
+
 def paper_link(name: str = "link") -> FlexibleLink:
     """The paper's printed 1-mode model: M, D, K exactly as printed in section 5.
 
@@ -520,6 +626,7 @@ def paper_link(name: str = "link") -> FlexibleLink:
     matrices are kept verbatim; physical parameters changed through
     ``params`` do not affect this model.
     """
+    check_name("name", name)
     link = FlexibleLink(TABLE1, 1, "clamped-mass", "paper", name=name)
     link._printed = True
     link._set_matrices(PAPER_M, PAPER_D, PAPER_K, link._G, link.phi_tip, link.dphi_tip,

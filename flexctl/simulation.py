@@ -16,13 +16,24 @@ continuous,       classical fixed-step RK4 at h = 5 ms, or 0.5/ω_max of
 ``"fixed-step"``  the link's modes if smaller (the ideal ``"sign"`` law:
                   with solve_ivp the step size collapses at every
                   switching of sgn(S) and the run stalls)
-discrete (dt>0)   python-control's difference-equation iteration on
-                  ``arange(0, tf + dt/2, dt)``
+discrete (dt>0)   the difference equations x⁺ = f(t, x, u) of the loop,
+                  stepped as python-control's ``input_output_response``
+                  does (same calls, same numbers) on
+                  ``arange(0, tf + dt/2, dt)``, with a bound check at
+                  every sample
 ================  =====================================================
 
 The continuous choice is read from the loop's ``flexctl_solver`` attribute
 (:data:`flexctl.hybrid.SOLVER_ATTR`, set by :func:`flexctl.hybrid.hybrid_loop`);
 a loop without it is integrated adaptively.
+
+Bounded work (:mod:`flexctl._guards`): at most ``MAX_SAMPLES`` output samples,
+and at most ``max_steps`` (default ``MAX_STEPS`` = 50 000) integration steps;
+an explicit solve_ivp method is refused up front when the loop's fastest
+eigenvalue at rest needs more steps than that (a stiff loop), and stopped as
+soon as its step count is on course to exceed it (a collapsing step: a
+discontinuous or chattering law). Every accepted step is checked against
+``max_state``: a ``SimulationError`` names the signal, the time and the value.
 """
 
 from __future__ import annotations
@@ -32,7 +43,10 @@ import math
 import control as ct
 import numpy as np
 
-from ._validate import check_choice, check_finite_array, check_positive, check_real
+from collections.abc import Mapping
+
+from ._guards import MAX_SAMPLES, MAX_STEPS, grid_points, spectral_radius
+from ._validate import check_choice, check_finite_array, check_int, check_positive, check_real, show
 from .hybrid import SOLVER_ATTR, STEP_ATTR
 from .sampling import rk4_step
 
@@ -45,6 +59,9 @@ __all__ = [
     "RTOL",
     "ATOL",
     "MAX_STATE",
+    "MAX_SAMPLES",
+    "MAX_STEPS",
+    "IVP_METHODS",
 ]
 
 #: Integration choices for continuous loops.
@@ -58,28 +75,171 @@ FIXED_STEP = 5e-3
 RTOL, ATOL = 1e-6, 1e-8
 #: States beyond this magnitude count as divergence.
 MAX_STATE = 1e6
+#: ``scipy.integrate.solve_ivp`` methods, with the reach of the explicit ones'
+#: stability region on the negative real axis (|λ|h at most this for a stable step).
+IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+_EXPLICIT_REACH = {"RK45": 3.3, "RK23": 2.5, "DOP853": 6.0}
+#: solve_ivp steps after which a run on course to exceed max_steps is stopped.
+_PROJECT_AFTER = 2000
 
 
 class SimulationError(RuntimeError):
     """The integration failed or the closed loop diverged."""
 
 
-def _grid(tf, dt):
-    n = max(1, int(round(tf / dt)))
+def _grid(tf, dt, step_name="dt"):
+    n = grid_points(tf, dt, step_name=step_name)
     return np.linspace(0.0, tf, n + 1)
 
 
-def _check_solution(x, t, max_state, sysname):
+class _Abort(Exception):
+    """Raised from inside solve_ivp (by the step guard) to stop a run."""
+
+    def __init__(self, kind, t, y, steps=0):
+        super().__init__(kind)
+        self.kind, self.t, self.y, self.steps = kind, t, np.array(y, dtype=float), steps
+
+
+def _worst(labels, x):
+    """(name, value) of the entry of x with the largest magnitude (NaN counts as largest)."""
+    x = np.asarray(x, dtype=float).reshape(-1)
+    if x.size == 0:
+        return "?", math.nan
+    k = int(np.argmax(np.abs(np.nan_to_num(x, nan=np.inf))))
+    name = labels[k] if labels is not None and k < len(labels) else f"state {k}"
+    return name, float(x[k])
+
+
+def _diverged(sysname, signal, t, value, max_state):
+    what = "is not finite" if not math.isfinite(value) else f"exceeds max_state = {max_state:g}"
+    return SimulationError(
+        f"The simulation of {sysname!r} diverged at t = {t:.6g} s: {signal} = {value:.6g} {what}. "
+        "The closed loop is unstable for these gains, or the solver is unsuited to the law.")
+
+
+def _check_bounds(loop, x, t, max_state, labels=None):
+    """Raise SimulationError (signal, time, value) unless every |x| <= max_state."""
+    x = np.asarray(x, dtype=float)
+    if x.size and not np.max(np.abs(x)) <= max_state:     # NaN fails the test too
+        name, v = _worst(loop.state_labels if labels is None else labels, x)
+        raise _diverged(loop.name, name, t, v, max_state)
+
+
+def _fastest_rate(loop, x0, u, params):
+    """Largest |eigenvalue| (1/s) of the loop's Jacobian at (x0, u), or None if it cannot be formed."""
+    n = loop.nstates
+    if n == 0:
+        return 0.0
+    try:
+        loop._update_params(params)
+        J = np.empty((n, n))
+        for j in range(n):
+            h = 1e-6 * max(1.0, abs(x0[j]))
+            xp, xm = x0.copy(), x0.copy()
+            xp[j] += h
+            xm[j] -= h
+            J[:, j] = (np.asarray(loop._rhs(0.0, xp, u), dtype=float)
+                       - np.asarray(loop._rhs(0.0, xm, u), dtype=float)) / (2 * h)
+    except Exception:  # noqa: BLE001 - a loop we cannot linearize is simply not pre-checked
+        return None
+    rho = spectral_radius(J)
+    return rho if math.isfinite(rho) else None
+
+
+def _solve_ivp_guarded(loop, T, U, x0, params, method, rtol, atol, max_state, max_steps):
+    """``control.input_output_response`` with a bound and step guard; SimulationError on failure."""
+    t0, tf = float(T[0]), float(T[-1])
+    reach = _EXPLICIT_REACH.get(method)
+    if reach is not None:
+        rho = _fastest_rate(loop, x0, U[:, -1], params)
+        if rho is not None and rho * (tf - t0) / reach > max_steps:
+            raise SimulationError(
+                f"The loop {loop.name!r} is too stiff for the explicit method {method!r}: its fastest "
+                f"eigenvalue at rest is |lambda| = {rho:.3g} 1/s, so {method} needs at least "
+                f"{rho * (tf - t0) / reach:.3g} steps over tf = {tf:g} s, more than max_steps = "
+                f"{max_steps:,}. Use method='LSODA' (or 'Radau', 'BDF'), check the gains and the link "
+                "parameters, shorten tf or raise max_steps.")
+    count = [0]
+    span = tf - t0
+
+    def guard(t, y):
+        count[0] += 1
+        if y.size and not np.max(np.abs(y)) <= max_state:
+            raise _Abort("bound", t, y)
+        k = count[0]
+        if k > max_steps or (k >= _PROJECT_AFTER and k % 250 == 0
+                             and k * span > max_steps * max(t - t0, 1e-300)):
+            raise _Abort("steps", t, y, k)
+        return 1.0
+
+    try:
+        return ct.input_output_response(
+            loop, T, U, x0, params=params, solve_ivp_method=method,
+            solve_ivp_kwargs={"rtol": rtol, "atol": atol, "events": [guard]})
+    except _Abort as a:
+        if a.kind == "bound":
+            name, v = _worst(loop.state_labels, a.y)
+            raise _diverged(loop.name, name, a.t, v, max_state) from None
+        raise SimulationError(
+            f"The simulation of {loop.name!r} took {a.steps:,} solver steps to reach t = {a.t:.6g} s of "
+            f"tf = {tf:g} s and is on course to exceed max_steps = {max_steps:,}: the step size "
+            "collapsed (a discontinuous or chattering law: use solver='fixed-step'; or a stiff loop: "
+            "use method='LSODA'); check the gains, or raise max_steps.") from None
+    except RuntimeError as exc:  # "solve_ivp failed: ..."
+        raise SimulationError(
+            f"The simulation of {loop.name!r} failed ({exc}): the loop may be "
+            "unstable (finite-time blow-up), or its law discontinuous (then use "
+            "solver='fixed-step').") from exc
+
+
+def _iterate_discrete(loop, T, U, x0, params, max_state):
+    """Step a discrete loop as python-control does, checking the bounds at every sample."""
+    loop._update_params(params)
+    nT = T.size
+    X = np.empty((loop.nstates, nT))
+    Y = np.empty((loop.noutputs, nT))
+    x = np.array(x0, dtype=float)
+    rhs, out = loop._rhs, loop._out
+    for k in range(nT):
+        t = T[k]
+        u = U[:, k]
+        _check_bounds(loop, x, t, max_state)
+        X[:, k] = x
+        try:
+            Y[:, k] = out(t, x, u)
+        except RuntimeError as exc:   # python-control: "algebraic loop detected" on NaN signals
+            raise SimulationError(f"The simulation of {loop.name!r} diverged at t = {t:.6g} s: the "
+                                  f"loop's signals are not finite ({exc}).") from exc
+        if not np.all(np.isfinite(Y[:, k])):
+            name, v = _worst(loop.output_labels, Y[:, k])
+            raise _diverged(loop.name, name, t, v, max_state)
+        if k < nT - 1:
+            x = np.asarray(rhs(t, x, u), dtype=float).reshape(-1)
+    return ct.TimeResponseData(
+        T, Y, X, U, params=params, issiso=loop.issiso(), output_labels=loop.output_labels,
+        input_labels=loop.input_labels, state_labels=loop.state_labels, sysname=loop.name,
+        title="Input/output response for " + loop.name, success=True, message=None)
+
+
+def check_params_arg(params):
+    """``params`` of a simulation: None or a mapping with string keys (``TypeError`` otherwise)."""
+    if params is None:
+        return None
+    if not isinstance(params, Mapping) or not all(isinstance(k, str) for k in params):
+        raise TypeError(f"params must be None or a dict of parameter name (str) to value, got "
+                        f"{show(params)}.")
+    return dict(params)
+
+
+def _check_solution(x, t, max_state, sysname, labels=None):
     x = np.asarray(x, dtype=float)
     if x.size == 0:
         return
     bad = ~np.isfinite(x) | (np.abs(np.nan_to_num(x, nan=np.inf)) > max_state)
     if bad.any():
         k = int(np.argmax(bad.any(axis=0)))
-        raise SimulationError(
-            f"The simulation of {sysname!r} diverged: a state is non-finite or exceeds "
-            f"{max_state:g} in magnitude at t = {t[k]:.6g} s. The closed loop is unstable "
-            "for these gains, or the solver is unsuited to the law.")
+        name, v = _worst(labels, x[:, k])
+        raise _diverged(sysname, name, float(t[k]), v, max_state)
 
 
 def _rk4(loop, T, U, x0, step, max_state):
@@ -102,10 +262,9 @@ def _rk4(loop, T, U, x0, step, max_state):
     Y = np.empty((loop.noutputs, nt))
     x = np.array(x0, dtype=float)
     for k in range(nt):
+        _check_bounds(loop, x, T[k], max_state)
         X[:, k] = x
         Y[:, k] = out(T[k], x, U[:, k])
-        if not (np.all(np.isfinite(x)) and np.all(np.abs(x) <= max_state)):
-            _check_solution(X[:, :k + 1], T[:k + 1], max_state, loop.name)
         if k == nt - 1:
             break
         t = T[k]
@@ -116,7 +275,7 @@ def _rk4(loop, T, U, x0, step, max_state):
 
 def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45", rtol=RTOL,
              atol=ATOL, step=None, step_time=0.0, initial_state=None, params=None,
-             input_name=None, max_state=MAX_STATE) -> ct.TimeResponseData:
+             input_name=None, max_state=MAX_STATE, max_steps=None) -> ct.TimeResponseData:
     """Simulate the step response of a closed loop.
 
     Parameters
@@ -125,10 +284,10 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
         Closed loop, e.g. from :func:`flexctl.hybrid.hybrid_loop`, or a
         discrete-time loop (``loop.dt > 0``).
     tf : float, optional
-        Final time, s (finite, > 0).
+        Final time, s (finite, > 0; at most :data:`MAX_SAMPLES` output samples).
     reference : float, optional
-        Step height, rad (finite), applied to the reference input from
-        ``step_time`` on.
+        Step height, rad, with |reference| < ``max_state``, applied to the
+        reference input from ``step_time`` on.
     dt : float, optional
         Output sample step of a continuous loop, s (default
         :data:`OUTPUT_STEP` = 5 ms; the grid is ``linspace(0, tf, round(tf/dt)+1)``).
@@ -136,10 +295,10 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
     solver : {"adaptive", "fixed-step"}, optional
         Integration of a continuous nonlinear loop. Default: the loop's
         ``flexctl_solver`` attribute, else ``"adaptive"``.
-    method : str, optional
+    method : {"RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA"}, optional
         ``scipy.integrate.solve_ivp`` method for ``"adaptive"``.
     rtol, atol : float, optional
-        solve_ivp tolerances for ``"adaptive"`` (defaults 1e-6, 1e-8).
+        solve_ivp tolerances for ``"adaptive"`` (defaults 1e-6, 1e-8; rtol < 1).
     step : float, optional
         RK4 step for ``"fixed-step"``, s. Default: :data:`FIXED_STEP` = 5 ms,
         or the loop's ``flexctl_max_step`` if smaller (set by
@@ -156,7 +315,12 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
         Input receiving the step. Default ``"theta_ref"`` if the loop has it,
         else its only input. Other inputs are held at zero.
     max_state : float, optional
-        Divergence threshold on |x| (default 1e6).
+        Divergence threshold on |x| (default 1e6), checked at every accepted
+        step (solve_ivp), output sample (RK4) or sample (discrete).
+    max_steps : int, optional
+        Largest number of integration steps (RK4 steps of ``"fixed-step"``,
+        accepted solve_ivp steps of ``"adaptive"``); default
+        :data:`MAX_STEPS` (50 000). See the module notes.
 
     Returns
     -------
@@ -170,10 +334,17 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
     ------
     ValueError
         For tf not finite and positive, a reference that is not finite, a
-        bad ``dt``, ``solver``, ``step_time`` or ``input_name``.
+        bad ``dt``, ``solver``, ``step_time`` or ``input_name``, a grid of
+        more than :data:`MAX_SAMPLES` samples or a fixed step needing more
+        than ``max_steps`` steps (the message names the parameter and the
+        limit).
+    TypeError
+        For arguments of the wrong type (a loop that is not an IO system,
+        params that are not a dict, a method that is not a string, ...).
     SimulationError
         When the solver fails or the solution diverges (a non-finite state
-        or one beyond ``max_state``).
+        or one beyond ``max_state``: the message names the signal, the time
+        and the value), or an adaptive run needs more than ``max_steps``.
 
     Notes
     -----
@@ -195,11 +366,17 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
         raise TypeError(f"loop must be a control IO system (NonlinearIOSystem or StateSpace), "
                         f"got {type(loop).__name__}.")
     tf = check_positive("tf", tf)
+    max_state = check_positive("max_state", max_state)
     reference = check_real("reference", reference)
+    if not abs(reference) < max_state:
+        raise ValueError(f"reference must satisfy |reference| < max_state = {max_state:g} rad (the "
+                         f"hub angle follows it, and states beyond max_state count as divergence), "
+                         f"got {show(reference)}.")
     step_time = check_real("step_time", step_time)
     if not 0.0 <= step_time < tf:
         raise ValueError(f"step_time must be in [0, tf) = [0, {tf:g}), got {step_time!r}.")
-    max_state = check_positive("max_state", max_state)
+    max_steps = MAX_STEPS if max_steps is None else check_int("max_steps", max_steps, lo=1)
+    params = check_params_arg(params)
     if input_name is None:
         if "theta_ref" in loop.input_labels:
             input_name = "theta_ref"
@@ -208,9 +385,13 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
         else:
             raise ValueError(f"The loop has no input 'theta_ref' and several inputs "
                              f"{loop.input_labels}; pass input_name.")
-    elif input_name not in loop.input_labels:
-        raise ValueError(f"input_name {input_name!r} is not an input of the loop; its inputs "
-                         f"are {loop.input_labels}.")
+    else:
+        if not isinstance(input_name, str):
+            raise TypeError(f"input_name must be a string, one of the loop's inputs "
+                            f"{loop.input_labels}; got {show(input_name)}.")
+        if input_name not in loop.input_labels:
+            raise ValueError(f"input_name {input_name!r} is not an input of the loop; its inputs "
+                             f"are {loop.input_labels}.")
     if initial_state is None:
         x0 = np.zeros(loop.nstates)
     else:
@@ -218,15 +399,24 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
         if x0.size != loop.nstates:
             raise ValueError(f"initial_state must have {loop.nstates} entries (the loop's "
                              f"states), got {x0.size}.")
+        if x0.size and not np.max(np.abs(x0)) < max_state:
+            raise ValueError(f"initial_state must have every |entry| < max_state = {max_state:g}, "
+                             f"got {float(np.max(np.abs(x0))):.3g}.")
 
     discrete = loop.dt not in (0, None)
     if discrete:
         if loop.dt is True:
             raise ValueError("The loop is discrete with an unspecified sampling time "
                              "(dt=True); give it a numeric dt.")
-        if dt is not None and not math.isclose(dt, loop.dt, rel_tol=1e-9):
-            raise ValueError(f"dt must be None or the loop's sampling time {loop.dt!r} for a "
-                             f"discrete loop, got {dt!r}.")
+        if dt is not None:
+            dt_ = check_positive("dt", dt)
+            if not math.isclose(dt_, loop.dt, rel_tol=1e-9):
+                raise ValueError(f"dt must be None or the loop's sampling time {loop.dt!r} for a "
+                                 f"discrete loop, got {dt!r}.")
+        if tf < loop.dt:
+            raise ValueError(f"tf must be at least the loop's sampling time dt = {loop.dt:g} s, got "
+                             f"{tf:g}.")
+        grid_points(tf, float(loop.dt), step_name="dt (the loop's sampling time)")
         T = np.arange(0.0, tf + loop.dt / 2, loop.dt)
     else:
         dt = OUTPUT_STEP if dt is None else check_positive("dt", dt)
@@ -238,7 +428,7 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
 
     if discrete:
         info = {"solver": "discrete", "dt": float(loop.dt)}
-        resp = ct.input_output_response(loop, T, U, x0, params=params)
+        resp = _iterate_discrete(loop, T, U, x0, params, max_state)
     elif isinstance(loop, ct.StateSpace):
         info = {"solver": "lti-exact", "method": "control.forced_response"}
         resp = ct.forced_response(loop, T, U, x0, return_states=True)
@@ -247,22 +437,23 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
             solver = getattr(loop, SOLVER_ATTR, "adaptive")
         solver = check_choice("solver", solver, SOLVERS)
         if solver == "adaptive":
-            rtol = check_positive("rtol", rtol)
+            method = check_choice("method", method, IVP_METHODS)
+            rtol = check_positive("rtol", rtol, hi=0.1)
             atol = check_positive("atol", atol)
             info = {"solver": "adaptive", "method": method, "rtol": rtol, "atol": atol}
-            try:
-                resp = ct.input_output_response(
-                    loop, T, U, x0, params=params, solve_ivp_method=method,
-                    solve_ivp_kwargs={"rtol": rtol, "atol": atol})
-            except RuntimeError as exc:  # "solve_ivp failed: ..."
-                raise SimulationError(
-                    f"The simulation of {loop.name!r} failed ({exc}): the loop may be "
-                    "unstable (finite-time blow-up), or its law discontinuous (then use "
-                    "solver='fixed-step').") from exc
+            resp = _solve_ivp_guarded(loop, T, U, x0, params, method, rtol, atol, max_state, max_steps)
         else:
+            given = step is not None
             if step is None:
                 step = min(FIXED_STEP, getattr(loop, STEP_ATTR, FIXED_STEP))
             step = check_positive("step", step)
+            dt_out = T[1] - T[0]
+            m = math.ceil(dt_out / step - 1e-9) if dt_out / step < 1e15 else math.inf
+            if not (len(T) - 1) * m <= max_steps:
+                what = "step" if given else "step (the loop's flexctl_max_step)"
+                raise ValueError(f"{what} = {step:.3g} s over tf = {tf:g} s needs {(len(T) - 1) * m:.3g} "
+                                 f"RK4 steps, more than max_steps = {max_steps:,}; lengthen step, "
+                                 "shorten tf or raise max_steps.")
             loop._update_params(params)
             X, Y, h = _rk4(loop, T, U, x0, step, max_state)
             info = {"solver": "fixed-step", "method": "RK4", "step": float(h)}
@@ -273,7 +464,7 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
                 params=params)
     if resp.x is not None and np.size(resp.x):
         _check_solution(np.asarray(resp.x).reshape(loop.nstates, -1), resp.time, max_state,
-                        loop.name)
+                        loop.name, loop.state_labels)
     y = np.asarray(resp.y).reshape(loop.noutputs, -1)
     if not np.all(np.isfinite(y)):
         raise SimulationError(f"The simulation of {loop.name!r} produced non-finite outputs.")

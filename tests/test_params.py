@@ -81,12 +81,13 @@ def test_replace_unknown_field():
 @pytest.mark.parametrize("value", [0, 0.0, -1, -1e-300])
 def test_positive_fields_reject_nonpositive(field, value):
     with pytest.raises(ValueError, match=rf"^{field} must be positive \(accepted range "
-                                         rf"\(0, inf\)\), got {re.escape(repr(value))}"):
+                                         rf"\[1e-30, 1e\+30\]\), got {re.escape(repr(value))}"):
         TABLE1.replace(**{field: value})
 
 
 def _range(field):
-    return r"\(0, inf\)" if field in POSITIVE else r"\[0, inf\)"
+    # issue 14: the ranges are those in which the model stays finite (SCALE_RANGE)
+    return r"\[1e-30, 1e\+30\]" if field in POSITIVE else r"\[0, 1e\+30\]"
 
 
 @pytest.mark.parametrize("field", POSITIVE + NONNEGATIVE)
@@ -103,7 +104,7 @@ def test_fields_reject_nonfinite(field, value):
 @pytest.mark.parametrize("value", [-1, -1e-12])
 def test_nonnegative_fields_reject_negative(field, value):
     with pytest.raises(ValueError, match=rf"^{field} must be non-negative \(accepted range "
-                                         rf"\[0, inf\)\), got {re.escape(repr(value))}"):
+                                         rf"\[0, 1e\+30\]\), got {re.escape(repr(value))}"):
         TABLE1.replace(**{field: value})
 
 
