@@ -39,11 +39,10 @@ discontinuous or chattering law). Every accepted step is checked against
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import control as ct
 import numpy as np
-
-from collections.abc import Mapping
 
 from ._guards import MAX_SAMPLES, MAX_STEPS, grid_points, spectral_radius
 from ._validate import check_choice, check_finite_array, check_int, check_positive, check_real, show
