@@ -12,14 +12,16 @@ limit                  value        what it bounds
 ``MAX_STEPS``          50 000       integration steps of one python-control run
                                     (:func:`flexctl.simulate`: RK4 steps or
                                     solve_ivp steps; ``max_steps`` changes it)
-``MAX_BATCH_STEPS``    10 000 000   RK4 steps of each run of
+``MAX_BATCH_STEPS``    500 000      RK4 steps of each run of
                                     :func:`flexctl.simulate_batch`
 ``MAX_SUBSTEPS``       10 000       RK4 substeps per sample of a sampled system
                                     (:func:`flexctl.sampled`)
 =====================  ===========  =============================================
 
-The python-control path costs ~0.1–0.7 ms a step (a one-mode hybrid loop:
-50 000 steps ≈ 30 s); the batch path ~15 µs a step for one run.
+Measured on the 2-core CI machine, a one-mode hybrid loop: the python-control
+path costs ~0.4 ms an RK4 step and ~0.7 ms a solve_ivp step (50 000 steps ≈
+20–35 s); :func:`flexctl.simulate_batch` ~0.35 ms a step for one run, ~0.9 ms
+for a batch of 100 (500 000 steps ≈ 3 min for one run).
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ __all__ = ["MAX_SAMPLES", "MAX_STEPS", "MAX_BATCH_STEPS", "MAX_SUBSTEPS", "grid_
 
 MAX_SAMPLES = 1_000_000
 MAX_STEPS = 50_000
-MAX_BATCH_STEPS = 10_000_000
+MAX_BATCH_STEPS = 500_000
 MAX_SUBSTEPS = 10_000
 
 

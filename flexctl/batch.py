@@ -57,8 +57,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._guards import MAX_BATCH_STEPS, check_step_count, grid_points
 from ._ops import dot
-from ._validate import check_choice, check_int, check_positive
+from ._validate import check_choice, check_int, check_positive, show
 from .fuzzy_controller import FUZZY_PID_STATES, fuzzy_pid_step
 from .fuzzy_loops import PAPER_FUZZY, FuzzyPreset, vibration_sign
 from .hybrid import (
@@ -221,10 +222,12 @@ def _py(v):
 # --------------------------------------------------------------------------
 def _as_values(name, value):
     try:
+        if isinstance(value, (str, bytes)) or value is None or np.iscomplexobj(value):
+            raise TypeError
         arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ValueError(f"params[{name!r}] must be a number or a 1-D array of numbers, got "
-                         f"{value!r}.") from None
+                         f"{show(value)}.") from None
     if arr.ndim > 1:
         raise ValueError(f"params[{name!r}] must be a number or a 1-D array (one value per run), "
                          f"got shape {arr.shape}.")
@@ -260,6 +263,8 @@ def _check_params(params, allowed, loop, law):
                         f"{type(params).__name__}.")
     values = {}
     for name, value in params.items():
+        if not isinstance(name, str):
+            raise TypeError(f"params keys must be parameter names (str), got {show(name)}.")
         if name not in allowed:
             what = f"loop {loop!r}" + (f" with law {law!r}" if loop == "hybrid" else "")
             raise ValueError(f"params has unknown key {name!r} for {what}; accepted keys are "
@@ -311,7 +316,12 @@ def _model(template, overrides):
     if getattr(template, "_printed", False):
         raise ValueError(f"link is paper_link() (the printed matrices), which plant parameters "
                          f"cannot change; got {sorted(overrides)}.")
-    p = template.params.replace(**{k[len(PARAM_PREFIX):]: v for k, v in overrides.items()})
+    try:
+        p = template.params.replace(**{k[len(PARAM_PREFIX):]: v for k, v in overrides.items()})
+    except ValueError as exc:
+        named = [k for k in overrides if k[len(PARAM_PREFIX):] in str(exc).split(" ")[0]] or \
+            sorted(overrides)
+        raise ValueError(f"params[{named[0]!r}]: {exc}") from None
     if p == template.params:
         return template
     key = (p, template.n_modes, template.shapes, template.payload)
@@ -319,7 +329,10 @@ def _model(template, overrides):
     if model is None:
         if len(_MODEL_CACHE) > 1024:
             _MODEL_CACHE.clear()
-        model = FlexibleLink(p, template.n_modes, template.shapes, template.payload)
+        try:
+            model = FlexibleLink(p, template.n_modes, template.shapes, template.payload)
+        except ValueError as exc:
+            raise ValueError(f"params {', '.join(repr(k) for k in sorted(overrides))}: {exc}") from None
         _MODEL_CACHE[key] = model
     return model
 
@@ -448,7 +461,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
             laws = tuple(law) if isinstance(law, Sequence) else None
             if not laws:
                 raise ValueError(f"law must be one of {SMC_LAWS} or a non-empty sequence of "
-                                 f"'zero-offset'/'paper', got {law!r}.")
+                                 f"'zero-offset'/'paper', got {show(law)}.")
             for item in laws:
                 check_choice("law", item, ("zero-offset", "paper"))
             law = "pi"
@@ -490,6 +503,9 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         if not isinstance(preset, FuzzyPreset):
             raise TypeError(f"preset must be a FuzzyPreset, got {type(preset).__name__}.")
         dt = check_positive("dt", dt)
+        if dt > tf:
+            raise ValueError(f"dt must not exceed tf = {tf:g} s, got {dt!r}.")
+        grid_points(tf, dt, step_name="dt")
         blocks = {"hub": preset.hub.at(dt), "vib": preset.vib.at(dt)}
         for b, g in blocks.items():
             for f in _FUZZY_FIELDS:
@@ -520,7 +536,10 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         T = np.arange(0.0, tf + dt / 2, dt)
         if plant == "nonlinear":
             steppers = cmodels if controller_model == "plant" else templates
-            n_sub = max(rk4_substeps(m.nonlinear(), dt) for m in steppers)
+            n_sub = max(rk4_substeps(m.nonlinear(), dt) for m in list(steppers) + models)
+            check_step_count((T.size - 1) * n_sub, MAX_BATCH_STEPS,
+                             f"tf = {tf:g} s at dt = {dt:g} s with {n_sub} RK4 substeps per sample",
+                             name="dt")
         else:
             n_sub = None
         info = {"solver": "sampled", "dt": dt, "substeps": n_sub,
@@ -529,15 +548,25 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         output_step = OUTPUT_STEP if output_step is None else check_positive("output_step", output_step)
         if output_step > tf:
             raise ValueError(f"output_step must not exceed tf = {tf:g} s, got {output_step!r}.")
-        T = _grid(tf, output_step)
+        T = _grid(tf, output_step, "output_step")
         dt_out = T[1] - T[0]
         freq_models = cmodels if controller_model == "plant" else templates
         max_step = min(0.5 / float(np.max(m.frequencies())) for m in freq_models)
+        max_step = min(max_step, stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B))
+        given = step is not None
         if step is None:
+            if not max_step > 0.0:
+                raise ValueError("step: the closed loop's fastest eigenvalue is not finite (gains such "
+                                 "as kp, kd, ks/phi or link parameters too large), so no stable RK4 "
+                                 "step exists; check params.")
             step = min(FIXED_STEP, max_step)
             if loop == "hybrid" and law != "sign":
                 step = min(step, float(np.min(table["reset_time"])))
         step = check_positive("step", step)
+        n_steps = (T.size - 1) * (dt_out / step)
+        check_step_count(n_steps, MAX_BATCH_STEPS, f"tf = {tf:g} s at step = {step:.3g} s" + (
+            "" if given else f" (the step rule 0.5/|lambda|max of the closed loop: |lambda|max = "
+            f"{0.5 / max_step:.3g} 1/s)"), name="step")
         m_sub = max(1, int(math.ceil(dt_out / step - 1e-9)))
         info = {"solver": "fixed-step", "method": "RK4", "step": float(dt_out / m_sub),
                 "substeps_per_output": m_sub, "output_step": float(dt_out)}
@@ -551,6 +580,10 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
             raise ValueError(f"outputs must be 'all' or a sequence of output names, got {outputs!r}.")
         keep = list(labels)
     else:
+        if not isinstance(outputs, (Sequence, set, frozenset)) or not all(
+                isinstance(o, str) for o in outputs):
+            raise TypeError(f"outputs must be 'all' or a sequence of output names (str), got "
+                            f"{show(outputs)}.")
         keep = list(outputs)
         unknown = [s for s in keep if s not in labels]
         if unknown:
@@ -633,6 +666,93 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     return BatchResult(loop=loop, law=laws if laws else law, plant=plant, time=T, outputs=series,
                        metrics=metrics, params=params_out, diverged=diverged, output_labels=labels,
                        info=info)
+
+
+def stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B, block=4096):
+    """The RK4 step bound 0.5/|λ|max of the batch's linearized closed loops (s), at rest.
+
+    Parameters
+    ----------
+    loop : {"hybrid", "pd"}
+        Loop structure (the fuzzy loop holds τ over a period: its step comes
+        from the plant alone, :func:`flexctl.sampling.rk4_substeps`).
+    law : str or None
+        ``"zero-offset"``, ``"paper"``, ``"sign"`` or ``"pi"`` (a mix given by ``laws``).
+    laws : tuple of str or None
+        Per-run laws when ``law == "pi"``.
+    table : dict
+        The per-run parameters of :func:`simulate_batch` (gains; arrays (B,) or scalars).
+    models, midx : list of FlexibleLink, ndarray of int
+        The plants and the plant of each run.
+    cmodels, cidx : list of FlexibleLink, ndarray of int
+        The controllers' models (M_r, coupling signs) and the one of each run.
+    B : int
+        Number of runs.
+
+    Returns
+    -------
+    float
+        0.5 / max over the runs of |λ|max, the largest eigenvalue magnitude of
+        the closed loop linearized at rest: the plant (its damping included),
+        the augmented PD and, for the PI laws, the sliding mode inside its
+        boundary layer (σ = (λδ + δ̇)/Φ, u_f = −K_s s (σ + K_I I),
+        İ = σ − I/T_w) — the fastest closed-loop eigenvalue, where the
+        undamped ω_max misses a large damping or gain. The sign law is not
+        linearizable; its runs use the PD and the plant. The integral's reset
+        decay −1/ε is bounded apart (step ≤ ``reset_time``).
+    """
+    n = models[0].n_modes
+    nq = n + 1
+    N = 2 * nq
+    pi = law in ("zero-offset", "paper", "pi") and loop == "hybrid"
+    smc = loop == "hybrid" and law != "sign"
+    ns = n if pi else 0
+    Nt = N + ns
+
+    def per_run(key):
+        return np.broadcast_to(np.asarray(table[key], dtype=float), (B,))
+
+    kp, kd = per_run("kp"), per_run("kd")
+    cols = [midx.astype(float), cidx.astype(float), kp, kd]
+    if smc:
+        lam, phi, ki, ks = per_run("lam"), per_run("phi"), per_run("ki"), per_run("ks")
+        if laws is not None:
+            leak = np.where(np.array([lw == "paper" for lw in laws]), 0.0, 1.0 / per_run("washout"))
+        else:
+            leak = np.zeros(B) if law == "paper" else 1.0 / per_run("washout")
+        cols += [lam, phi, ki, ks, leak]
+    keys, first = np.unique(np.stack(cols, axis=1), axis=0, return_index=True)
+    al = np.array([m.arrays.Al for m in models])              # (M, nq, N)
+    bu = np.array([m.arrays.u for m in models])               # (M, nq)
+    m00 = np.array([float(m.arrays.m00) for m in cmodels])
+    sg = np.array([coupling_signs(m).astype(float) for m in cmodels]) if smc else None
+    rate = 0.0
+    with np.errstate(all="ignore"):
+        for j0 in range(0, len(first), block):
+            rows = first[j0:j0 + block]
+            nb = rows.size
+            A = np.zeros((nb, Nt, Nt))
+            A[:, :nq, nq:N] = np.eye(nq)
+            mi, ci = midx[rows], cidx[rows]
+            kt = np.zeros((nb, Nt))                            # dτ/d(state)
+            kt[:, 0] = -m00[ci] * kp[rows]
+            kt[:, nq] = -m00[ci] * kd[rows]
+            if smc:
+                g = -(ks[rows] / phi[rows])[:, None] * sg[ci]  # (nb, n)
+                kt[:, 1:nq] = g * lam[rows][:, None]
+                kt[:, nq + 1:N] = g
+                if pi:
+                    kt[:, N:] = -(ks[rows] * ki[rows])[:, None] * sg[ci]
+                    for i in range(n):
+                        A[:, N + i, 1 + i] = lam[rows] / phi[rows]
+                        A[:, N + i, nq + 1 + i] = 1.0 / phi[rows]
+                        A[:, N + i, N + i] = -leak[rows]
+            A[:, nq:N, :N] = al[mi]
+            A[:, nq:N, :] += bu[mi][:, :, None] * kt[:, None, :]
+            if not np.all(np.isfinite(A)):
+                return 0.0
+            rate = max(rate, float(np.max(np.abs(np.linalg.eigvals(A)))))
+    return 0.5 / rate if rate > 0 else math.inf
 
 
 def _stack_zoh(zoh, index):
