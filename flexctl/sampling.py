@@ -18,8 +18,9 @@ import control as ct
 import numpy as np
 import scipy.linalg
 
+from ._guards import MAX_SUBSTEPS, check_finite_result
 from ._ops import mv
-from ._validate import check_choice, check_int, check_positive
+from ._validate import check_choice, check_finite_array, check_int, check_name, check_positive
 
 __all__ = ["sampled", "rk4_substeps", "zoh_matrices", "rk4_step", "zoh_step"]
 
@@ -71,14 +72,25 @@ def zoh_matrices(A, B, dt):
     >>> Bd.ravel().round(6)       # double integrator: (T^2/2, T)
     array([0.005, 0.1  ])
     """
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
+    A = np.atleast_2d(check_finite_array("A", A))
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.size == 0:
+        raise ValueError(f"A must be a non-empty square matrix, got shape {A.shape}.")
+    B = check_finite_array("B", B)
+    if B.size % A.shape[0] or B.size == 0 or B.ndim > 2 or (B.ndim == 2 and B.shape[0] != A.shape[0]):
+        raise ValueError(f"B must have {A.shape[0]} rows (the states of A), got shape {B.shape}.")
+    B = B.reshape(A.shape[0], -1)
     dt = check_positive("dt", dt)
     n, m = B.shape
     big = np.zeros((n + m, n + m))
-    big[:n, :n] = A * dt
-    big[:n, n:] = B * dt
-    E = scipy.linalg.expm(big)
+    with np.errstate(all="ignore"):
+        big[:n, :n] = A * dt
+        big[:n, n:] = B * dt
+    if not np.all(np.isfinite(big)) or np.abs(big).max() > 1e100:
+        raise ValueError(f"dt = {dt:g} s times the entries of A, B is too large ({np.abs(big).max():.3g}) "
+                         "for the matrix exponential e^(A dt): shorten dt.")
+    with np.errstate(all="ignore"):
+        E = scipy.linalg.expm(big)
+    check_finite_result(E, f"The zero-order-hold matrices e^(A dt) for dt = {dt:g} s", "dt (or A)")
     return E[:n, :n], E[:n, n:]
 
 
@@ -166,6 +178,13 @@ def rk4_substeps(system, dt, *, max_phase: float = 0.1, x0=None, u0=None) -> int
         largest eigenvalue magnitude of the Jacobian :math:`\partial f/\partial x`
         at (x0, u0) and :math:`\theta` = ``max_phase``.
 
+    Raises
+    ------
+    ValueError
+        If that number exceeds :data:`flexctl._guards.MAX_SUBSTEPS` (10 000
+        substeps per sample; the message names ``dt``), or the linearization
+        is not finite.
+
     Notes
     -----
     The RK4 amplification factor differs from :math:`e^{\lambda h}` by about
@@ -195,13 +214,25 @@ def rk4_substeps(system, dt, *, max_phase: float = 0.1, x0=None, u0=None) -> int
     if isinstance(system, ct.StateSpace):
         A = np.asarray(system.A, dtype=float)
     else:
-        xp = np.zeros(system.nstates) if x0 is None else np.asarray(x0, float).reshape(-1).copy()
-        up = np.zeros(system.ninputs) if u0 is None else np.asarray(u0, float).reshape(-1)
-        A = _jacobian(system, xp, up)
+        xp = np.zeros(system.nstates) if x0 is None else check_finite_array("x0", x0).reshape(-1).copy()
+        up = np.zeros(system.ninputs) if u0 is None else check_finite_array("u0", u0).reshape(-1)
+        if xp.size != system.nstates:
+            raise ValueError(f"x0 must have {system.nstates} entries (the system's states), got "
+                             f"{xp.size}.")
+        if up.size != system.ninputs:
+            raise ValueError(f"u0 must have {system.ninputs} entries (the system's inputs), got "
+                             f"{up.size}.")
+        with np.errstate(all="ignore"):
+            A = _jacobian(system, xp, up)
     if not np.all(np.isfinite(A)):
         raise ValueError("the linearization of system is not finite; pass substeps explicitly.")
     rho = float(np.max(np.abs(np.linalg.eigvals(A))))
-    return max(1, math.ceil(rho * dt / max_phase * (1 - 1e-12)))
+    n = rho * dt / max_phase * (1 - 1e-12)
+    if not n <= MAX_SUBSTEPS:
+        raise ValueError(f"dt = {dt:g} s needs {n:.3g} RK4 substeps per sample (fastest eigenvalue "
+                         f"|lambda| = {rho:.3g} 1/s, max_phase = {max_phase:g}), more than the limit of "
+                         f"{MAX_SUBSTEPS:,}; shorten dt (at most {MAX_SUBSTEPS * max_phase / rho:.3g} s).")
+    return max(1, math.ceil(n))
 
 
 def sampled(system, dt, *, method=None, substeps=None, max_phase: float = 0.1, name=None):
@@ -220,8 +251,9 @@ def sampled(system, dt, *, method=None, substeps=None, max_phase: float = 0.1, n
         the period with the input held (default for nonlinear systems; allowed
         for a StateSpace, e.g. to check the integrator).
     substeps : int, optional
-        RK4 substeps per period (>= 1).  Default :func:`rk4_substeps`, i.e.
-        enough that :math:`|\lambda|_{max} h \le` ``max_phase``.
+        RK4 substeps per period, 1 to 10 000.  Default :func:`rk4_substeps`, i.e.
+        enough that :math:`|\lambda|_{max} h \le` ``max_phase`` (a ``ValueError``
+        naming ``dt`` if that needs more than 10 000).
     max_phase : float, optional
         See :func:`rk4_substeps` (default 0.1 rad per substep).
     name : str, optional
@@ -266,6 +298,7 @@ def sampled(system, dt, *, method=None, substeps=None, max_phase: float = 0.1, n
     """
     _check_continuous(system)
     dt = check_positive("dt", dt)
+    check_name("name", name, allow_none=True)
     is_ss = isinstance(system, ct.StateSpace)
     method = ("zoh" if is_ss else "rk4") if method is None else method
     check_choice("method", method, _METHODS)
@@ -275,7 +308,7 @@ def sampled(system, dt, *, method=None, substeps=None, max_phase: float = 0.1, n
     if substeps is not None:
         if method == "zoh":
             raise ValueError("substeps applies to method='rk4' only ('zoh' is exact).")
-        substeps = check_int("substeps", substeps, lo=1)
+        substeps = check_int("substeps", substeps, lo=1, hi=MAX_SUBSTEPS)
     if name is None:
         name = (ct.config.defaults["iosys.sampled_system_name_prefix"] + system.name
                 + ct.config.defaults["iosys.sampled_system_name_suffix"])
