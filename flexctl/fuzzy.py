@@ -30,7 +30,19 @@ import warnings
 import numpy as np
 
 from ._ops import clip, maximum
-from ._validate import check_choice, check_int, check_positive
+from ._validate import check_choice, check_finite_array, check_int, check_positive, show
+
+#: Accepted range of the universe half-width L: L(x̄ + z̄) stays a normal float.
+L_RANGE = (1e-150, 1e150)
+#: Most evaluations of one :func:`skfuzzy_increment` call (~1 ms each), and most
+#: universe points of :func:`fuzzy_rule_base`.
+MAX_SKFUZZY_EVALUATIONS = 100_000
+MAX_UNIVERSE_POINTS = 100_001
+
+
+def check_universe(name, L):
+    """Return the universe half-width ``L`` as a float in :data:`L_RANGE`, or raise naming ``name``."""
+    return check_positive(name, L, lo=L_RANGE[0], hi=L_RANGE[1])
 
 __all__ = [
     "fuzzy_increment",
@@ -44,10 +56,12 @@ __all__ = [
 def _as_float_array(name: str, value) -> np.ndarray:
     """Return ``value`` as a float array; reject NaN (``+-inf`` saturates)."""
     try:
+        if isinstance(value, (str, bytes, dict)) or value is None or np.iscomplexobj(value):
+            raise TypeError
         arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise TypeError(f"{name} must be a real number or an array of real numbers, "
-                        f"got {value!r}.") from exc
+                        f"got {show(value)}.") from exc
     if np.isnan(arr).any():
         raise ValueError(f"{name} must not contain NaN.")
     return arr
@@ -65,7 +79,7 @@ def fuzzy_increment(x, z, L):
         allowed, NaN is rejected.
     L : float
         Half-width of the input universes and the output singleton magnitude,
-        ``L > 0`` (same units as ``x`` and ``z``).
+        in [1e-150, 1e150] (:data:`L_RANGE`; same units as ``x`` and ``z``).
 
     Returns
     -------
@@ -111,13 +125,14 @@ def fuzzy_increment(x, z, L):
     >>> fuzzy_increment([0.0, 5.0], [0.0, 5.0], 1.0)   # saturates at +L
     array([0., 1.])
     """
-    L = check_positive("L", L)
+    L = check_universe("L", L)
+    xa, za = _as_float_array("x", x), _as_float_array("z", z)
     try:
-        F = fuzzy_block(np.asarray(x, dtype=float), np.asarray(z, dtype=float), L)
-    except (TypeError, ValueError):
-        _as_float_array("x", x)
-        _as_float_array("z", z)
-        raise
+        np.broadcast_shapes(xa.shape, za.shape)
+    except ValueError:
+        raise ValueError(f"x and z must broadcast against each other, got shapes {xa.shape} and "
+                         f"{za.shape}.") from None
+    F = fuzzy_block(xa, za, L)
     if np.isnan(F).any():           # NaN propagates through max/min: one check
         _as_float_array("x", x)
         _as_float_array("z", z)
@@ -144,8 +159,22 @@ _fuzzy_increment_scalar = fuzzy_block
 
 
 def lukasiewicz_or(a, b):
-    """Lukasiewicz OR (bounded sum) ``min(1, a + b)``, elementwise."""
-    return np.fmin(1.0, np.add(a, b))
+    """Lukasiewicz OR (bounded sum) ``min(1, a + b)``, elementwise.
+
+    ``a`` and ``b`` are membership degrees: real numbers or arrays in [0, 1]
+    (broadcasting); anything else is a ``TypeError``/``ValueError`` naming them.
+    """
+    aa = check_finite_array("a", a)
+    bb = check_finite_array("b", b)
+    for nm, v in (("a", aa), ("b", bb)):
+        if v.size and not (v.min() >= 0.0 and v.max() <= 1.0):
+            raise ValueError(f"{nm} must hold membership degrees in [0, 1], got values in "
+                             f"[{v.min():.3g}, {v.max():.3g}].")
+    try:
+        return np.fmin(1.0, np.add(aa, bb))
+    except ValueError:
+        raise ValueError(f"a and b must broadcast against each other, got shapes {aa.shape} and "
+                         f"{bb.shape}.") from None
 
 
 _CONSEQUENTS = ("box", "triangle")
@@ -158,10 +187,11 @@ def fuzzy_rule_base(L, n_points: int = 201, *, consequent: str = "box",
     Parameters
     ----------
     L : float
-        Half-width of the input universes and singleton magnitude, ``L > 0``.
+        Half-width of the input universes and singleton magnitude, in
+        [1e-150, 1e150].
     n_points : int, optional
         Number of points of each input universe ``linspace(-L, L, n_points)``
-        (>= 2).  The input ramps are linear between -L and L, so skfuzzy's
+        (2 to 100 001).  The input ramps are linear between -L and L, so skfuzzy's
         linear interpolation is exact for any ``n_points``; it only matters
         for plots.
     consequent : {'box', 'triangle'}, optional
@@ -218,8 +248,8 @@ def fuzzy_rule_base(L, n_points: int = 201, *, consequent: str = "box",
     """
     import skfuzzy.control as ctrl
 
-    L = check_positive("L", L)
-    n_points = check_int("n_points", n_points, lo=2)
+    L = check_universe("L", L)
+    n_points = check_int("n_points", n_points, lo=2, hi=MAX_UNIVERSE_POINTS)
     check_choice("consequent", consequent, _CONSEQUENTS)
     width = check_positive("width", width)
     if width > 1.0:
@@ -308,10 +338,21 @@ def skfuzzy_increment(x, z, L, *, n_points: int = 201, consequent: str = "box",
     >>> round(float(skfuzzy_increment(0.5, 0.0, 1.0)), 6)
     0.166667
     """
-    L = check_positive("L", L)
-    n_points = check_int("n_points", n_points, lo=2)
+    L = check_universe("L", L)
+    n_points = check_int("n_points", n_points, lo=2, hi=MAX_UNIVERSE_POINTS)
     check_choice("consequent", consequent, _CONSEQUENTS)
-    xa, za = np.broadcast_arrays(_as_float_array("x", x), _as_float_array("z", z))
+    try:
+        xa, za = np.broadcast_arrays(_as_float_array("x", x), _as_float_array("z", z))
+    except ValueError:
+        raise ValueError(f"x and z must broadcast against each other, got shapes {np.shape(x)} and "
+                         f"{np.shape(z)}.") from None
+    if xa.size > MAX_SKFUZZY_EVALUATIONS:
+        raise ValueError(f"x and z hold {xa.size:,} evaluations, more than the limit of "
+                         f"{MAX_SKFUZZY_EVALUATIONS:,} for the scikit-fuzzy reference (~1 ms each); use "
+                         "fuzzy_increment.")
+    if simulation is not None and not hasattr(simulation, "compute"):
+        raise TypeError(f"simulation must be a skfuzzy.control.ControlSystemSimulation, got "
+                        f"{type(simulation).__name__}.")
     sim = simulation if simulation is not None else _cached_simulation(L, n_points, consequent)
     result = np.empty(xa.shape)
     with warnings.catch_warnings():

@@ -21,9 +21,10 @@ from typing import NamedTuple
 import control as ct
 import numpy as np
 
+from ._guards import check_finite_result
 from ._ops import clip, where
-from ._validate import check_positive, check_real
-from .fuzzy import fuzzy_block
+from ._validate import check_name, check_positive, check_real, show
+from .fuzzy import check_universe, fuzzy_block
 
 __all__ = ["fuzzy_pid", "fuzzy_pid_step", "equivalent_pid", "PIDGains", "FUZZY_PID_STATES"]
 
@@ -75,19 +76,27 @@ def equivalent_pid(kp, ki, kd, kupi, kud, dt) -> PIDGains:
     PIDGains(kp=10000.0, ki=250.0, kd=10.0)
     """
     g, dt = _check_gains(kp, ki, kd, kupi, kud, dt)
-    return PIDGains(g["kupi"] * g["kp"] / (4 * dt), g["kupi"] * g["ki"] / (4 * dt),
-                    g["kud"] * g["kd"] / 4)
+    with np.errstate(all="ignore"):
+        out = PIDGains(g["kupi"] * g["kp"] / (4 * dt), g["kupi"] * g["ki"] / (4 * dt),
+                       g["kud"] * g["kd"] / 4)
+    check_finite_result(np.array(out), "The equivalent PID gains", "kp, ki, kd, kupi, kud or dt")
+    return out
 
 
 def _names(name: str, value, n: int) -> list[str]:
     if isinstance(value, str):
         value = [value]
+    if isinstance(value, (bytes, dict, np.ndarray)):
+        raise TypeError(f"{name} must be a string or a sequence of {n} strings, got {show(value)}.")
     try:
         value = list(value)
     except TypeError as exc:
-        raise TypeError(f"{name} must be a string or a sequence of {n} strings, got {value!r}.") from exc
+        raise TypeError(f"{name} must be a string or a sequence of {n} strings, got "
+                        f"{show(value)}.") from exc
     if len(value) != n or not all(isinstance(v, str) and v for v in value):
-        raise ValueError(f"{name} must be {n} non-empty string(s), got {value!r}.")
+        raise ValueError(f"{name} must be {n} non-empty string(s), got {show(value)}.")
+    if any("." in v for v in value):
+        raise ValueError(f"{name} must not contain '.' (python-control reserves it), got {value!r}.")
     return value
 
 
@@ -154,11 +163,11 @@ def fuzzy_pid(kp, ki, kd, kupi, kud, L, dt, *, L_d=None, u_max=None, name=None,
         Output scalings of the PI and D blocks (torque per unit of L), N m.
     L : float
         Universe half-width of the PI block (and of the D block unless
-        ``L_d`` is given), > 0.
+        ``L_d`` is given), in [1e-150, 1e150] (:data:`flexctl.fuzzy.L_RANGE`).
     dt : float
         Sample period T, s, > 0.
     L_d : float, optional
-        Universe half-width of the D block, > 0 (default ``L``).
+        Universe half-width of the D block, in [1e-150, 1e150] (default ``L``).
     u_max : float, optional
         Torque limit, N m, > 0.  The output is clipped to +-u_max and the PI
         state is clamped to the same interval (anti-windup).  ``None``: no limit.
@@ -235,8 +244,9 @@ def fuzzy_pid(kp, ki, kd, kupi, kud, L, dt, *, L_d=None, u_max=None, name=None,
     array([2.4   , 2.6222, 2.8444, 3.0667, 3.2889])
     """
     g, dt = _check_gains(kp, ki, kd, kupi, kud, dt)
-    L = check_positive("L", L)
-    L_d = L if L_d is None else check_positive("L_d", L_d)
+    L = check_universe("L", L)
+    L_d = L if L_d is None else check_universe("L_d", L_d)
+    check_name("name", name, allow_none=True)
     if u_max is not None:
         u_max = check_positive("u_max", u_max, allow_inf=True)
         if np.isinf(u_max):

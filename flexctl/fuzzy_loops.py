@@ -32,7 +32,19 @@ from typing import NamedTuple
 import control as ct
 import numpy as np
 
-from ._validate import check_choice, check_positive, check_real
+from ._guards import grid_points
+from ._validate import (
+    check_bool,
+    check_choice,
+    check_finite_array,
+    check_name,
+    check_nonnegative,
+    check_positive,
+    check_real,
+    check_response,
+    show,
+)
+from .fuzzy import check_universe
 from .fuzzy_controller import FUZZY_PID_STATES, PIDGains, equivalent_pid, fuzzy_pid
 from .hybrid import _DEFAULT, PLANTS, coupling_signs, resolve_hybrid_blocks, wire_hybrid
 from .metrics import step_metrics
@@ -115,8 +127,10 @@ class FuzzyBlockGains:
     dt: float = 1e-3
 
     def __post_init__(self):
-        for name in ("kp", "kd", "kupi", "kud", "L", "L_d", "dt"):
+        for name in ("kp", "kd", "kupi", "kud", "dt"):
             object.__setattr__(self, name, check_positive(name, getattr(self, name)))
+        for name in ("L", "L_d"):
+            object.__setattr__(self, name, check_universe(name, getattr(self, name)))
         ki = check_real("ki", self.ki, accepted="[0, inf)")
         if ki < 0:
             raise ValueError(f"ki must be non-negative (accepted range [0, inf)), got {self.ki!r}.")
@@ -129,7 +143,10 @@ class FuzzyBlockGains:
         dt = check_positive("dt", dt)
         if math.isclose(dt, self.dt, rel_tol=1e-12):
             return self
-        return replace(self, kupi=self.kupi * dt / self.dt, dt=dt)
+        try:
+            return replace(self, kupi=self.kupi * dt / self.dt, dt=dt)
+        except ValueError as exc:
+            raise ValueError(f"dt = {dt:g} s moves kupi = {self.kupi:g} out of range: {exc}") from None
 
     def equivalent(self) -> PIDGains:
         """Small-signal PID (``equivalent_pid``): kp [N m/unit], ki [N m/(unit s)], kd [N m s/unit]."""
@@ -274,6 +291,16 @@ class FuzzyPreset:
     design: FuzzyDesign | None = None
     note: str = ""
 
+    def __post_init__(self):
+        for name in ("hub", "vib"):
+            if not isinstance(getattr(self, name), FuzzyBlockGains):
+                raise TypeError(f"{name} must be a FuzzyBlockGains, got "
+                                f"{type(getattr(self, name)).__name__}.")
+        if self.design is not None and not isinstance(self.design, FuzzyDesign):
+            raise TypeError(f"design must be a FuzzyDesign or None, got {type(self.design).__name__}.")
+        if not isinstance(self.note, str):
+            raise TypeError(f"note must be a string, got {type(self.note).__name__}.")
+
     def blocks(self, dt=None, *, hub_name="hub", vib_name="vib"):
         """The two fuzzy_pid systems (hub, vib) at period ``dt`` (default the preset's).
 
@@ -318,18 +345,28 @@ def design_preset(design: FuzzyDesign, link=None, dt=1e-3, *, kp=PAPER_KP, kd_hu
     if not isinstance(design, FuzzyDesign):
         raise TypeError(f"design must be a FuzzyDesign, got {type(design).__name__}.")
     dt = check_positive("dt", dt)
+    kp = check_positive("kp", kp)
+    kd_hub = check_positive("kd_hub", kd_hub)
+    kd_vib = check_positive("kd_vib", kd_vib)
+    L_d = check_universe("L_d", L_d)
     if link is None:
         from .model import FlexibleLink
         from .params import TABLE1
         link = FlexibleLink(TABLE1, 1)
+    _check_link(link)
     J = _rigid_inertia(link)
     KP = J * design.omega_r ** 2
     KD = 2.0 * J * design.omega_r
-    hub = FuzzyBlockGains(kp=kp, ki=kp / design.integral_time, kd=kd_hub, kupi=4 * dt * KP / kp,
-                          kud=4 * KD / kd_hub, L=design.L_ratio * kp * design.reference / dt,
-                          L_d=L_d, dt=dt)
-    vib = FuzzyBlockGains(kp=kp, ki=0.0, kd=kd_vib, kupi=4 * dt * design.vib_kp / kp,
-                          kud=4 * design.vib_kd / kd_vib, L=design.L_vib, L_d=L_d, dt=dt)
+    try:
+        with np.errstate(all="ignore"):
+            hub = FuzzyBlockGains(kp=kp, ki=kp / design.integral_time, kd=kd_hub,
+                                  kupi=4 * dt * KP / kp, kud=4 * KD / kd_hub,
+                                  L=design.L_ratio * kp * design.reference / dt, L_d=L_d, dt=dt)
+            vib = FuzzyBlockGains(kp=kp, ki=0.0, kd=kd_vib, kupi=4 * dt * design.vib_kp / kp,
+                                  kud=4 * design.vib_kd / kd_vib, L=design.L_vib, L_d=L_d, dt=dt)
+    except ValueError as exc:
+        raise ValueError(f"design_preset: the scalings made from design, dt = {dt:g} s, kp = {kp:g}, "
+                         f"kd_hub = {kd_hub:g}, kd_vib = {kd_vib:g} are out of range: {exc}") from None
     return FuzzyPreset(hub=hub, vib=vib, design=design, note=note)
 
 
@@ -403,8 +440,10 @@ def _sampled_link(link, plant, dt):
 
 def _check_sign(value):
     try:
+        if isinstance(value, (str, bytes)):
+            raise TypeError
         s = float(value)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"vib_sign must be +1 or -1, got {value!r}.") from exc
     if s not in (1.0, -1.0):
         raise ValueError(f"vib_sign must be +1 or -1, got {value!r}.")
@@ -493,6 +532,7 @@ def fuzzy_loop(link, hub=_DEFAULT, vib=_DEFAULT, dt=1e-3, plant="nonlinear", *, 
     """
     _check_link(link)
     dt = check_positive("dt", dt)
+    check_name("name", name)
     plant, link_d = _sampled_link(link, plant, dt)
     preset = None
     if hub is _DEFAULT or vib is _DEFAULT:
@@ -625,6 +665,7 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
     """
     _check_link(link)
     dt = check_positive("dt", dt)
+    check_name("name", name)
     plant, link_d = _sampled_link(link, plant, dt)
     has_smc = smc is not None
     pd, smc, law, ref_all = resolve_hybrid_blocks(
@@ -693,10 +734,18 @@ def fast_response(loop, tf=10.0, reference=1.0) -> ct.TimeResponseData:
     if blocks is None:
         raise TypeError("loop must be made by flexctl.fuzzy_loops.fuzzy_loop (it has no "
                         "'fuzzy_blocks').")
+    from .simulation import MAX_STATE, _check_bounds, _diverged, _worst
+
     tf = check_positive("tf", tf)
     reference = check_real("reference", reference)
+    if not abs(reference) < MAX_STATE:
+        raise ValueError(f"reference must satisfy |reference| < {MAX_STATE:g} rad (states beyond "
+                         f"count as divergence), got {show(reference)}.")
     link_d, hub, vib = blocks
     dt = float(loop.dt)
+    if tf < dt:
+        raise ValueError(f"tf must be at least the loop's sampling time dt = {dt:g} s, got {tf:g}.")
+    grid_points(tf, dt, step_name="dt (the loop's sampling time)")
     s = float(loop.vib_sign)
     t = np.arange(0.0, tf + dt / 2, dt)
     n = t.size
@@ -714,6 +763,7 @@ def fast_response(loop, tf=10.0, reference=1.0) -> ct.TimeResponseData:
     zero = np.zeros(1)
     for k in range(n):
         tk = t[k]
+        _check_bounds(link_d, xl, tk, MAX_STATE)
         y = np.asarray(g_link(tk, xl, zero, p_link), dtype=float)
         uh = np.array([reference, y[i_th]])
         ur = float(g_hub(tk, xh, uh, {})[0])
@@ -730,6 +780,9 @@ def fast_response(loop, tf=10.0, reference=1.0) -> ct.TimeResponseData:
         tau = ur + uf
         Y[:ny, k] = y
         Y[ny:, k] = (tau, ur, uf, reference - y[i_th])
+        if not math.isfinite(tau):
+            name, v = _worst(["tau", "u_r", "u_f"], [tau, ur, uf])
+            raise _diverged(loop.name, name, tk, v, MAX_STATE)
         xh = np.asarray(new_h, dtype=float)
         xl = np.asarray(f_link(tk, xl, np.array([tau]), p_link), dtype=float)
     return ct.TimeResponseData(t, Y, X, np.full((1, n), reference), issiso=False,
@@ -778,13 +831,20 @@ def torque_alternation(response, after=1.0, tol=1e-6) -> Alternation:
     >>> alt.sign_changes, round(alt.amplitude, 6)
     (998, 0.001)
     """
+    check_response("response", response)
     labels = list(response.output_labels)
     if "tau" not in labels:
         raise ValueError(f"response has no output 'tau'; its outputs are {labels}.")
     after = check_real("after", after)
-    tol = check_real("tol", tol)
-    tau = np.asarray(response.y, dtype=float).reshape(len(labels), -1)[labels.index("tau")]
-    t = np.asarray(response.time, dtype=float)
+    tol = check_nonnegative("tol", tol)
+    y = np.asarray(response.y, dtype=float)
+    t = np.asarray(response.time, dtype=float).reshape(-1)
+    if y.size != len(labels) * t.size:
+        raise ValueError(f"response must hold one trace (outputs x time), got outputs of shape "
+                         f"{y.shape} for {t.size} times.")
+    tau = y.reshape(len(labels), -1)[labels.index("tau")]
+    if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(t))):
+        raise ValueError("response holds non-finite times or torques tau.")
     m = t >= after
     tau = tau[m]
     if tau.size < 3:
@@ -843,8 +903,13 @@ def vibration_design(link, omega_r, kpf_grid=None, kdf_grid=None):
     """
     _check_link(link)
     omega_r = check_positive("omega_r", omega_r)
-    kpf_grid = np.arange(0.0, 200.0 + 1e-9, 5.0) if kpf_grid is None else np.asarray(kpf_grid, float)
-    kdf_grid = np.arange(0.0, 60.0 + 1e-9, 1.0) if kdf_grid is None else np.asarray(kdf_grid, float)
+    kpf_grid = np.arange(0.0, 200.0 + 1e-9, 5.0) if kpf_grid is None else \
+        check_finite_array("kpf_grid", kpf_grid, ndim=1, min_size=1, max_abs=1e100)
+    kdf_grid = np.arange(0.0, 60.0 + 1e-9, 1.0) if kdf_grid is None else \
+        check_finite_array("kdf_grid", kdf_grid, ndim=1, min_size=1, max_abs=1e100)
+    if kpf_grid.size * kdf_grid.size > 1_000_000:
+        raise ValueError(f"kpf_grid x kdf_grid has {kpf_grid.size * kdf_grid.size:,} candidates, more "
+                         "than the limit of 1,000,000.")
     J = _rigid_inertia(link)
     kp, kd = J * omega_r ** 2, 2 * J * omega_r
     s = vibration_sign(link)
@@ -852,8 +917,13 @@ def vibration_design(link, omega_r, kpf_grid=None, kdf_grid=None):
     best = None
     for kdf in kdf_grid:
         for kpf in kpf_grid:
-            ev = _closed_loop_poles(mats, kp, kd, kpf, kdf, s)
-            zeta = float(np.min(-ev.real / np.abs(ev)))
+            with np.errstate(all="ignore"):
+                ev = _closed_loop_poles(mats, kp, kd, kpf, kdf, s)
+                zeta = float(np.min(-ev.real / np.abs(ev)))
+            if not np.isfinite(zeta):
+                raise ValueError(f"The closed-loop poles are not finite for K_Pf = {kpf:g}, K_Df = "
+                                 f"{kdf:g} (kpf_grid, kdf_grid) with omega_r = {omega_r:g}: the gains "
+                                 "are too large.")
             if best is None or zeta > best["zeta_min"] + 1e-12:
                 best = {"vib_kp": float(kpf), "vib_kd": float(kdf), "zeta_min": zeta, "poles": ev}
     return best
@@ -890,13 +960,29 @@ class FuzzyTuning:
 def _score_candidate(link, preset, dt, tf, reference, plant, tau_cap, itae_scale, vib_scale):
     hub, vib = preset.blocks(dt)
     loop = fuzzy_loop(link, hub, vib, dt, plant)
-    resp = fast_response(loop, tf, reference)
-    m = step_metrics(resp, reference)
+    from .simulation import SimulationError
+
+    try:
+        resp = fast_response(loop, tf, reference)
+    except SimulationError as exc:       # a diverging candidate is infeasible, the search goes on
+        nan = math.nan
+        return {"score": math.inf, "itae": nan, "residual_vibration": nan, "peak_torque": nan,
+                "settling_time": nan, "overshoot": nan, "steady_state_error": nan,
+                "feasible": False, "error": str(exc)}
+    m = step_metrics(resp, reference, residual_after=min(3.0, 0.5 * tf))
     score = m.itae / itae_scale + m.residual_vibration / vib_scale
     return {"score": score, "itae": m.itae, "residual_vibration": m.residual_vibration,
             "peak_torque": m.peak_torque, "settling_time": m.settling_time,
             "overshoot": m.overshoot, "steady_state_error": m.steady_state_error,
             "feasible": bool(m.peak_torque <= tau_cap)}
+
+
+def _positive_list(name, values):
+    """A non-empty 1-D sequence of finite positive floats, as a tuple."""
+    arr = check_finite_array(name, values, ndim=1, min_size=1)
+    if not np.all(arr > 0):
+        raise ValueError(f"{name} must hold positive values, got {show(values)}.")
+    return tuple(float(v) for v in arr)
 
 
 def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_times=(4.0, 2.0, 1.5, 1.0),
@@ -953,6 +1039,11 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
         link = FlexibleLink(TABLE1, 1)
     _check_link(link)
     dt = check_positive("dt", dt)
+    omegas = _positive_list("omegas", omegas)
+    integral_times = _positive_list("integral_times", integral_times)
+    L_ratios = _positive_list("L_ratios", L_ratios)
+    L_vibs = _positive_list("L_vibs", L_vibs)
+    verbose = check_bool("verbose", verbose)
     tau_cap = check_positive("tau_cap", tau_cap)
     tf = check_positive("tf", tf)
     reference = check_positive("reference", reference)

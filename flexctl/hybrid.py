@@ -27,8 +27,9 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
+from ._guards import spectral_radius
 from ._ops import sign, where
-from ._validate import check_choice, check_positive
+from ._validate import check_bool, check_choice, check_name, check_positive, check_real, show
 
 __all__ = [
     "augmented_pd",
@@ -244,20 +245,25 @@ def augmented_pd(link, kp=5.0, kd=5.0, *, omega=None, zeta=None, nonlinear=True,
     ['u_r']
     """
     _check_link(link)
+    check_name("name", name)
+    kp_, kd_ = check_real("kp", kp), check_real("kd", kd)
     if omega is not None or zeta is not None:
         if omega is None or zeta is None:
             raise ValueError("omega and zeta must be given together (eq. 21: kp = omega**2, "
-                             f"kd = 2*zeta*omega); got omega={omega!r}, zeta={zeta!r}.")
-        if (kp, kd) != (5.0, 5.0):
+                             f"kd = 2*zeta*omega); got omega={show(omega)}, zeta={show(zeta)}.")
+        if (kp_, kd_) != (5.0, 5.0):
             raise ValueError("Give either kp, kd or omega, zeta, not both; got "
                              f"kp={kp!r}, kd={kd!r}, omega={omega!r}, zeta={zeta!r}.")
         omega = check_positive("omega", omega)
         zeta = check_positive("zeta", zeta)
         kp, kd = omega**2, 2.0 * zeta * omega
+        if not (np.isfinite(kp) and np.isfinite(kd)):
+            raise ValueError(f"omega = {omega:g} and zeta = {zeta:g} give kp = omega**2 = {kp:g}, "
+                             f"kd = 2*zeta*omega = {kd:g}: too large.")
     kp = check_positive("kp", kp)
     kd = check_positive("kd", kd)
-    nonlinear = bool(nonlinear)
-    refd = bool(reference_derivatives)
+    nonlinear = check_bool("nonlinear", nonlinear)
+    refd = check_bool("reference_derivatives", reference_derivatives)
     n = link.n_modes
     m0 = float(link.rigid_inertia(None))
 
@@ -456,6 +462,7 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
     (['integral_1'], ['u_f', 'sigma_1'])
     """
     _check_link(link)
+    check_name("name", name)
     lam = check_positive("lam", lam)
     phi = check_positive("phi", phi)
     ki = check_positive("ki", ki)
@@ -468,12 +475,14 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
         signs = coupling_signs(link).astype(float)
     else:
         try:
+            if isinstance(coupling_sign, (str, bytes)):
+                raise TypeError
             signs = np.broadcast_to(np.asarray(coupling_sign, dtype=float), (n,)).copy()
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:
             raise ValueError(f"coupling_sign must be +1 or -1 per mode ({n} modes), "
-                             f"got {coupling_sign!r}.") from exc
+                             f"got {show(coupling_sign)}.") from exc
         if not np.all(np.abs(signs) == 1.0):
-            raise ValueError(f"coupling_sign must be +1 or -1 per mode, got {coupling_sign!r}.")
+            raise ValueError(f"coupling_sign must be +1 or -1 per mode, got {show(coupling_sign)}.")
     leak = 1.0 / washout if law == "zero-offset" else 0.0
     d_labels, dd_labels = _mode_labels(n)
     outputs = ["u_f", *[f"sigma_{i + 1}" for i in range(n)]]
@@ -566,6 +575,33 @@ def wire_hybrid(link_sys, pd, smc, ref_all, name, **kwargs):
                            inputs=refs, outlist=outlist, outputs=outputs, name=name, **kwargs)
 
 
+def fixed_step_bound(link, pd=None) -> float:
+    """Largest RK4 step (s) resolving the link's fastest eigenvalue with |λ|·h ≤ 0.5.
+
+    |λ|max is the largest of the undamped ω_max (the former rule), the
+    eigenvalues of the link's linear model (its damping included: a large
+    damping gives a fast real eigenvalue −d/m that ω_max misses) and, when
+    ``pd`` carries its gains (``pd.kp``, ``pd.kd``, made by
+    :func:`augmented_pd`), those of the link closed by the PD at rest,
+    τ = M_θθ(0) (K_P(θ_d − θ) − K_D θ̇). The sliding mode is left out: the
+    fixed-step path is for the discontinuous sign law, which has no
+    linearization.
+    """
+    rate = float(np.max(link.frequencies()))
+    sys = link.linear()
+    A, B = np.asarray(sys.A, dtype=float), np.asarray(sys.B, dtype=float)[:, 0]
+    rate = max(rate, spectral_radius(A))
+    kp, kd = getattr(pd, "kp", None), getattr(pd, "kd", None)
+    if isinstance(kp, float) and isinstance(kd, float):
+        nq = link.n_modes + 1
+        m00 = float(link.rigid_inertia(None))
+        K = np.zeros(2 * nq)
+        K[0], K[nq] = -m00 * kp, -m00 * kd
+        with np.errstate(all="ignore"):
+            rate = max(rate, spectral_radius(A + np.outer(B, K)))
+    return 0.5 / rate if rate > 0 else np.inf
+
+
 #: Reference inputs a rigid controller may read.
 REFERENCE_SIGNALS = ("theta_ref", "theta_ref_dot", "theta_ref_ddot")
 
@@ -651,6 +687,7 @@ def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid
     """
     _check_link(link)
     plant = check_choice("plant", plant, PLANTS)
+    check_name("name", name)
     link_sys = link.nonlinear(name="link") if plant == "nonlinear" else link.linear(name="link")
     pd, smc, law, ref_all = resolve_hybrid_blocks(link, link_sys, pd, smc, plant)
 
@@ -676,8 +713,8 @@ def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid
     loop = wire_hybrid(link_sys, pd, smc, ref_all, name)
     needs_fixed = any(getattr(s, SOLVER_ATTR, "adaptive") == "fixed-step" for s in (pd, smc))
     setattr(loop, SOLVER_ATTR, "fixed-step" if needs_fixed else "adaptive")
-    # Fixed-step bound: the fastest open-loop mode resolved with ω·h ≤ 0.5.
-    setattr(loop, STEP_ATTR, 0.5 / float(np.max(link.frequencies())))
+    # Fixed-step bound: the fastest mode (damping and PD gains included) resolved with |λ|·h ≤ 0.5.
+    setattr(loop, STEP_ATTR, fixed_step_bound(link, pd))
     loop.law = law
     loop.plant = plant
     return loop
