@@ -15,7 +15,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import check_choice, check_nonnegative, check_positive, check_real
+from ._validate import (
+    check_choice,
+    check_finite_array,
+    check_nonnegative,
+    check_positive,
+    check_real,
+    check_response,
+    show,
+)
 
 __all__ = ["StepMetrics", "step_metrics", "step_metrics_arrays", "SETTLE_ABOUT", "METRIC_FIELDS"]
 
@@ -150,8 +158,10 @@ def step_metrics_arrays(t, theta, reference=1.0, band=0.02, *, tau=None, w_tip=N
         raise ValueError(f"band must be a fraction in (0, 1), got {band!r}.")
     residual_after = check_nonnegative("residual_after", residual_after)
     settle_about = check_choice("settle_about", settle_about, SETTLE_ABOUT)
-    t = np.asarray(t, dtype=float).reshape(-1)
-    theta = np.asarray(theta, dtype=float)
+    t = check_finite_array("t", t).reshape(-1)
+    if t.size >= 2 and not np.all(np.diff(t) > 0):
+        raise ValueError("t must be strictly increasing.")
+    theta = _float_array("theta", theta)
     single = theta.ndim == 1
     th = np.atleast_2d(theta)
     if th.ndim != 2 or th.shape[1] != t.size or t.size < 2:
@@ -162,7 +172,7 @@ def step_metrics_arrays(t, theta, reference=1.0, band=0.02, *, tau=None, w_tip=N
                          f"{residual_after!r}.")
     nb, nt = th.shape
     try:
-        ref = np.broadcast_to(np.asarray(reference, dtype=float), (nb,))
+        ref = np.broadcast_to(_float_array("reference", reference), (nb,))
     except ValueError:
         raise ValueError(f"reference must be a scalar or have one value per trace ({nb}), got "
                          f"shape {np.shape(reference)}.") from None
@@ -173,7 +183,7 @@ def step_metrics_arrays(t, theta, reference=1.0, band=0.02, *, tau=None, w_tip=N
     def signal(name, v):
         if v is None:
             return None
-        a = np.asarray(v, dtype=float)
+        a = _float_array(name, v)
         a2 = np.atleast_2d(a)
         if a2.shape != th.shape:
             raise ValueError(f"{name} must have the shape of theta {theta.shape}, got {a.shape}.")
@@ -192,9 +202,53 @@ def step_metrics_arrays(t, theta, reference=1.0, band=0.02, *, tau=None, w_tip=N
                    else np.concatenate([p[k] for p in parts])) for k in parts[0]}
     else:
         out = _block_metrics(t, th, ref, band, tau, w, residual_after, settle_about)
+    _check_metrics_finite(out, th, tau, w)
     if single:
         out = {k: (v if isinstance(v, str) else v[0]) for k, v in out.items()}
     return out
+
+
+def _float_array(name, value):
+    """``value`` as a float array (NaN allowed: a diverged run), or a ``TypeError`` naming it."""
+    if isinstance(value, (str, bytes, dict)) or value is None or np.iscomplexobj(value):
+        raise TypeError(f"{name} must be an array of real numbers, got {show(value)}.")
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise TypeError(f"{name} must be an array of real numbers, got {show(value)}.") from None
+
+
+#: Fields that may be NaN for a finite trace (documented in StepMetrics).
+_MAY_BE_NAN = ("rise_time", "settling_time", "peak_torque", "mean_torque", "peak_tip_deflection",
+               "residual_vibration")
+
+
+def _check_metrics_finite(out, th, tau, w):
+    """Raise if a metric that must be finite overflowed on a finite trace (values too large)."""
+    ok = np.all(np.isfinite(th), axis=1)
+    if tau is not None:
+        ok_tau = ok & np.all(np.isfinite(tau), axis=1)
+    if w is not None:
+        ok_w = ok & np.all(np.isfinite(w), axis=1)
+    for key, v in out.items():
+        if isinstance(v, str):
+            continue
+        rows = ok
+        if key in ("peak_torque", "mean_torque"):
+            if tau is None:
+                continue
+            rows = ok_tau
+        elif key in ("peak_tip_deflection", "residual_vibration"):
+            if w is None:
+                continue
+            rows = ok_w
+        elif key in ("rise_time", "settling_time"):
+            v = np.where(np.isnan(v), 0.0, v)
+        if not np.all(np.isfinite(np.asarray(v)[rows])):
+            blame = {"peak_torque": "tau", "mean_torque": "tau", "peak_tip_deflection": "w_tip",
+                     "residual_vibration": "w_tip"}.get(key, "theta or t")
+            raise ValueError(f"The metric {key!r} overflows (non-finite) for these values of {blame}: "
+                             "they are too large in magnitude.")
 
 
 def _block_metrics(t, th, ref, band, tau, w, residual_after, settle_about):
@@ -256,7 +310,9 @@ def _signal(response, name, required):
         if required:
             raise ValueError(f"response has no output named {name!r}; its outputs are {labels}.")
         return None
-    y = np.asarray(response.y, dtype=float)
+    y = _float_array("response.outputs", response.y)
+    if y.ndim == 1 and len(labels) == 1:
+        y = y[None, :]
     if y.ndim != 2:
         raise ValueError("response must hold a single trace (outputs × time), got an array of "
                          f"shape {y.shape}.")
@@ -328,7 +384,10 @@ def step_metrics(response, reference=1.0, band=0.02, *, residual_after=3.0,
         raise ValueError(f"band must be a fraction in (0, 1), got {band!r}.")
     residual_after = check_nonnegative("residual_after", residual_after)
     settle_about = check_choice("settle_about", settle_about, SETTLE_ABOUT)
-    t = np.asarray(response.time, dtype=float).reshape(-1)
+    check_response("response", response)
+    if not isinstance(output, str):
+        raise TypeError(f"output must be the name (str) of the angle output, got {show(output)}.")
+    t = _float_array("response.time", response.time).reshape(-1)
     theta = _signal(response, output, required=True)
     if t.size < 2 or theta.size != t.size:
         raise ValueError(f"response must have at least 2 samples and one value per time point; "
