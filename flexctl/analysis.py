@@ -12,7 +12,8 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
-from ._validate import check_choice, check_int, check_positive
+from ._guards import check_finite_result
+from ._validate import check_choice, check_int, check_positive, check_real, show
 from .beam import MAX_MODES
 from .model import PAYLOADS, SHAPES, FlexibleLink
 from .params import TABLE1, LinkParams
@@ -32,14 +33,22 @@ def channel_tf(link: FlexibleLink, output: str = "y_tip", scale: float = 1.0) ->
     near-zero leading coefficients appear (``ss2tf`` leaves some at ~1e−15,
     which break ``root_locus``).
     """
+    if not isinstance(link, FlexibleLink):
+        raise TypeError(f"link must be a flexctl.FlexibleLink, got {type(link).__name__}.")
+    scale = check_real("scale", scale)
+    if scale == 0.0:
+        raise ValueError("scale must be non-zero (a zero gain has no zeros or poles to speak of).")
     g = siso(link, output)
     A, B, C = np.asarray(g.A), np.asarray(g.B), np.asarray(g.C)
     z = transmission_zeros(link, output)
     p = np.linalg.eigvals(A)
     r = len(p) - len(z)
-    gain = float((C @ np.linalg.matrix_power(A, r - 1) @ B)[0, 0]) * scale
-    num = np.real(np.poly(z)) * gain if len(z) else np.array([gain])
-    den = np.real(np.poly(p))
+    with np.errstate(all="ignore"):
+        gain = float((C @ np.linalg.matrix_power(A, r - 1) @ B)[0, 0]) * scale
+        num = np.real(np.poly(z)) * gain if len(z) else np.array([gain])
+        den = np.real(np.poly(p))
+    check_finite_result(np.concatenate([num, den]), "The transfer-function coefficients",
+                        "scale (or the link's scales: its frequencies)")
     return ct.tf(num, den, inputs=["tau"], outputs=[output], name=f"{link.name}_{output}")
 
 
@@ -47,10 +56,13 @@ def parse_modes(text) -> list[int]:
     """Mode counts from ``"N"`` (1..N), ``"a..b"`` or an int / list of ints."""
     if isinstance(text, (list, tuple, range)):
         modes = [check_int("modes", m, 1, MAX_MODES) for m in text]
-    elif isinstance(text, (int, np.integer)):
+    elif isinstance(text, (int, np.integer)) and not isinstance(text, bool):
         modes = list(range(1, check_int("modes", text, 1, MAX_MODES) + 1))
     else:
-        s = str(text).strip()
+        if not isinstance(text, str):
+            raise TypeError(f"modes must be an int, a list of ints or a string 'N' or 'a..b', got "
+                            f"{show(text)} of type {type(text).__name__}.")
+        s = text.strip()
         try:
             if ".." in s:
                 a, b = (int(v) for v in s.split("..", 1))
@@ -81,6 +93,8 @@ def pole_zero_table(modes=(1, 2, 3), payload: str = "consistent", params: LinkPa
     part of an RHP zero, rad/s, NaN if none), ``poles`` and ``zeros``
     (strings, rad/s).
     """
+    if not isinstance(params, LinkParams):
+        raise TypeError(f"params must be a LinkParams, got {type(params).__name__}.")
     rows = []
     for n in parse_modes(modes):
         link = FlexibleLink(params, n, shapes, payload)
@@ -159,6 +173,17 @@ def analyze(out=None, modes=3, payload: str = "consistent", params: LinkParams =
     payload = check_choice("payload", payload, PAYLOADS)
     shapes = check_choice("shapes", shapes, SHAPES)
     kp, kd = check_positive("kp", kp), check_positive("kd", kd)
+    if not isinstance(params, LinkParams):
+        raise TypeError(f"params must be a LinkParams, got {type(params).__name__}.")
+    if isinstance(formats, str) or not all(isinstance(f, str) for f in formats):
+        raise TypeError(f"formats must be a sequence of figure formats ('png', 'svg'), got "
+                        f"{show(formats)}.")
+    from .reporting import FIG_FORMATS
+    for f in formats:
+        check_choice("formats", f, FIG_FORMATS)
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be None or a callable taking one message, got "
+                        f"{type(progress).__name__}.")
     mode_list = parse_modes(modes)
     outdir = prepare_out(out) if out is not None else None
     say = progress or (lambda msg: None)

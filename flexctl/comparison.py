@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import check_choice, check_positive
+from ._validate import check_choice, check_int, check_nonnegative, check_positive, check_real, show
 from .metrics import step_metrics
 from .model import FlexibleLink, paper_link
 from .params import TABLE1
@@ -389,6 +389,18 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     if dt >= tf:
         raise ValueError(f"dt must be smaller than tf = {tf} s, got {dt}.")
     band = check_positive("band", band)
+    reference = check_real("reference", reference)
+    residual_after = check_nonnegative("residual_after", residual_after)
+    if workers is not None:
+        workers = check_int("workers", workers, lo=0)
+    for nm, v in (("formats", formats), ("fig_formats", fig_formats)):
+        if isinstance(v, str) or not all(isinstance(f, str) for f in v):
+            raise TypeError(f"{nm} must be a sequence of format names (str), got {show(v)}.")
+    if controllers is not None and (isinstance(controllers, str)
+                                    or not all(isinstance(c, str) for c in controllers)):
+        raise TypeError(f"controllers must be a list of names of CONTROLLERS, got {show(controllers)}.")
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be None or a callable, got {type(progress).__name__}.")
     engine = check_choice("engine", engine, ENGINES)
     for f in formats:
         check_choice("format", f, FORMATS)

@@ -27,7 +27,16 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 
-from ._validate import check_choice, check_finite_array, check_int, check_nonnegative, check_positive
+from ._guards import check_finite_result, grid_points
+from ._validate import (
+    check_choice,
+    check_finite_array,
+    check_int,
+    check_name,
+    check_nonnegative,
+    check_positive,
+    show,
+)
 
 __all__ = [
     "lqr_weights",
@@ -97,7 +106,8 @@ def lqr_weights(link, theta: float = 1.0, w_tip: float = 0.0, theta_dot: float =
         Q += q * np.outer(c, c)
     for i in range(link.n_modes):
         Q[1 + i, 1 + i] += delta
-    return 0.5 * (Q + Q.T)
+    return check_finite_result(0.5 * (Q + Q.T), "The state weight Q",
+                               "theta, w_tip, theta_dot, w_tip_dot or delta")
 
 
 def _check_q_r(link, Q, R):
@@ -158,8 +168,18 @@ def lqr_gain(link, Q=None, R: float = 1.0) -> np.ndarray:
     _check_link(link)
     Q, R = _check_q_r(link, Q, R)
     sys = link.linear()
-    K, _, _ = ct.lqr(np.asarray(sys.A), np.asarray(sys.B), Q, R)
-    return np.asarray(K, dtype=float).reshape(1, -1)
+    try:
+        with np.errstate(all="ignore"):
+            K, _, _ = ct.lqr(np.asarray(sys.A), np.asarray(sys.B), Q, R)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        raise ValueError(f"control.lqr found no finite solution for Q (largest entry "
+                         f"{float(np.abs(Q).max()):.3g}) and R = {R:g}: the weights differ by too many "
+                         f"orders of magnitude ({exc}).") from None
+    K = np.asarray(K, dtype=float).reshape(1, -1)
+    if not np.all(np.isfinite(K)):
+        raise ValueError(f"control.lqr gave a non-finite gain for Q and R = {R:g}: the weights differ by "
+                         "too many orders of magnitude.")
+    return K
 
 
 def lqr_controller(link, K, name: str = "lqr") -> ct.StateSpace:
@@ -184,6 +204,7 @@ def lqr_controller(link, K, name: str = "lqr") -> ct.StateSpace:
         τ = u_r + u_f = −K(x − θ_d e_θ).
     """
     _check_link(link)
+    check_name("name", name)
     n = link.n_modes
     K = check_finite_array("K", K).reshape(-1)
     if K.size != 2 * (n + 1):
@@ -240,6 +261,7 @@ def lqr_loop(link, Q=None, R: float = 1.0, *, K=None, plant: str = "nonlinear",
 
     _check_link(link)
     plant = check_choice("plant", plant, LQR_PLANTS)
+    check_name("name", name)
     if K is None:
         Q, R = _check_q_r(link, Q, R)
         K = lqr_gain(link, Q, R)
@@ -364,11 +386,14 @@ def match_peak_torque(link, peak_torque: float, Q=None, *, reference: float = 1.
     tf = check_positive("tf", tf)
     dt = check_positive("dt", dt)
     rtol = check_positive("rtol", rtol)
-    max_iter = check_int("max_iter", max_iter, 1)
+    max_iter = check_int("max_iter", max_iter, 1, 10_000)
+    grid_points(tf, dt, step_name="dt")
     try:
-        lo, hi = (check_positive("bracket", float(b)) for b in bracket)
+        if isinstance(bracket, (str, bytes, dict)) or len(bracket) != 2:
+            raise TypeError
+        lo, hi = (check_positive("bracket", b) for b in bracket)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"bracket must be two positive numbers R_lo < R_hi, got {bracket!r}.") from exc
+        raise ValueError(f"bracket must be two positive numbers R_lo < R_hi, got {show(bracket)}.") from exc
     if not lo < hi:
         raise ValueError(f"bracket must satisfy R_lo < R_hi, got {bracket!r}.")
     Q, _ = _check_q_r(link, Q, 1.0)

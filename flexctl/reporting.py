@@ -13,6 +13,8 @@ import math
 import os
 from pathlib import Path
 
+from ._validate import check_path
+
 __all__ = ["prepare_out", "save_figure", "table_text", "write_table", "FORMATS", "FIG_FORMATS"]
 
 FORMATS = ("md", "csv", "json")
@@ -25,7 +27,7 @@ def prepare_out(out) -> Path:
     The folder must be writable: a clear one-line error is raised otherwise
     (not a traceback from deep inside matplotlib).
     """
-    path = Path(out)
+    path = check_path("out", out)
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -45,7 +47,10 @@ def save_figure(fig, out: Path, name: str, formats=("png",), dpi: int = 120) -> 
         if fmt not in FIG_FORMATS:
             raise ValueError(f"figure format must be one of {FIG_FORMATS}; got {fmt!r}.")
         p = Path(out) / f"{name}.{fmt}"
-        fig.savefig(p, dpi=dpi, bbox_inches="tight")
+        try:
+            fig.savefig(p, dpi=dpi, bbox_inches="tight")
+        except OSError as exc:
+            raise OSError(f"cannot write the figure {str(p)!r}: {exc.strerror or exc}") from exc
         paths.append(p)
     return paths
 
@@ -91,6 +96,9 @@ def write_table(rows, out: Path, name: str, formats=("md", "csv"), columns=None)
     paths = []
     for fmt in formats:
         p = Path(out) / f"{name}.{fmt}"
-        p.write_text(table_text(rows, fmt, columns), encoding="utf-8")
+        try:
+            p.write_text(table_text(rows, fmt, columns), encoding="utf-8")
+        except OSError as exc:
+            raise OSError(f"cannot write the table {str(p)!r}: {exc.strerror or exc}") from exc
         paths.append(p)
     return paths

@@ -38,7 +38,11 @@ from ._validate import (
     check_nonnegative,
     check_positive,
     check_real,
+    show,
 )
+
+#: Most impulses of one shaper (a convolution of many shapers multiplies their counts).
+MAX_IMPULSES = 100_000
 
 __all__ = [
     "Shaper",
@@ -95,6 +99,10 @@ class Shaper:
     def __post_init__(self):
         t = check_finite_array("times", self.times).reshape(-1)
         a = check_finite_array("amplitudes", self.amplitudes).reshape(-1)
+        if not isinstance(self.name, str):
+            raise TypeError(f"name must be a string, got {show(self.name)}.")
+        if t.size > MAX_IMPULSES:
+            raise ValueError(f"times has {t.size:,} impulses, more than the limit of {MAX_IMPULSES:,}.")
         if t.size == 0 or t.size != a.size:
             raise ValueError(f"times and amplitudes must be non-empty and of equal length, got "
                              f"{t.size} times and {a.size} amplitudes.")
@@ -107,8 +115,9 @@ class Shaper:
         a.setflags(write=False)
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "amplitudes", a)
-        object.__setattr__(self, "omega", tuple(float(w) for w in self.omega))
-        object.__setattr__(self, "zeta", tuple(float(z) for z in self.zeta))
+        for nm in ("omega", "zeta"):
+            v = check_finite_array(nm, getattr(self, nm)).reshape(-1)
+            object.__setattr__(self, nm, tuple(float(x) for x in v))
 
     @property
     def duration(self) -> float:
@@ -130,7 +139,12 @@ def _k_factor(omega, zeta):
     if not zeta < 1.0:
         raise ValueError(f"zeta must be in [0, 1) (an oscillatory mode), got {zeta!r}.")
     root = math.sqrt(1.0 - zeta * zeta)
-    return omega, zeta, math.exp(-zeta * math.pi / root), omega * root
+    wd = omega * root
+    if not (math.isfinite(2.0 * math.pi / wd) and 2.0 * math.pi / wd > 0.0):
+        raise ValueError(f"omega = {omega:g} rad/s with zeta = {zeta:g} gives a damped period "
+                         f"2*pi/omega_d that is not a finite positive time: omega is too small or "
+                         "zeta too close to 1.")
+    return omega, zeta, math.exp(-zeta * math.pi / root), wd
 
 
 def zv_shaper(omega, zeta=0.0) -> Shaper:
@@ -228,6 +242,10 @@ def convolve(*shapers: Shaper) -> Shaper:
     for s in shapers:
         if not isinstance(s, Shaper):
             raise TypeError(f"convolve takes Shaper objects, got {type(s).__name__}.")
+    count = math.prod(len(s) for s in shapers)
+    if count > MAX_IMPULSES:
+        raise ValueError(f"convolving these {len(shapers)} shapers makes up to {count:,} impulses, more "
+                         f"than the limit of {MAX_IMPULSES:,}.")
     t, a = shapers[0].times, shapers[0].amplitudes
     for s in shapers[1:]:
         t = (t[:, None] + s.times[None, :]).ravel()
@@ -288,10 +306,16 @@ def residual_vibration(shaper: Shaper, omega, zeta=0.0) -> np.ndarray:
         raise ValueError(f"zeta must be in [0, 1), got {zeta!r}.")
     wd = w[..., None] * math.sqrt(1.0 - zeta * zeta)
     t, a = shaper.times, shaper.amplitudes
-    decay = np.exp(zeta * w[..., None] * t)
-    c = np.sum(a * decay * np.cos(wd * t), axis=-1)
-    s = np.sum(a * decay * np.sin(wd * t), axis=-1)
-    return np.hypot(c, s)
+    with np.errstate(all="ignore"):
+        decay = np.exp(zeta * w[..., None] * t)
+        c = np.sum(a * decay * np.cos(wd * t), axis=-1)
+        s = np.sum(a * decay * np.sin(wd * t), axis=-1)
+        v = np.hypot(c, s)
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"The residual vibration overflows: zeta * omega * t = "
+                         f"{zeta * float(np.max(w)) * shaper.duration:.3g} is too large for e^(zeta omega t) "
+                         "(omega or zeta too large for this shaper's duration).")
+    return v
 
 
 class Modes(NamedTuple):
@@ -337,10 +361,15 @@ def mode_parameters(system, max_zeta: float = 0.7) -> Modes:
         raise ValueError(f"max_zeta must be in (0, 1], got {max_zeta!r}.")
     if hasattr(system, "linear") and not isinstance(system, ct.LTI):
         system = system.linear()
-    if not hasattr(system, "poles"):
+    if not isinstance(system, ct.LTI):
         raise TypeError(f"system must be a FlexibleLink or a linear control system with poles(), "
                         f"got {type(system).__name__}.")
+    if system.dt not in (0, None):
+        raise ValueError(f"system must be continuous-time (its poles give omega, zeta), got "
+                         f"dt = {system.dt!r}.")
     p = np.asarray(system.poles(), dtype=complex)
+    if not np.all(np.isfinite(p)):
+        raise ValueError("system has non-finite poles.")
     p = p[p.imag > 1e-9 * np.maximum(1.0, np.abs(p))]
     w = np.abs(p)
     z = -p.real / w if p.size else np.array([])
@@ -453,6 +482,9 @@ def shape_reference(shaper: Shaper, t, r, *, initial: float = 0.0, hold: str = "
                          f"{t.size} times.")
     initial = check_real("initial", initial)
     hold = check_choice("hold", hold, HOLDS)
+    if len(shaper) * t.size > 100_000_000:
+        raise ValueError(f"t has {t.size:,} samples: with {len(shaper)} impulses that is more than the "
+                         "limit of 1e8 operations.")
     dt = _uniform_step(t)
     t0 = t[0]
     jump = r[0] - initial
@@ -533,8 +565,19 @@ def shaped_response(loop, shaper: Shaper, tf: float = 10.0, reference: float = 1
     ``ATOL`` for a continuous nonlinear loop; python-control's
     difference-equation iteration for a discrete loop (with ``hold="zoh"``).
     """
+    from ._guards import MAX_STEPS
     from .hybrid import SOLVER_ATTR
-    from .simulation import ATOL, OUTPUT_STEP, RTOL, SimulationError
+    from .simulation import (
+        ATOL,
+        MAX_STATE,
+        OUTPUT_STEP,
+        RTOL,
+        SimulationError,
+        _grid,
+        _iterate_discrete,
+        _solve_ivp_guarded,
+        check_params_arg,
+    )
 
     if not isinstance(loop, ct.NonlinearIOSystem):
         raise TypeError(f"loop must be a control IO system, got {type(loop).__name__}.")
@@ -542,6 +585,13 @@ def shaped_response(loop, shaper: Shaper, tf: float = 10.0, reference: float = 1
         raise TypeError(f"shaper must be a Shaper, got {type(shaper).__name__}.")
     tf = check_positive("tf", tf)
     reference = check_real("reference", reference)
+    if not abs(reference) < MAX_STATE:
+        raise ValueError(f"reference must satisfy |reference| < {MAX_STATE:g} rad (states beyond "
+                         f"count as divergence), got {show(reference)}.")
+    params = check_params_arg(params)
+    if input_name is not None and not isinstance(input_name, str):
+        raise TypeError(f"input_name must be a string, one of the loop's inputs {loop.input_labels}; "
+                        f"got {show(input_name)}.")
     if input_name is None:
         input_name = "theta_ref" if "theta_ref" in loop.input_labels else None
         if input_name is None:
@@ -554,11 +604,17 @@ def shaped_response(loop, shaper: Shaper, tf: float = 10.0, reference: float = 1
     if discrete:
         if loop.dt is True:
             raise ValueError("The loop is discrete with an unspecified period (dt=True).")
+        if tf < loop.dt:
+            raise ValueError(f"tf must be at least the loop's sampling time dt = {loop.dt:g} s, got "
+                             f"{tf:g}.")
+        _grid(tf, float(loop.dt), "dt (the loop's sampling time)")
         T = np.arange(0.0, tf + loop.dt / 2, loop.dt)
         hold = "zoh"
     else:
         step = OUTPUT_STEP if dt is None else check_positive("dt", dt)
-        T = np.linspace(0.0, tf, max(1, int(round(tf / step))) + 1)
+        if step > tf:
+            raise ValueError(f"dt must not exceed tf = {tf:g} s, got {dt!r}.")
+        T = _grid(tf, step)
         hold = "linear"
         if getattr(loop, SOLVER_ATTR, "adaptive") == "fixed-step" and not isinstance(loop, ct.StateSpace):
             raise ValueError("This loop needs fixed-step integration (the 'sign' law); "
@@ -567,17 +623,13 @@ def shaped_response(loop, shaper: Shaper, tf: float = 10.0, reference: float = 1
     U[loop.input_labels.index(input_name)] = shaped_step(shaper, T, reference, hold=hold)
     x0 = np.zeros(loop.nstates)
     if discrete:
-        resp = ct.input_output_response(loop, T, U, x0, params=params)
+        resp = _iterate_discrete(loop, T, U, x0, params, MAX_STATE)
         info = {"solver": "discrete", "dt": float(loop.dt)}
     elif isinstance(loop, ct.StateSpace):
         resp = ct.forced_response(loop, T, U, x0, return_states=True)
         info = {"solver": "lti-exact", "method": "control.forced_response"}
     else:
-        try:
-            resp = ct.input_output_response(loop, T, U, x0, params=params, solve_ivp_method="RK45",
-                                            solve_ivp_kwargs={"rtol": RTOL, "atol": ATOL})
-        except RuntimeError as exc:
-            raise SimulationError(f"The simulation of {loop.name!r} failed ({exc}).") from exc
+        resp = _solve_ivp_guarded(loop, T, U, x0, params, "RK45", RTOL, ATOL, MAX_STATE, MAX_STEPS)
         info = {"solver": "adaptive", "method": "RK45", "rtol": RTOL, "atol": ATOL}
     if not np.all(np.isfinite(np.asarray(resp.y))):
         raise SimulationError(f"The simulation of {loop.name!r} produced non-finite outputs.")

@@ -6,7 +6,7 @@ import control as ct
 import numpy as np
 import scipy.linalg
 
-from ._validate import check_positive
+from ._validate import check_positive, show
 
 __all__ = ["transmission_zeros", "is_minimum_phase", "siso"]
 
@@ -22,10 +22,15 @@ def siso(system, output: str = "y_tip", input: str = "tau") -> ct.StateSpace:
         raise TypeError(
             f"system must be a FlexibleLink or a control.StateSpace, got {type(system).__name__}."
         )
-    if output not in sys.output_labels:
-        raise ValueError(f"output must be one of {sys.output_labels}; got {output!r}.")
-    if input not in sys.input_labels:
-        raise ValueError(f"input must be one of {sys.input_labels}; got {input!r}.")
+    if sys.dt not in (0, None):
+        raise ValueError(f"system must be continuous-time (dt = 0), got dt = {sys.dt!r}.")
+    for nm, v, labels in (("output", output, sys.output_labels), ("input", input, sys.input_labels)):
+        if not isinstance(v, str):
+            raise TypeError(f"{nm} must be a signal name (str), one of {labels}; got {show(v)}.")
+        if v not in labels:
+            raise ValueError(f"{nm} must be one of {labels}; got {v!r}.")
+    if not all(np.all(np.isfinite(np.asarray(m, dtype=float))) for m in (sys.A, sys.B, sys.C, sys.D)):
+        raise ValueError("system has non-finite matrices A, B, C or D.")
     return sys[sys.output_labels.index(output), sys.input_labels.index(input)]
 
 
