@@ -2,7 +2,9 @@
 
 The CLI is a thin layer over the library: every number it prints comes from
 the same functions users import. Bad input exits with status 2 and a
-one-line message, never a traceback.
+one-line message, never a traceback; a simulation that fails exits with 1;
+Ctrl-C exits with 130 and one line saying what was kept (``flexctl sweep``
+keeps every finished chunk: ``flexctl sweep --resume DIR`` finishes it).
 """
 
 from __future__ import annotations
@@ -138,6 +140,15 @@ def cmd_sweep(args) -> int:
     from .sweeps import parse_range, sweep
 
     t0 = time.perf_counter()
+    if args.resume is not None:
+        given = [opt for opt, dest in _STUDY_OPTIONS if getattr(args, dest) != _SWEEP_DEFAULTS[dest]]
+        if given:
+            raise CLIError(f"--resume takes the study from {args.resume}/sweep_manifest.json; do not "
+                           f"give {', '.join(given)}")
+        from .sweeps import resume_sweep
+        res = resume_sweep(args.resume, workers=args.workers, progress=not args.quiet)
+        args.out = args.resume
+        return _sweep_summary(res, args, t0)
     grid = {}
     if args.payload is not None:
         grid["link_payload_mass"] = parse_range(args.payload, "--payload")
@@ -154,11 +165,25 @@ def cmd_sweep(args) -> int:
     res = sweep(grid, args.controller, monte_carlo=args.monte_carlo, seed=args.seed,
                 link=FlexibleLink(params, args.modes), tf=args.tf, dt=args.dt, out=args.out,
                 chunk=args.chunk, workers=args.workers, save_series=args.save_series,
-                progress=not args.quiet)
+                progress=not args.quiet, overwrite=args.overwrite)
+    return _sweep_summary(res, args, t0)
+
+
+#: Options that define a sweep's study (not allowed with --resume): (option, dest).
+_STUDY_OPTIONS = (("--controller", "controller"), ("--payload", "payload"), ("--ei-scale", "ei_scale"),
+                  ("--param", "param"), ("--monte-carlo", "monte_carlo"), ("--seed", "seed"),
+                  ("--modes", "modes"), ("--params", "params"), ("--tf", "tf"), ("--dt", "dt"),
+                  ("--chunk", "chunk"), ("--save-series", "save_series"), ("--overwrite", "overwrite"))
+_SWEEP_DEFAULTS = {}
+
+
+def _sweep_summary(res, args, t0):
+    import time
+
     print(f"{res.info['runs']} runs ({res.info['points']} points x {len(res.controllers)} "
           f"controllers) in {res.info['chunks']} chunks on {res.info['executor']}"
           f" ({res.info['workers'] or 'all'} workers)")
-    print(f"  {'controller':>14} {'settled':>8} {'diverged':>8} {'t_s median (s)':>15} "
+    print(f"  {'controller':>14} {'settled':>8} {'diverged':>8} {'failed':>8} {'t_s median (s)':>15} "
           f"{'resid. vib. median (mm)':>24}")
     def med(v):
         return f"{np.nanmedian(v):.4g}" if np.any(np.isfinite(v)) else "—"
@@ -167,8 +192,11 @@ def cmd_sweep(args) -> int:
         ts = res.column(c, "settling_time").astype(float)
         rv = res.column(c, "residual_vibration").astype(float)
         dv = res.column(c, "diverged").astype(bool)
-        print(f"  {c:>14} {int(np.sum(np.isfinite(ts))):>8} {int(dv.sum()):>8} {med(ts):>15} "
+        fl = int(np.sum(res.column(c, "error") != ""))
+        print(f"  {c:>14} {int(np.sum(np.isfinite(ts))):>8} {int(dv.sum()):>8} {fl:>8} {med(ts):>15} "
               f"{med(1e3 * rv):>24}")
+    if res.info.get("failed"):
+        print(f"  {res.info['failed']} run(s) failed: their error is in the 'error' column of the CSV")
     print(f"wrote {len(res.files)} files to {args.out} in {time.perf_counter() - t0:.1f} s")
     if res.figure is not None:
         import matplotlib.pyplot as plt
@@ -290,20 +318,53 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--save-series", action="store_true",
                    help="also write theta, tau, w_tip of every run to NPZ files")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--resume", metavar="DIR", default=None,
+                   help="finish the interrupted sweep in DIR (its study is read from "
+                        "DIR/sweep_manifest.json)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an unfinished sweep in --out instead of refusing")
     p.set_defaults(func=cmd_sweep)
+    _SWEEP_DEFAULTS.update({dest: p.get_default(dest) for _, dest in _STUDY_OPTIONS})
     return parser
 
 
+def _one_line(exc) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
 def main(argv=None) -> int:
-    """Entry point of the ``flexctl`` console script."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Entry point of the ``flexctl`` console script.
+
+    Exit status: 0 success; 2 bad input (one line on stderr); 1 a simulation
+    that failed or an internal error (one line, never a traceback); 130 Ctrl-C
+    (one line saying what was kept).
+    """
+    from .simulation import SimulationError
+
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    except KeyboardInterrupt:
+        print("flexctl: interrupted; nothing was done.", file=sys.stderr)
+        return 130
     np.set_printoptions(linewidth=120)
+    cmd = f"flexctl {args.command}"
     try:
         return args.func(args)
+    except KeyboardInterrupt as exc:
+        kept = str(exc) if str(exc) else "interrupted; files written so far may be incomplete"
+        print(f"{cmd}: {kept}", file=sys.stderr)
+        return 130
     except (CLIError, ValueError, TypeError, OSError) as exc:
-        print(f"flexctl {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{cmd}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except SimulationError as exc:
+        print(f"{cmd}: error: the simulation failed: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except Exception as exc:  # noqa: BLE001 - never a traceback: one line, exit 1
+        print(f"{cmd}: error: internal error, please report it: {type(exc).__name__}: "
+              f"{_one_line(exc)}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

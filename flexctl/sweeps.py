@@ -9,29 +9,70 @@ default, or e.g. ``dask.distributed.Client(...).get_executor()`` for a
 cluster (``pip install flexctl[dask]``). A task returns the metrics of its
 runs only (and, when asked, writes its time series to an NPZ file), so the
 memory held is one chunk's time series per worker, whatever the study size.
+
+Nothing is lost (issue 14). With ``out``, each finished chunk is appended to
+``sweep_metrics.csv`` as whole lines with fsync, and ``sweep_manifest.json``
+(the study's parameters, seed, chunks done, CSV length, NPZ index; written to
+a temporary file and renamed) records it; at the end the CSV is rewritten in
+design order (temporary file + rename). An interrupted sweep (Ctrl-C, a
+crash, a full disk) keeps every finished chunk, and :func:`resume_sweep`
+(``flexctl sweep --resume DIR``) runs the rest, giving the same CSV as an
+uninterrupted run. A point that fails (invalid values, an error inside the
+simulation) is kept as a row with its ``error``; the other points run on
+(a failing chunk is split in halves until the failing points are isolated).
+A new sweep in a folder replaces the sweep files there (an unfinished one
+only with ``overwrite=True``), so an older sweep is never mistaken for it.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import csv
+import hashlib
+import io
 import itertools
+import json
 import math
 import os
+import signal
 import sys
+import threading
 import time
-from collections.abc import Mapping
+import uuid
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ._validate import check_choice, check_int, check_positive
+from ._guards import grid_points
+from ._validate import (
+    check_bool,
+    check_choice,
+    check_int,
+    check_nonnegative,
+    check_path,
+    check_positive,
+    check_real,
+    show,
+)
 from .batch import METRIC_SIGNALS, batch_params, simulate_batch
+from .hybrid import PLANTS
 from .metrics import METRIC_FIELDS
-from .model import PARAM_PREFIX, FlexibleLink
-from .params import TABLE1
+from .model import PARAM_PREFIX, FlexibleLink, paper_link
+from .params import TABLE1, LinkParams
 
-__all__ = ["sweep", "SweepResult", "SWEEP_CONTROLLERS", "SCALE_SUFFIX", "parse_range"]
+__all__ = ["sweep", "resume_sweep", "SweepResult", "SweepInterrupted", "SWEEP_CONTROLLERS",
+           "SCALE_SUFFIX", "parse_range", "CSV_NAME", "MANIFEST_NAME", "FIGURE_NAME", "MAX_POINTS"]
+
+#: Files of a sweep folder.
+CSV_NAME = "sweep_metrics.csv"
+MANIFEST_NAME = "sweep_manifest.json"
+FIGURE_NAME = "sweep.png"
+_FORMAT = "flexctl-sweep/1"
+#: Most design points of one study (grid product or Monte Carlo draws).
+MAX_POINTS = 10_000_000
+_CONTROLLER_MODELS = ("nominal", "plant")
 
 #: Controllers of a sweep: name → (loop, law) of :func:`flexctl.simulate_batch`.
 SWEEP_CONTROLLERS = {
@@ -68,7 +109,8 @@ class SweepResult:
     wall_time : float
         Seconds.
     info : dict
-        Chunks, workers, executor, runs.
+        Chunks, workers, executor, runs, ``failed`` (rows with an error),
+        ``run_id``, ``resumed`` and ``manifest`` (path, with ``out``).
     """
 
     table: dict
@@ -100,6 +142,9 @@ def parse_range(text: str, name: str = "range") -> np.ndarray:
 
     Raises ``ValueError`` naming ``name`` for anything else (n must be ≥ 1, a ≤ b).
     """
+    if not isinstance(text, (str, int, float)) or isinstance(text, bool):
+        raise TypeError(f"{name} must be a string 'start:stop:count' or comma-separated numbers, got "
+                        f"{show(text)}.")
     s = str(text).strip()
     try:
         if ":" in s:
@@ -107,23 +152,32 @@ def parse_range(text: str, name: str = "range") -> np.ndarray:
             if len(parts) != 3:
                 raise ValueError
             a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
+            if n > MAX_POINTS:
+                raise ValueError(f"{name} asks for {n:,} values, more than the limit of {MAX_POINTS:,}.")
             if n < 1 or not (math.isfinite(a) and math.isfinite(b)) or b < a or (n == 1 and a != b):
                 raise ValueError
             return np.linspace(a, b, n)
         vals = np.array([float(v) for v in s.split(",")])
     except ValueError:
         raise ValueError(f"{name} must be 'start:stop:count' (count >= 1, start <= stop) or "
-                         f"comma-separated numbers, got {text!r}.") from None
+                         f"comma-separated numbers, got {show(text)}.") from None
+    except OverflowError:
+        raise ValueError(f"{name} must hold finite numbers, got {show(text)}.") from None
     if vals.size == 0 or not np.all(np.isfinite(vals)):
-        raise ValueError(f"{name} must hold finite numbers, got {text!r}.")
+        raise ValueError(f"{name} must hold finite numbers, got {show(text)}.")
+    if vals.size > MAX_POINTS:
+        raise ValueError(f"{name} gives {vals.size:,} values, more than the limit of {MAX_POINTS:,}.")
     return vals
 
 
 def _controllers(controllers):
     if isinstance(controllers, str):
         names = list(ALL) if controllers == "all" else [controllers]
-    else:
+    elif isinstance(controllers, (Sequence, set, frozenset)) and not isinstance(controllers, bytes):
         names = list(controllers)
+    else:
+        raise TypeError(f"controllers must be a name or a sequence of names of SWEEP_CONTROLLERS, got "
+                        f"{show(controllers)}.")
     if not names:
         raise ValueError("controllers must name at least one controller.")
     for c in names:
@@ -137,19 +191,27 @@ def _design(grid, monte_carlo, seed):
                          "{'link_payload_mass': np.linspace(0, 0.5, 6)}.")
     axes = {}
     for k, v in grid.items():
+        if not isinstance(k, str):
+            raise TypeError(f"grid keys must be parameter names (str), got {show(k)}.")
         try:
+            if isinstance(v, (str, bytes, Mapping)) or v is None or np.iscomplexobj(v):
+                raise TypeError
             a = np.atleast_1d(np.asarray(v, dtype=float))
-        except (TypeError, ValueError):
-            raise ValueError(f"grid[{k!r}] must be numbers, got {v!r}.") from None
+        except (TypeError, ValueError, OverflowError):
+            raise ValueError(f"grid[{k!r}] must be numbers, got {show(v)}.") from None
         if a.ndim != 1 or a.size == 0:
             raise ValueError(f"grid[{k!r}] is empty: give at least one value.")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"grid[{k!r}] must hold finite values.")
         axes[k] = a
     if monte_carlo is None:
+        total = math.prod(a.size for a in axes.values())
+        if total > MAX_POINTS:
+            raise ValueError(f"grid has {total:,} points (the product of its value counts), more than "
+                             f"the limit of {MAX_POINTS:,}; use monte_carlo or fewer values.")
         combos = list(itertools.product(*axes.values()))
         return {k: np.array([c[i] for c in combos]) for i, k in enumerate(axes)}, axes
-    n = check_int("monte_carlo", monte_carlo, lo=1)
+    n = check_int("monte_carlo", monte_carlo, lo=1, hi=MAX_POINTS)
     rng = np.random.default_rng(seed)
     return {k: rng.uniform(a.min(), a.max(), n) for k, a in axes.items()}, axes
 
@@ -177,20 +239,425 @@ def _resolve(points, link, allowed, controller):
     return params
 
 
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`sweep`: what was kept, and how to finish (``str(exc)`` says it)."""
+
+    def __init__(self, message, *, done_chunks=0, chunks=0, done_runs=0, runs=0, out=None):
+        super().__init__(message)
+        self.message = message
+        self.done_chunks, self.chunks = done_chunks, chunks
+        self.done_runs, self.runs = done_runs, runs
+        self.out = out
+
+    def __str__(self):
+        return self.message
+
+
+# --------------------------------------------------------------------------
+# One chunk (runs in a worker process)
+# --------------------------------------------------------------------------
+def _one_line(exc):
+    return " ".join(f"{type(exc).__name__}: {exc}".split())
+
+
+def _subset(params, idx):
+    return {k: (v[idx] if np.ndim(v) else v) for k, v in params.items()}
+
+
+def _simulate(task, idx):
+    return simulate_batch(task["loop"], _subset(task["params"], idx), law=task["law"], link=task["link"],
+                          plant=task["plant"], tf=task["tf"], dt=task["dt"],
+                          controller_model=task["controller_model"],
+                          outputs=task["series"] if task["npz"] else (),
+                          residual_after=task["residual_after"], band=task["band"])
+
+
+def _run_points(task, idx, found):
+    """simulate_batch on the chunk's points ``idx``; a failing batch is split in halves."""
+    try:
+        res = _simulate(task, idx)
+    except Exception as exc:  # noqa: BLE001 - a failing point becomes a row with its error
+        if idx.size == 1:
+            found["errors"][int(idx[0])] = _one_line(exc)
+            return
+        half = idx.size // 2
+        _run_points(task, idx[:half], found)
+        _run_points(task, idx[half:], found)
+        return
+    found["parts"].append((idx, res))
+
+
 def _run_chunk(task):
-    """One chunk: simulate_batch on its runs; metrics (and series to NPZ when asked)."""
-    res = simulate_batch(task["loop"], task["params"], law=task["law"], link=task["link"],
-                         plant=task["plant"], tf=task["tf"], dt=task["dt"],
-                         controller_model=task["controller_model"],
-                         outputs=task["series"] if task["npz"] else (),
-                         residual_after=task["residual_after"], band=task["band"])
-    out = {"metrics": {k: res.metrics[k] for k in _METRICS}, "diverged": res.diverged,
-           "params": res.params, "wall_time": res.info["wall_time"], "n_models": res.info["n_models"],
-           "npz": None}
+    """One chunk: metrics, parameters and errors of its runs (and series to an NPZ when asked)."""
+    n = task["rows"].stop - task["rows"].start
+    found = {"parts": [], "errors": {}}
+    t0 = time.perf_counter()
+    _run_points(task, np.arange(n), found)
+    metrics = {k: np.full(n, np.nan) for k in _METRICS}
+    diverged = np.zeros(n, dtype=bool)
+    params = {}
+    error = [""] * n
+    series, times = {}, None
+    n_models = 0
+    for idx, res in found["parts"]:
+        for k in _METRICS:
+            metrics[k][idx] = res.metrics[k]
+        diverged[idx] = res.diverged
+        for k, v in res.params.items():
+            params.setdefault(k, np.full(n, np.nan))[idx] = v
+        n_models += res.info["n_models"]
+        if task["npz"]:
+            times = res.time
+            for k, v in res.outputs.items():
+                series.setdefault(k, np.full((n, v.shape[1]), np.nan))[idx] = v
+    for i, msg in found["errors"].items():
+        error[i] = msg
+        for k, v in task["params"].items():
+            params.setdefault(k, np.full(n, np.nan))[i] = v[i] if np.ndim(v) else v
+    out = {"metrics": metrics, "diverged": diverged, "params": params, "error": error,
+           "wall_time": time.perf_counter() - t0, "n_models": n_models, "npz": None}
     if task["npz"]:
-        np.savez_compressed(task["npz"], time=res.time, point=task["point"], **res.outputs)
+        if times is None:
+            times = np.zeros(0)
+            series = {s: np.full((n, 0), np.nan) for s in task["series"]}
+        _atomic_write(Path(task["npz"]), lambda fh: np.savez_compressed(
+            fh, time=times, point=task["point"], **series))
         out["npz"] = task["npz"]
     return out
+
+
+def _ignore_sigint():
+    """Pool initializer: Ctrl-C is the main process's to handle (no worker tracebacks)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+# --------------------------------------------------------------------------
+# Files: atomic writes, the manifest, the CSV
+# --------------------------------------------------------------------------
+_os_write = os.write      # indirection: the tests simulate a full disk here
+
+
+def _fsync_dir(path: Path):
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _atomic_write(path: Path, write):
+    """Write ``path`` by ``write(binary file)`` into a temporary file, fsync, rename."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise OSError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from exc
+    _fsync_dir(path.parent)
+
+
+def _append(path: Path, data: bytes, size: int):
+    """Append ``data`` (whole lines) to ``path`` with fsync; on failure truncate back to ``size``."""
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND)
+    try:
+        view = memoryview(data)
+        while view:
+            k = _os_write(fd, view)
+            view = view[k:]
+        os.fsync(fd)
+    except OSError as exc:
+        try:
+            os.ftruncate(fd, size)
+            os.fsync(fd)
+        except OSError:
+            pass
+        raise OSError(f"cannot append to {str(path)!r}: {exc.strerror or exc}; it keeps the chunks "
+                      "finished before this one") from exc
+    finally:
+        os.close(fd)
+
+
+def _csv_text(rows, columns, header=True):
+    from .reporting import table_text
+
+    text = table_text(rows, "csv", columns)
+    return text if header else text.split("\n", 1)[1]
+
+
+def _parse_cell(column, text):
+    if column in ("controller", "error"):
+        return text
+    if column == "point":
+        return int(text)
+    if column == "diverged":
+        return text == "True"
+    return float(text) if text != "" else math.nan
+
+
+class _Deferred:
+    """Hold Ctrl-C while a chunk is committed (CSV lines + manifest), then deliver it."""
+
+    def __enter__(self):
+        self.hit = False
+        self.old = None
+        if threading.current_thread() is threading.main_thread():
+            self.old = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def _handler(self, signum, frame):
+        self.hit = True
+
+    def __exit__(self, *exc):
+        if self.old is not None:
+            signal.signal(signal.SIGINT, self.old)
+            if self.hit and callable(self.old):
+                self.old(signal.SIGINT, None)
+        return False
+
+
+def _link_spec(link):
+    if getattr(link, "_printed", False):
+        return {"printed": True, "name": link.name}
+    return {"printed": False, "params": link.params.as_dict(), "n_modes": link.n_modes,
+            "shapes": link.shapes, "payload": link.payload, "name": link.name}
+
+
+def _link_from_spec(spec):
+    if spec.get("printed"):
+        return paper_link(spec.get("name", "link"))
+    return FlexibleLink(LinkParams(**spec["params"]), spec["n_modes"], spec["shapes"], spec["payload"],
+                        spec.get("name", "link"))
+
+
+def _points_hash(points):
+    h = hashlib.sha256()
+    for k, v in points.items():
+        h.update(k.encode())
+        h.update(np.ascontiguousarray(v, dtype=float).tobytes())
+    return h.hexdigest()
+
+
+def _read_manifest(path: Path):
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ValueError(f"cannot read the sweep manifest {str(path)!r}: {exc.strerror or exc}.") from exc
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"the sweep manifest {str(path)!r} is not valid JSON ({exc}).") from None
+    if not isinstance(data, dict) or data.get("format") != _FORMAT:
+        raise ValueError(f"{str(path)!r} is not a flexctl sweep manifest (format {_FORMAT!r}).")
+    return data
+
+
+# --------------------------------------------------------------------------
+# The study: validation, points, tasks, columns (shared by sweep and resume_sweep)
+# --------------------------------------------------------------------------
+def _columns(points, names, task_params):
+    """The table's columns, in the order of the former (result-ordered) table."""
+    cols = ["controller", "point", *points]
+    for c in names:
+        loop, law = SWEEP_CONTROLLERS[c]
+        bp = batch_params(loop, law)
+        given = task_params[c]
+        keys = (["reference"] + [k for k in bp if k != "reference" and not k.startswith(PARAM_PREFIX)]
+                + [k for k in bp if k.startswith(PARAM_PREFIX) and k in given])
+        cols += [k for k in keys if k not in cols]
+    return cols + ["diverged", *_METRICS, "error"]
+
+
+def _prepare(study, link):
+    """Validated points, tasks and columns of a study (a dict of the sweep's arguments)."""
+    names = _controllers(study["controllers"])
+    points, axes = _design(study["grid"], study["monte_carlo"], study["seed"])
+    tf, dt = study["tf"], study["dt"]
+    grid_points(tf, dt, step_name="dt")           # the fuzzy loop's samples
+    grid_points(tf, 5e-3, step_name="the output step 5 ms")
+    P = next(iter(points.values())).size
+    base = {} if study["reference"] is None else {"reference": study["reference"]}
+    outputs = list(link.output_labels) + ["tau", "u_r", "u_f", "theta_error"]
+    bad = [s for s in study["series"] if s not in outputs and not s.startswith("sigma_")]
+    if bad:
+        raise ValueError(f"series {bad} are not outputs of the loops; they are {outputs} (and sigma_i "
+                         "for the hybrid loops).")
+    tasks, task_params = [], {}
+    residual_after = min(3.0, 0.5 * tf) if study["residual_after"] is None else study["residual_after"]
+    for c in names:
+        loop, law = SWEEP_CONTROLLERS[c]
+        params = {**base, **_resolve(points, link, batch_params(loop, law), c)}
+        task_params[c] = params
+        for k, b0 in enumerate(range(0, P, study["chunk"])):
+            rows = slice(b0, min(P, b0 + study["chunk"]))
+            tasks.append({"controller": c, "rows": rows, "loop": loop, "law": law, "link": link,
+                          "params": {k2: (v[rows] if np.ndim(v) else v) for k2, v in params.items()},
+                          "plant": study["plant"], "tf": tf, "dt": dt,
+                          "controller_model": study["controller_model"],
+                          "residual_after": residual_after, "band": study["band"],
+                          "series": list(study["series"]), "point": np.arange(P)[rows],
+                          "npz_name": f"series_{c}_{k}.npz", "npz": None})
+    return names, points, axes, tasks, _columns(points, names, task_params), P
+
+
+def _rows_of(task, res, points, columns):
+    """The table rows (plain Python values) of one finished chunk."""
+    n = task["rows"].stop - task["rows"].start
+    rows = []
+    for j in range(n):
+        i = task["rows"].start + j
+        row = {"controller": task["controller"], "point": int(task["point"][j])}
+        for k in points:
+            row[k] = float(points[k][i])
+        for k in columns:
+            if k in row or k in ("diverged", "error") or k in _METRICS:
+                continue
+            v = res["params"].get(k)
+            row[k] = float(v[j]) if v is not None else math.nan
+        row["diverged"] = bool(res["diverged"][j])
+        for k in _METRICS:
+            row[k] = float(res["metrics"][k][j])
+        row["error"] = res["error"][j]
+        rows.append(row)
+    return rows
+
+
+def _table(rows, columns):
+    table = {}
+    for k in columns:
+        vals = [r.get(k) for r in rows]
+        if k in ("controller", "error"):
+            table[k] = np.array(vals, dtype=object)
+        elif k == "point":
+            table[k] = np.array(vals, dtype=int)
+        elif k == "diverged":
+            table[k] = np.array(vals, dtype=bool)
+        else:
+            table[k] = np.array([math.nan if v is None else v for v in vals], dtype=float)
+    return table
+
+
+class _Files:
+    """The sweep folder: manifest, CSV and NPZ index, kept consistent chunk by chunk."""
+
+    def __init__(self, outdir: Path):
+        self.dir = outdir
+        self.csv = outdir / CSV_NAME
+        self.manifest_path = outdir / MANIFEST_NAME
+        self.figure = outdir / FIGURE_NAME
+        self.manifest = None
+
+    def check_paths(self):
+        for p in (self.csv, self.manifest_path, self.figure):
+            if p.is_dir():
+                raise ValueError(f"output path {str(p)!r} is a directory; the sweep writes a file there.")
+
+    def start(self, study, link, points, columns, tasks, overwrite):
+        self.check_paths()
+        if self.manifest_path.exists() and not overwrite:
+            try:
+                old = _read_manifest(self.manifest_path)
+            except ValueError as exc:
+                raise ValueError(f"{exc} Remove it or pass overwrite=True (--overwrite).") from None
+            if old.get("status") != "complete":
+                raise ValueError(
+                    f"{str(self.dir)!r} holds an unfinished sweep ({len(old.get('done', []))} of "
+                    f"{len(old.get('tasks', []))} chunks done): finish it with flexctl sweep --resume "
+                    f"{self.dir} (flexctl.resume_sweep), or pass overwrite=True (--overwrite) to replace "
+                    "it.")
+        for p in [self.csv, self.figure, self.manifest_path, *self.dir.glob("series_*_*.npz")]:
+            try:
+                p.unlink()
+            except FileNotFoundError:
+                pass
+            except OSError as exc:
+                raise ValueError(f"cannot replace the older sweep file {str(p)!r}: "
+                                 f"{exc.strerror or exc}.") from exc
+        header = _csv_text([], columns).encode()
+        _atomic_write(self.csv, lambda fh: fh.write(header))
+        self.manifest = {
+            "format": _FORMAT, "run_id": uuid.uuid4().hex, "status": "running",
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "study": study,
+            "link": _link_spec(link), "points_hash": _points_hash(points), "columns": columns,
+            "tasks": [{"controller": t["controller"], "start": t["rows"].start, "stop": t["rows"].stop}
+                      for t in tasks],
+            "done": [], "csv_bytes": len(header), "series": {},
+        }
+        self.write_manifest()
+
+    def write_manifest(self):
+        data = (json.dumps(self.manifest, indent=1) + "\n").encode()
+        _atomic_write(self.manifest_path, lambda fh: fh.write(data))
+
+    def commit(self, i, rows, columns, npz):
+        """Append chunk ``i``'s rows to the CSV, then record it in the manifest."""
+        data = _csv_text(rows, columns, header=False).encode()
+        size = self.manifest["csv_bytes"]
+        _append(self.csv, data, size)
+        self.manifest["done"].append(i)
+        self.manifest["csv_bytes"] = size + len(data)
+        if npz:
+            t = self.manifest["tasks"][i]
+            self.manifest["series"][Path(npz).name] = {"controller": t["controller"],
+                                                       "points": [t["start"], t["stop"]]}
+        self.write_manifest()
+
+    def finish(self, rows, columns):
+        data = _csv_text(rows, columns).encode()
+        _atomic_write(self.csv, lambda fh: fh.write(data))
+        self.manifest["status"] = "complete"
+        self.manifest["csv_bytes"] = len(data)
+        self.write_manifest()
+
+    def read_done_rows(self, columns):
+        """Rows of the chunks the manifest says are done (the CSV cut to its recorded length)."""
+        try:
+            size = self.csv.stat().st_size
+        except OSError as exc:
+            raise ValueError(f"cannot read the sweep table {str(self.csv)!r}: "
+                             f"{exc.strerror or exc}.") from exc
+        want = self.manifest["csv_bytes"]
+        if size < want:
+            raise ValueError(f"the sweep table {str(self.csv)!r} is shorter ({size} bytes) than its "
+                             f"manifest records ({want} bytes): it was changed; cannot resume.")
+        if size > want:              # a chunk appended but not recorded: drop it, it runs again
+            with open(self.csv, "r+b") as fh:
+                fh.truncate(want)
+                fh.flush()
+                os.fsync(fh.fileno())
+        text = self.csv.read_bytes().decode("utf-8")
+        reader = csv.reader(io.StringIO(text))
+        header = next(reader, None)
+        if header != columns:
+            raise ValueError(f"the columns of {str(self.csv)!r} differ from its manifest's; cannot "
+                             "resume.")
+        return [{c: _parse_cell(c, v) for c, v in zip(columns, rec, strict=True)} for rec in reader]
+
+
+# --------------------------------------------------------------------------
+# Running a study
+# --------------------------------------------------------------------------
+def _terminate_pool(pool):
+    """Stop the processes of our own pool now (after Ctrl-C): by their handles, nothing else."""
+    stop = getattr(pool, "terminate_workers", None)
+    if stop is not None:
+        stop()
+        return
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(timeout=5)
 
 
 class _Progress:
@@ -202,6 +669,18 @@ class _Progress:
         self.t0 = time.perf_counter()
         self.cb = progress if callable(progress) else None
         self.bar = progress is True
+        self.drawn = False
+
+    def start(self, runs, chunks):
+        """Count chunks already done (a resumed sweep) without drawing."""
+        self.done_runs += runs
+        self.done_chunks += chunks
+
+    def close(self):
+        """End the bar's line (before an error message or an interruption)."""
+        if self.drawn and self.done_chunks < self.chunks:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
 
     def update(self, runs):
         self.done_runs += runs
@@ -209,8 +688,9 @@ class _Progress:
         if self.cb is not None:
             self.cb(self.done_runs, self.runs)
         if self.bar:
+            self.drawn = True
             el = time.perf_counter() - self.t0
-            frac = self.done_runs / self.runs
+            frac = self.done_runs / max(self.runs, 1)
             eta = el / frac - el if frac > 0 else float("nan")
             n = int(30 * frac)
             sys.stderr.write(f"\rsweep [{'#' * n}{'.' * (30 - n)}] {self.done_runs}/{self.runs} runs, "
@@ -220,10 +700,135 @@ class _Progress:
             sys.stderr.flush()
 
 
+def _execute(study, link, *, files, executor, workers, progress, figure, resumed, overwrite):
+    t_start = time.perf_counter()
+    names, points, axes, tasks, columns, P = _prepare(study, link)
+    if files is not None:
+        for t in tasks:
+            if study["save_series"]:
+                t["npz"] = str(files.dir / t["npz_name"])
+    results = [None] * len(tasks)
+    done = []
+    if resumed:
+        m = files.manifest
+        if m.get("points_hash") != _points_hash(points) or m.get("columns") != columns or \
+                len(m.get("tasks", [])) != len(tasks):
+            raise ValueError(f"the study recorded in {str(files.manifest_path)!r} does not give the same "
+                             "design points here (another numpy version?); cannot resume.")
+        rows = files.read_done_rows(columns)
+        where = {(t["controller"], int(p)): i for i, t in enumerate(tasks) for p in t["point"]}
+        by_task = {}
+        for r in rows:
+            i = where.get((r["controller"], r["point"]))
+            if i is None:
+                raise ValueError(f"{str(files.csv)!r} holds a row ({r['controller']!r}, point "
+                                 f"{r['point']}) that is not in the study; cannot resume.")
+            by_task.setdefault(i, []).append(r)
+        for i in m["done"]:
+            t = tasks[i]
+            got = by_task.get(i, [])
+            if len(got) != t["rows"].stop - t["rows"].start:
+                raise ValueError(f"{str(files.csv)!r} does not hold every row of chunk {i}; cannot "
+                                 "resume.")
+            results[i] = got
+        done = list(m["done"])
+        if m.get("status") != "complete":
+            m["status"] = "running"
+            files.write_manifest()
+    elif files is not None:
+        files.start(study, link, points, columns, tasks, overwrite)
+    bar = _Progress(P * len(names), len(tasks), progress)
+    bar.start(sum(len(results[i]) for i in done), len(done))
+    pending = [i for i in range(len(tasks)) if results[i] is None]
+    walls = []
+
+    def commit(i, res):
+        rows = _rows_of(tasks[i], res, points, columns)
+        with _Deferred():
+            if files is not None:
+                files.commit(i, rows, columns, res["npz"])
+            results[i] = rows
+            done.append(i)
+        walls.append(res["wall_time"])
+        bar.update(len(rows))
+
+    own = None
+    if pending and executor is None and workers != 0:
+        own = executor = cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count(),
+                                                initializer=_ignore_sigint)
+    futs = {}
+    try:
+        if executor is None or not pending:
+            for i in pending:
+                commit(i, _run_chunk(tasks[i]))
+        else:
+            futs = {executor.submit(_run_chunk, tasks[i]): i for i in pending}
+            for f in cf.as_completed(futs):
+                commit(futs[f], f.result())
+    except KeyboardInterrupt:
+        bar.close()
+        for f in futs:
+            f.cancel()
+        if own is not None:
+            own.shutdown(wait=False, cancel_futures=True)
+            _terminate_pool(own)
+            own = None
+        kept = sum(len(results[i]) for i in done)
+        if files is not None:
+            files.manifest["status"] = "interrupted"
+            files.write_manifest()
+            msg = (f"interrupted: kept {len(done)} of {len(tasks)} chunks ({kept} of {P * len(names)} "
+                   f"runs) in {files.csv}; finish with: flexctl sweep --resume {files.dir}")
+        else:
+            msg = (f"interrupted after {len(done)} of {len(tasks)} chunks; nothing kept (no out "
+                   "folder)")
+        raise SweepInterrupted(msg, done_chunks=len(done), chunks=len(tasks), done_runs=kept,
+                               runs=P * len(names), out=None if files is None else files.dir) from None
+    except BaseException:
+        bar.close()
+        for f in futs:
+            f.cancel()
+        raise
+    finally:
+        if own is not None:
+            own.shutdown()
+
+    rows = [r for i in range(len(tasks)) for r in results[i]]
+    table = _table(rows, columns)
+    failed = int(np.sum(table["error"] != ""))
+    n_valid_errors = sum(1 for r in rows if r["error"].startswith(("ValueError", "TypeError")))
+    result = SweepResult(table=table, points=points, controllers=names,
+                         info={"chunks": len(tasks), "chunk": study["chunk"], "runs": P * len(names),
+                               "points": P, "executor": type(executor).__name__ if executor else "none",
+                               "workers": workers, "monte_carlo": study["monte_carlo"],
+                               "seed": study["seed"], "task_time": float(sum(walls)), "failed": failed,
+                               "resumed": resumed})
+    if rows and n_valid_errors == len(rows):
+        # No point of the study is valid: a usage error, reported as such.
+        if files is not None:
+            files.finish(rows, columns)
+        raise ValueError(rows[0]["error"].split(": ", 1)[1])
+    if files is not None:
+        files.finish(rows, columns)
+        result.files.append(files.csv)
+        result.files += [files.dir / n for n in files.manifest["series"]]
+        result.files = [result.files[0]] + sorted(result.files[1:])
+        result.info["run_id"] = files.manifest["run_id"]
+        result.info["manifest"] = files.manifest_path
+    if figure:
+        result.figure = _figure(result, axes, study["monte_carlo"] is not None)
+        if files is not None:
+            from .reporting import save_figure
+            result.files += save_figure(result.figure, files.dir, "sweep", ("png",))
+    result.wall_time = time.perf_counter() - t_start
+    return result
+
+
 def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10.0, dt=1e-3,
           plant="nonlinear", controller_model="nominal", reference=None, band=0.02,
           residual_after=None, out=None, chunk=1000, executor=None, workers=None,
-          save_series=False, series=METRIC_SIGNALS, progress=True, figure=True) -> SweepResult:
+          save_series=False, series=METRIC_SIGNALS, progress=True, figure=True,
+          overwrite=False) -> SweepResult:
     """Run a parameter or gain study for each controller, in chunks on an Executor.
 
     Parameters
@@ -233,7 +838,8 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
         for every selected controller (``link_payload_mass`` [kg], ``kp``, …),
         or ``link_<field>_scale`` to scale the nominal link's field (e.g.
         ``link_EI_scale``: EI = scale × nominal EI). Without ``monte_carlo``
-        the design is the full grid (the product of the value lists).
+        the design is the full grid (the product of the value lists; at most
+        :data:`MAX_POINTS` points).
     controllers : str or sequence of str, optional
         Names of :data:`SWEEP_CONTROLLERS` (``"hybrid"`` is the zero-offset
         law; also ``"hybrid-paper"``, ``"hybrid-sign"``, ``"fuzzy"``, ``"pd"``)
@@ -242,7 +848,7 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
         Draw this many points uniformly over [min, max] of each grid entry
         (``numpy.random.default_rng(seed)``) instead of the grid.
     seed : int, optional
-        Monte Carlo seed.
+        Monte Carlo seed, an integer >= 0 (or None: fresh entropy, not resumable).
     link : FlexibleLink, optional
         Nominal link (default ``FlexibleLink(TABLE1, 1)``).
     tf, dt, plant, controller_model, band, residual_after : optional
@@ -251,11 +857,13 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
     reference : float, optional
         Step height, rad (default 1; or sweep ``reference`` in ``grid``).
     out : str or Path, optional
-        Folder for ``sweep_metrics.csv``, ``sweep.png`` and (``save_series``)
-        ``series_<controller>_<k>.npz``; nothing is written when None.
+        Folder for ``sweep_metrics.csv``, ``sweep_manifest.json``, ``sweep.png``
+        and (``save_series``) ``series_<controller>_<k>.npz``; nothing is
+        written when None. Checked (and an older sweep's files replaced)
+        before any run.
     chunk : int, optional
         Runs per task (the memory of a task is about
-        chunk × samples × 3 series × 8 bytes).
+        chunk × samples × 3 series × 8 bytes); also the unit that is saved.
     executor : concurrent.futures.Executor, optional
         Where the chunks run (used as is, not shut down), e.g. a Dask
         ``client.get_executor()``. Default: a local ``ProcessPoolExecutor``
@@ -264,30 +872,42 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
         Processes of the default pool (default ``os.cpu_count()``).
     save_series : bool, optional
         Write the time series ``series`` of each chunk to an NPZ file (needs
-        ``out``); otherwise only metrics are kept.
+        ``out``; the manifest's ``series`` is their index); otherwise only
+        metrics are kept.
     series : sequence of str, optional
         Outputs saved with ``save_series`` (default theta, tau, w_tip).
     progress : bool or callable, optional
         True: a text progress bar on stderr; a callable gets (runs done, runs).
     figure : bool, optional
         Draw settling time and residual vibration against the swept keys.
+    overwrite : bool, optional
+        Replace an unfinished sweep in ``out`` (otherwise that is an error:
+        resume it with :func:`resume_sweep`).
 
     Returns
     -------
     SweepResult
+        ``table`` has one row per run; ``table["error"]`` is "" or the error
+        of a point that could not run (its metrics NaN).
 
     Raises
     ------
     ValueError
         Empty grids or values, keys that a selected controller does not take,
-        unknown controllers, bad ``chunk``/``workers``/``monte_carlo``,
-        ``save_series`` without ``out``.
+        unknown controllers, bad ``chunk``/``workers``/``monte_carlo``/``seed``,
+        ``save_series`` without ``out``, an output path that cannot be written,
+        an unfinished sweep in ``out``, or a study in which no point is valid.
+    SweepInterrupted
+        Ctrl-C (a ``KeyboardInterrupt``): finished chunks are kept in ``out``;
+        the message says how many and how to resume.
 
     Notes
     -----
-    Each run is independent, so the numbers do not depend on the chunking or
-    the executor (tested: a process pool against one chunk, and a Dask
-    ``LocalCluster`` against the local pool).
+    Each run is independent, so the numbers do not depend on the executor
+    (tested: a process pool against one chunk, and a Dask ``LocalCluster``
+    against the local pool); a chunk's RK4 step is its stiffest run's (see
+    :func:`flexctl.batch.stable_step`), so a stiff point can change the others
+    of its chunk to the RK4 error. A resumed sweep uses the same chunks.
 
     Examples
     --------
@@ -297,14 +917,27 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
     >>> res.column("pd", "settling_time").shape
     (2,)
     """
-    t_start = time.perf_counter()
-    names = _controllers(controllers)
-    points, axes = _design(grid, monte_carlo, seed)
     link = FlexibleLink(TABLE1, 1) if link is None else link
     if not isinstance(link, FlexibleLink):
         raise TypeError(f"link must be a flexctl.FlexibleLink, got {type(link).__name__}.")
-    tf = check_positive("tf", tf)
-    chunk = check_int("chunk", chunk, lo=1)
+    if seed is not None:
+        seed = check_int("seed", seed, lo=0)
+    study = {
+        "grid": grid, "controllers": controllers, "monte_carlo": monte_carlo, "seed": seed,
+        "tf": check_positive("tf", tf), "dt": check_positive("dt", dt),
+        "plant": check_choice("plant", plant, PLANTS),
+        "controller_model": check_choice("controller_model", controller_model, _CONTROLLER_MODELS),
+        "reference": None if reference is None else check_real("reference", reference),
+        "band": check_positive("band", band),
+        "residual_after": None if residual_after is None else check_nonnegative("residual_after",
+                                                                                residual_after),
+        "chunk": check_int("chunk", chunk, lo=1), "save_series": check_bool("save_series", save_series),
+        "series": series,
+    }
+    if isinstance(series, str) or not isinstance(series, (Sequence, set, frozenset)) or not all(
+            isinstance(s, str) for s in series):
+        raise TypeError(f"series must be a sequence of output names (str), got {show(series)}.")
+    study["series"] = list(series)
     if workers is not None:
         workers = check_int("workers", workers, lo=0)
     if save_series and out is None:
@@ -312,90 +945,64 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
     if executor is not None and not isinstance(executor, cf.Executor):
         raise TypeError(f"executor must be a concurrent.futures.Executor, got "
                         f"{type(executor).__name__}.")
-    outdir = None
+    if not (isinstance(progress, bool) or callable(progress)):
+        raise TypeError(f"progress must be True, False or a callable, got {show(progress)}.")
+    figure = check_bool("figure", figure)
+    overwrite = check_bool("overwrite", overwrite)
+    names, points, axes, tasks, columns, P = _prepare(study, link)   # validate before any file
+    study["controllers"] = names
+    study["grid"] = {k: [float(x) for x in a] for k, a in axes.items()}
+    files = None
     if out is not None:
         from .reporting import prepare_out
-        outdir = prepare_out(out)
-    residual_after = min(3.0, 0.5 * tf) if residual_after is None else residual_after
-    P = next(iter(points.values())).size
-    base = {} if reference is None else {"reference": reference}
+        files = _Files(prepare_out(out))
+    return _execute(study, link, files=files, executor=executor, workers=workers, progress=progress,
+                    figure=figure, resumed=False, overwrite=overwrite)
 
-    tasks = []
-    for c in names:
-        loop, law = SWEEP_CONTROLLERS[c]
-        params = {**base, **_resolve(points, link, batch_params(loop, law), c)}
-        for k, b0 in enumerate(range(0, P, chunk)):
-            rows = slice(b0, min(P, b0 + chunk))
-            tasks.append({"controller": c, "rows": rows, "loop": loop, "law": law, "link": link,
-                          "params": {k2: (v[rows] if np.ndim(v) else v) for k2, v in params.items()},
-                          "plant": plant, "tf": tf, "dt": dt, "controller_model": controller_model,
-                          "residual_after": residual_after, "band": band, "series": list(series),
-                          "point": np.arange(P)[rows],
-                          "npz": str(outdir / f"series_{c}_{k}.npz") if save_series else None})
-    bar = _Progress(P * len(names), len(tasks), progress)
-    results = [None] * len(tasks)
-    own = None
-    if executor is None and workers != 0:
-        own = executor = cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count())
+
+def resume_sweep(out, *, executor=None, workers=None, progress=True, figure=True) -> SweepResult:
+    """Finish the sweep in folder ``out`` (interrupted or complete) and return it.
+
+    Reads ``out/sweep_manifest.json`` (the study's parameters, seed and the
+    chunks done), keeps the rows of those chunks from ``sweep_metrics.csv``,
+    runs the other chunks (same chunks, same design points) and rewrites the
+    CSV in design order: the same file as an uninterrupted :func:`sweep`.
+
+    Parameters
+    ----------
+    out : str or Path
+        The sweep's folder.
+    executor, workers, progress, figure : optional
+        As in :func:`sweep` (how to run; the study itself is the manifest's).
+
+    Raises
+    ------
+    ValueError
+        When the folder holds no readable manifest, or the CSV does not
+        match it (each error names the file).
+    """
+    outdir = check_path("out", out)
+    if not outdir.is_dir():
+        raise ValueError(f"cannot resume: {str(outdir)!r} is not a folder.")
+    files = _Files(outdir)
+    if not files.manifest_path.exists():
+        raise ValueError(f"cannot resume: {str(files.manifest_path)!r} does not exist (no sweep was "
+                         "started in this folder).")
+    files.manifest = _read_manifest(files.manifest_path)
+    files.check_paths()
+    if workers is not None:
+        workers = check_int("workers", workers, lo=0)
+    figure = check_bool("figure", figure)
     try:
-        if executor is None:
-            for i, task in enumerate(tasks):
-                results[i] = _run_chunk(task)
-                bar.update(task["rows"].stop - task["rows"].start)
-        else:
-            futs = {executor.submit(_run_chunk, task): i for i, task in enumerate(tasks)}
-            for f in cf.as_completed(futs):
-                i = futs[f]
-                results[i] = f.result()
-                bar.update(tasks[i]["rows"].stop - tasks[i]["rows"].start)
-    finally:
-        if own is not None:
-            own.shutdown()
+        link = _link_from_spec(files.manifest["link"])
+        study = dict(files.manifest["study"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"the sweep manifest {str(files.manifest_path)!r} is incomplete ({exc}).") from None
+    return _execute(study, link, files=files, executor=executor, workers=workers, progress=progress,
+                    figure=figure, resumed=True, overwrite=False)
 
-    # the table: controllers stacked, design-point order
-    cols = {"controller": [], "point": []}
-    for k in points:
-        cols[k] = []
-    pkeys = []
-    for res in results:
-        for k in res["params"]:
-            if k not in pkeys:
-                pkeys.append(k)
-    for k in pkeys:
-        cols.setdefault(k, [])
-    cols["diverged"] = []
-    for k in _METRICS:
-        cols[k] = []
-    for task, res in zip(tasks, results, strict=True):
-        n = task["rows"].stop - task["rows"].start
-        cols["controller"].append(np.full(n, task["controller"], dtype=object))
-        cols["point"].append(task["point"])
-        for k in points:
-            cols[k].append(points[k][task["rows"]])
-        for k in pkeys:
-            if k in points:
-                continue
-            cols[k].append(res["params"].get(k, np.full(n, np.nan)))
-        cols["diverged"].append(res["diverged"])
-        for k in _METRICS:
-            cols[k].append(res["metrics"][k])
-    table = {k: np.concatenate(v) for k, v in cols.items()}
-    result = SweepResult(table=table, points=points, controllers=names,
-                         info={"chunks": len(tasks), "chunk": chunk, "runs": P * len(names),
-                               "points": P, "executor": type(executor).__name__ if executor else "none",
-                               "workers": workers, "monte_carlo": monte_carlo, "seed": seed,
-                               "task_time": float(sum(r["wall_time"] for r in results))})
-    if outdir is not None:
-        from .reporting import write_table
-        result.files += write_table(result.rows(), outdir, "sweep_metrics", ("csv",))
-        result.files += [Path(r["npz"]) for r in results if r["npz"]]
-    if figure:
-        result.figure = _figure(result, axes, monte_carlo is not None)
-        if outdir is not None:
-            from .reporting import save_figure
-            result.files += save_figure(result.figure, outdir, "sweep", ("png",))
-    result.wall_time = time.perf_counter() - t_start
-    return result
+
+
 
 
 _FIG_METRICS = (("settling_time", 1.0, "settling time (s)"),
