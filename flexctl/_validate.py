@@ -25,6 +25,7 @@ __all__ = [
     "check_bool",
     "check_path",
     "check_response",
+    "is_complex",
     "show",
 ]
 
@@ -150,10 +151,10 @@ def check_finite_array(name: str, value, *, shape=None, ndim=None, min_size: int
     """
     if isinstance(value, (str, bytes, dict)) or value is None:
         raise TypeError(f"{name} must be an array of real numbers, got {show(value)}.")
-    if np.iscomplexobj(value):
-        raise TypeError(f"{name} must be an array of real numbers, got complex values "
-                        f"{show(value)}.")
     try:
+        if np.iscomplexobj(value):
+            raise TypeError(f"{name} must be an array of real numbers, got complex values "
+                            f"{show(value)}.")
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError, OverflowError) as exc:
         raise TypeError(f"{name} must be an array of real numbers, got {show(value)}.") from exc
@@ -174,6 +175,14 @@ def check_finite_array(name: str, value, *, shape=None, ndim=None, min_size: int
         raise ValueError(f"{name} must have every |value| <= {max_abs:g}, got "
                          f"{float(np.max(np.abs(arr))):.3g}.")
     return arr
+
+
+def is_complex(value) -> bool:
+    """``numpy.iscomplexobj(value)``, False for anything numpy cannot make an array of."""
+    try:
+        return bool(np.iscomplexobj(value))
+    except Exception:  # noqa: BLE001 - ragged lists etc.: the conversion that follows reports them
+        return False
 
 
 def check_name(name: str, value, *, allow_none: bool = False) -> str | None:

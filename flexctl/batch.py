@@ -129,6 +129,7 @@ def batch_params(loop: str, law: str = "zero-offset") -> tuple[str, ...]:
     :class:`flexctl.fuzzy_loops.FuzzyBlockGains` (fuzzy loop).
     """
     loop = check_choice("loop", loop, LOOPS)
+    law = check_choice("law", law, SMC_LAWS)
     if loop == "fuzzy":
         return ("reference",) + _PLANT + _FUZZY
     if loop == "pd":

@@ -32,7 +32,7 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from ._validate import check_int, check_nonnegative, check_positive
+from ._validate import check_finite_array, check_int, check_nonnegative, check_positive
 from .params import SCALE_RANGE, LinkParams, check_payload
 
 __all__ = ["exact_frequencies", "exact_betas", "ModeShapes", "MAX_MODES"]
@@ -215,9 +215,10 @@ class ModeShapes:
     def __call__(self, x, derivative: int = 0) -> np.ndarray:
         """φ_i⁽ᵏ⁾(x) for all shapes: array (n, len(x)) in 1/m^(k+1/2)."""
         derivative = check_int("derivative", derivative, 0, 4)
-        x = np.atleast_1d(np.asarray(x, dtype=float))
-        if np.any((x < -1e-12) | (x > self.length * (1 + 1e-12))) or not np.all(np.isfinite(x)):
-            raise ValueError(f"x must lie in [0, {self.length}] m (the beam), got {x}.")
+        x = np.atleast_1d(check_finite_array("x", x))
+        if np.any((x < -1e-12) | (x > self.length * (1 + 1e-12))):
+            raise ValueError(f"x must lie in [0, {self.length:g}] m (the beam), got values in "
+                             f"[{x.min():.3g}, {x.max():.3g}].")
         return self._eval_raw(x, derivative)
 
     def integral(self, f) -> np.ndarray:

@@ -86,13 +86,9 @@ def equivalent_pid(kp, ki, kd, kupi, kud, dt) -> PIDGains:
 def _names(name: str, value, n: int) -> list[str]:
     if isinstance(value, str):
         value = [value]
-    if isinstance(value, (bytes, dict, np.ndarray)):
-        raise TypeError(f"{name} must be a string or a sequence of {n} strings, got {show(value)}.")
-    try:
-        value = list(value)
-    except TypeError as exc:
-        raise TypeError(f"{name} must be a string or a sequence of {n} strings, got "
-                        f"{show(value)}.") from exc
+    if not isinstance(value, (list, tuple)):
+        raise TypeError(f"{name} must be a string or a list/tuple of {n} strings, got {show(value)}.")
+    value = list(value)
     if len(value) != n or not all(isinstance(v, str) and v for v in value):
         raise ValueError(f"{name} must be {n} non-empty string(s), got {show(value)}.")
     if any("." in v for v in value):

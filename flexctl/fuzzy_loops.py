@@ -355,7 +355,11 @@ def design_preset(design: FuzzyDesign, link=None, dt=1e-3, *, kp=PAPER_KP, kd_hu
         link = FlexibleLink(TABLE1, 1)
     _check_link(link)
     J = _rigid_inertia(link)
-    KP = J * design.omega_r ** 2
+    try:
+        KP = J * design.omega_r ** 2
+    except OverflowError:
+        raise ValueError(f"design.omega_r = {design.omega_r:g} rad/s is too large: K_P = J omega_r^2 "
+                         "overflows.") from None
     KD = 2.0 * J * design.omega_r
     try:
         with np.errstate(all="ignore"):
@@ -911,7 +915,13 @@ def vibration_design(link, omega_r, kpf_grid=None, kdf_grid=None):
         raise ValueError(f"kpf_grid x kdf_grid has {kpf_grid.size * kdf_grid.size:,} candidates, more "
                          "than the limit of 1,000,000.")
     J = _rigid_inertia(link)
-    kp, kd = J * omega_r ** 2, 2 * J * omega_r
+    try:
+        kp, kd = J * omega_r ** 2, 2 * J * omega_r
+    except OverflowError:
+        kp = kd = math.inf
+    if not (math.isfinite(kp) and kp > 0 and math.isfinite(kd) and kd > 0):
+        raise ValueError(f"omega_r = {omega_r:g} rad/s gives the hub gains K_P = J omega_r^2 = {kp:g}, "
+                         f"K_D = 2 J omega_r = {kd:g}, which must be finite and positive.")
     s = vibration_sign(link)
     mats = _loop_rows(link)
     best = None

@@ -24,6 +24,8 @@ laws and ``"fixed-step"`` for the discontinuous ``"sign"`` law;
 
 from __future__ import annotations
 
+import math
+
 import control as ct
 import numpy as np
 
@@ -256,10 +258,13 @@ def augmented_pd(link, kp=5.0, kd=5.0, *, omega=None, zeta=None, nonlinear=True,
                              f"kp={kp!r}, kd={kd!r}, omega={omega!r}, zeta={zeta!r}.")
         omega = check_positive("omega", omega)
         zeta = check_positive("zeta", zeta)
-        kp, kd = omega**2, 2.0 * zeta * omega
-        if not (np.isfinite(kp) and np.isfinite(kd)):
-            raise ValueError(f"omega = {omega:g} and zeta = {zeta:g} give kp = omega**2 = {kp:g}, "
-                             f"kd = 2*zeta*omega = {kd:g}: too large.")
+        try:
+            kp, kd = omega**2, 2.0 * zeta * omega
+        except OverflowError:
+            kp = kd = math.inf
+        if not (0.0 < kp < math.inf and 0.0 < kd < math.inf):
+            raise ValueError(f"omega = {omega:g} and zeta = {zeta:g} give kp = omega**2 = {kp:g} and "
+                             f"kd = 2*zeta*omega = {kd:g}, which must be finite and positive.")
     kp = check_positive("kp", kp)
     kd = check_positive("kd", kd)
     nonlinear = check_bool("nonlinear", nonlinear)

@@ -22,6 +22,7 @@ from ._validate import (
     check_positive,
     check_real,
     check_response,
+    is_complex,
     show,
 )
 
@@ -210,7 +211,7 @@ def step_metrics_arrays(t, theta, reference=1.0, band=0.02, *, tau=None, w_tip=N
 
 def _float_array(name, value):
     """``value`` as a float array (NaN allowed: a diverged run), or a ``TypeError`` naming it."""
-    if isinstance(value, (str, bytes, dict)) or value is None or np.iscomplexobj(value):
+    if isinstance(value, (str, bytes, dict)) or value is None or is_complex(value):
         raise TypeError(f"{name} must be an array of real numbers, got {show(value)}.")
     try:
         return np.asarray(value, dtype=float)
@@ -246,7 +247,7 @@ def _check_metrics_finite(out, th, tau, w):
             v = np.where(np.isnan(v), 0.0, v)
         if not np.all(np.isfinite(np.asarray(v)[rows])):
             blame = {"peak_torque": "tau", "mean_torque": "tau", "peak_tip_deflection": "w_tip",
-                     "residual_vibration": "w_tip"}.get(key, "theta or t")
+                     "residual_vibration": "w_tip"}.get(key, "theta, t or reference")
             raise ValueError(f"The metric {key!r} overflows (non-finite) for these values of {blame}: "
                              "they are too large in magnitude.")
 

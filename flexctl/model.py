@@ -28,7 +28,15 @@ import scipy.linalg
 
 from ._guards import check_finite_result
 from ._ops import dot, mv
-from ._validate import check_bool, check_choice, check_finite_array, check_int, check_name, show
+from ._validate import (
+    check_bool,
+    check_choice,
+    check_finite_array,
+    check_int,
+    check_name,
+    is_complex,
+    show,
+)
 from .beam import MAX_MODES, ModeShapes
 from .params import TABLE1, LinkParams
 
@@ -371,24 +379,32 @@ class FlexibleLink:
     def rigid_inertia(self, delta=None):
         """Hub-row inertia M_θθ(δ) = M_θθ(0) + δᵀGδ, kg·m² (vectorized over δ[..., n]).
 
-        Called on every right-hand side of a simulation: the shape is checked,
-        non-finite values propagate (as the states of a diverging run).
+        Called on every right-hand side of a simulation (the augmented PD):
+        shape and finiteness are checked with a dot product.
         """
         if delta is None:
             return float(self._M0[0, 0])
         d = _signal_array("delta", delta, self.n_modes)
+        if not math.isfinite(d.reshape(-1).dot(d.reshape(-1))):
+            _finite_signal("delta", d)
         if d.ndim > 1:
             d = np.moveaxis(d, -1, 0)
-        return rigid_inertia(self._M0[0, 0], self._G, d)
+        return check_finite_result(rigid_inertia(self._M0[0, 0], self._G, d), "The rigid inertia",
+                                   "delta")
 
     def hub_coriolis(self, delta, delta_dot, theta_dot):
         """Hub-equation Coriolis torque 2 θ̇ δᵀGδ̇, N·m (vectorized over δ[..., n]).
 
-        Shapes are checked; non-finite values propagate (see :meth:`rigid_inertia`).
+        Shapes and finiteness are checked (see :meth:`rigid_inertia`).
         """
         d = _signal_array("delta", delta, self.n_modes)
         dd = _signal_array("delta_dot", delta_dot, self.n_modes)
         thd = _signal_array("theta_dot", theta_dot, None)
+        if not (math.isfinite(d.reshape(-1).dot(d.reshape(-1))) and math.isfinite(
+                dd.reshape(-1).dot(dd.reshape(-1))) and math.isfinite(thd.reshape(-1).dot(thd.reshape(-1)))):
+            _finite_signal("delta", d)
+            _finite_signal("delta_dot", dd)
+            _finite_signal("theta_dot", thd)
         if d.shape != dd.shape:
             raise ValueError(f"delta and delta_dot must have the same shape, got {d.shape} and "
                              f"{dd.shape}.")
@@ -399,7 +415,8 @@ class FlexibleLink:
                              f"{d.shape} (one value per delta[..., :]).") from None
         if d.ndim > 1 or dd.ndim > 1:
             d, dd = np.moveaxis(np.atleast_1d(d), -1, 0), np.moveaxis(np.atleast_1d(dd), -1, 0)
-        return hub_coriolis(self._G, d, dd, thd)
+        return check_finite_result(hub_coriolis(self._G, d, dd, thd), "The Coriolis torque",
+                                   "delta, delta_dot or theta_dot")
 
     def accelerations(self, q, qd, tau, nonlinear: bool = True) -> np.ndarray:
         """Generalized accelerations q̈ from the equations of motion.
@@ -446,10 +463,19 @@ class FlexibleLink:
         tau = np.asarray(tau, dtype=float) if isinstance(tau, (float, np.floating)) else \
             _signal_array("tau", tau, None)
         if x.ndim == 1 and tau.ndim == 0 and x.shape[0] == N:
-            return link_state_derivative(x, tau, self._arrays, nonlinear)
+            # The right-hand side of every simulation: two dot products guard it (~1 µs).
+            if not (math.isfinite(x.dot(x)) and math.isfinite(tau)):
+                _finite_signal("x", x)
+                _finite_signal("tau", tau)
+            xdot = link_state_derivative(x, tau, self._arrays, nonlinear)
+            if not math.isfinite(xdot.dot(xdot)):
+                check_finite_result(xdot, "The state derivatives", "x or tau")
+            return xdot
         if x.ndim == 0 or x.shape[-1] != N:
             raise ValueError(f"x must have shape (..., {N}) (the states {self.state_labels}), got "
                              f"shape {x.shape}.")
+        _finite_signal("x", x)
+        _finite_signal("tau", tau)
         try:
             shape = np.broadcast_shapes(x.shape[:-1], tau.shape)
         except ValueError:
@@ -457,7 +483,8 @@ class FlexibleLink:
                              f"(one torque per state x[..., :]).") from None
         xs = np.moveaxis(np.broadcast_to(x, shape + x.shape[-1:]), -1, 0)
         m = self._arrays.with_batch_axes(len(shape))
-        return np.moveaxis(link_state_derivative(xs, np.broadcast_to(tau, shape), m, nonlinear), 0, -1)
+        xdot = np.moveaxis(link_state_derivative(xs, np.broadcast_to(tau, shape), m, nonlinear), 0, -1)
+        return check_finite_result(xdot, "The state derivatives", "x or tau")
 
     def energy(self, x) -> np.ndarray:
         """Total mechanical energy T + V, J, at states x (..., 2(n+1)) (nonlinear model)."""
@@ -559,7 +586,7 @@ PAPER_K = np.array([[0.0, 0.0], [0.0, 31.6931]])
 
 def _signal_array(name, value, last):
     """``value`` as a float array (non-finite allowed) whose last axis is ``last`` (None: any)."""
-    if isinstance(value, (str, bytes, dict)) or value is None or np.iscomplexobj(value):
+    if isinstance(value, (str, bytes, dict)) or value is None or is_complex(value):
         raise TypeError(f"{name} must be a real number or an array of real numbers, got "
                         f"{show(value)}.")
     try:
@@ -570,6 +597,12 @@ def _signal_array(name, value, last):
     if last is not None and (a.ndim == 0 or a.shape[-1] != last):
         raise ValueError(f"{name} must have shape (..., {last}), got shape {a.shape}.")
     return a
+
+
+def _finite_signal(name, a):
+    """Raise ``ValueError`` naming ``name`` unless every entry of ``a`` is finite."""
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must contain only finite values (no NaN or inf).")
 
 
 def _blame(params: LinkParams) -> str:

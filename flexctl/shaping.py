@@ -377,7 +377,7 @@ def mode_parameters(system, max_zeta: float = 0.7) -> Modes:
     w, z = w[keep], z[keep]
     if w.size == 0:
         raise ValueError(f"The system has no oscillatory pole pair with damping ratio below "
-                         f"{max_zeta}: nothing for a shaper to cancel.")
+                         f"max_zeta = {max_zeta:g}: nothing for a shaper to cancel.")
     order = np.argsort(w)
     return Modes(w[order], z[order])
 

@@ -145,8 +145,27 @@ def _fastest_rate(loop, x0, u, params):
     return rho if math.isfinite(rho) else None
 
 
+def _probe(loop, T, U, x0, params):
+    """One evaluation of the loop at the start: bad ``params`` raise here, as themselves."""
+    loop._update_params(params)
+    try:
+        if loop.nstates:
+            loop._rhs(float(T[0]), x0, U[:, 0])
+        loop._out(float(T[0]), x0, U[:, 0])
+    except RuntimeError as exc:      # python-control: "algebraic loop detected" on NaN signals
+        raise SimulationError(f"The loop {loop.name!r} gives non-finite signals at t = {T[0]:g} s "
+                              f"({exc}): check its gains.") from exc
+
+
+def _failed(loop, exc):
+    """A ValueError raised by a block during the integration: the run failed (signals overflowed)."""
+    return SimulationError(f"The simulation of {loop.name!r} failed during the integration: {exc} "
+                           "The closed loop diverged, or the solver is unsuited to the law.")
+
+
 def _solve_ivp_guarded(loop, T, U, x0, params, method, rtol, atol, max_state, max_steps):
     """``control.input_output_response`` with a bound and step guard; SimulationError on failure."""
+    _probe(loop, T, U, x0, params)
     t0, tf = float(T[0]), float(T[-1])
     reach = _EXPLICIT_REACH.get(method)
     if reach is not None:
@@ -189,11 +208,20 @@ def _solve_ivp_guarded(loop, T, U, x0, params, method, rtol, atol, max_state, ma
             f"The simulation of {loop.name!r} failed ({exc}): the loop may be "
             "unstable (finite-time blow-up), or its law discontinuous (then use "
             "solver='fixed-step').") from exc
+    except ValueError as exc:
+        raise _failed(loop, exc) from exc
 
 
 def _iterate_discrete(loop, T, U, x0, params, max_state):
     """Step a discrete loop as python-control does, checking the bounds at every sample."""
-    loop._update_params(params)
+    _probe(loop, T, U, x0, params)
+    try:
+        return _iterate(loop, T, U, x0, params, max_state)
+    except ValueError as exc:
+        raise _failed(loop, exc) from exc
+
+
+def _iterate(loop, T, U, x0, params, max_state):
     nT = T.size
     X = np.empty((loop.nstates, nT))
     Y = np.empty((loop.noutputs, nT))
@@ -453,8 +481,11 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
                 raise ValueError(f"{what} = {step:.3g} s over tf = {tf:g} s needs {(len(T) - 1) * m:.3g} "
                                  f"RK4 steps, more than max_steps = {max_steps:,}; lengthen step, "
                                  "shorten tf or raise max_steps.")
-            loop._update_params(params)
-            X, Y, h = _rk4(loop, T, U, x0, step, max_state)
+            _probe(loop, T, U, x0, params)
+            try:
+                X, Y, h = _rk4(loop, T, U, x0, step, max_state)
+            except ValueError as exc:
+                raise _failed(loop, exc) from exc
             info = {"solver": "fixed-step", "method": "RK4", "step": float(h)}
             resp = ct.TimeResponseData(
                 T, Y, X, U, issiso=loop.issiso(), output_labels=loop.output_labels,

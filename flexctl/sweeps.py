@@ -142,6 +142,9 @@ def parse_range(text: str, name: str = "range") -> np.ndarray:
 
     Raises ``ValueError`` naming ``name`` for anything else (n must be ≥ 1, a ≤ b).
     """
+    if not isinstance(name, str) or not name:
+        raise TypeError(f"name must be a non-empty string (the option named in messages), got "
+                        f"{show(name)}.")
     if not isinstance(text, (str, int, float)) or isinstance(text, bool):
         raise TypeError(f"{name} must be a string 'start:stop:count' or comma-separated numbers, got "
                         f"{show(text)}.")

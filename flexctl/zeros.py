@@ -28,7 +28,7 @@ def siso(system, output: str = "y_tip", input: str = "tau") -> ct.StateSpace:
         if not isinstance(v, str):
             raise TypeError(f"{nm} must be a signal name (str), one of {labels}; got {show(v)}.")
         if v not in labels:
-            raise ValueError(f"{nm} must be one of {labels}; got {v!r}.")
+            raise ValueError(f"{nm} must be one of {labels} (the system's {nm}s); got {v!r}.")
     if not all(np.all(np.isfinite(np.asarray(m, dtype=float))) for m in (sys.A, sys.B, sys.C, sys.D)):
         raise ValueError("system has non-finite matrices A, B, C or D.")
     return sys[sys.output_labels.index(output), sys.input_labels.index(input)]
