@@ -396,7 +396,7 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     for nm, v in (("formats", formats), ("fig_formats", fig_formats)):
         if isinstance(v, str) or not all(isinstance(f, str) for f in v):
             raise TypeError(f"{nm} must be a sequence of format names (str), got {show(v)}.")
-    if controllers is not None and (isinstance(controllers, str)
+    if controllers is not None and (not isinstance(controllers, (list, tuple))
                                     or not all(isinstance(c, str) for c in controllers)):
         raise TypeError(f"controllers must be a list of names of CONTROLLERS, got {show(controllers)}.")
     if progress is not None and not callable(progress):

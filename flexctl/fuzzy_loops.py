@@ -1056,6 +1056,8 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
     verbose = check_bool("verbose", verbose)
     tau_cap = check_positive("tau_cap", tau_cap)
     tf = check_positive("tf", tf)
+    if dt > tf:
+        raise ValueError(f"dt must not exceed tf = {tf:g} s, got {dt!r}.")
     reference = check_positive("reference", reference)
     itae_scale = check_positive("itae_scale", itae_scale)
     vibration_scale = check_positive("vibration_scale", vibration_scale)

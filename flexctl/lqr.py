@@ -407,8 +407,8 @@ def match_peak_torque(link, peak_torque: float, Q=None, *, reference: float = 1.
     p_lo, p_hi = peak(lo), peak(hi)
     if not p_lo >= target >= p_hi:
         raise ValueError(f"The bracket R in [{lo:g}, {hi:g}] gives peak torques [{p_lo:.6g}, "
-                         f"{p_hi:.6g}] N m, which do not contain the target {target:.6g} N m; "
-                         "widen the bracket.")
+                         f"{p_hi:.6g}] N m for a step of reference = {reference:g} rad, which do not "
+                         f"contain the target peak_torque = {target:.6g} N m; widen the bracket.")
     it = 0
     while hi / lo - 1.0 > rtol and it < max_iter:
         mid = math.sqrt(lo * hi)

@@ -184,7 +184,7 @@ def _controllers(controllers):
     if not names:
         raise ValueError("controllers must name at least one controller.")
     for c in names:
-        check_choice("controller", c, tuple(SWEEP_CONTROLLERS) + ("all",))
+        check_choice("controllers", c, tuple(SWEEP_CONTROLLERS) + ("all",))
     return list(dict.fromkeys(names))
 
 

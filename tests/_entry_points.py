@@ -526,7 +526,8 @@ entry("tune_fuzzy", lambda **kw: flexctl.tune_fuzzy(**kw),
       [Arg("link", "link", _o("link")), Arg("dt", "pos", 1e-3), Arg("omegas", "array", (3.0,)),
        Arg("integral_times", "array", (2.0,)), Arg("L_ratios", "array", (1 / 3,)),
        Arg("L_vibs", "array", (1000.0,)), Arg("tau_cap", "pos", 10.0), Arg("tf", "time", TF),
-       Arg("reference", "pos", 1.0), Arg("plant", "choice", "linear")], sim=True)
+       Arg("reference", "pos", 1.0), Arg("plant", "choice", "linear")],
+      check=lambda r, kw: _finite_walk(r, allow_nan=_METRIC_NAN_OK), sim=True)
 # --- hybrid
 entry("augmented_pd", lambda **kw: flexctl.augmented_pd(**kw),
       [Arg("link", "link", _o("link")), Arg("kp", "pos", 5.0), Arg("kd", "pos", 5.0),
