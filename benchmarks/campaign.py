@@ -46,9 +46,8 @@ from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-import numpy as np  # noqa: E402
-
 import _entry_points as ep  # noqa: E402
+import numpy as np  # noqa: E402
 
 
 def _alarm(signum, frame):
@@ -126,7 +125,7 @@ def cli_cases(rng, n_random):
         ["sweep", "--resume", "/nonexistent/dir"], ["sweep", "--resume", out],
         ["nope"], [], ["--help-me"],
     ]
-    for name, path in files.items():
+    for path in files.values():
         cases.append(["model", "--params", path])
         cases.append(["sweep", "--params", path, "--payload", "0:0.1:2", "--controller", "pd",
                       "--tf", "0.05", "--workers", "0", "--out", out, "--quiet"])

@@ -39,7 +39,7 @@ from .shaping import (
 )
 from .shaping import convolve as convolve_shapers
 from .simulation import SimulationError, simulate
-from .sweeps import SweepResult, sweep
+from .sweeps import SweepInterrupted, SweepResult, resume_sweep, sweep
 from .zeros import is_minimum_phase, siso, transmission_zeros
 
 __version__ = "0.1.0"
@@ -93,7 +93,9 @@ __all__ = [
     "BatchResult",
     "step_metrics_arrays",
     "sweep",
+    "resume_sweep",
     "SweepResult",
+    "SweepInterrupted",
     # paper reproduction
     "compare",
     "CompareResult",

@@ -216,6 +216,8 @@ class ModeShapes:
         """φ_i⁽ᵏ⁾(x) for all shapes: array (n, len(x)) in 1/m^(k+1/2)."""
         derivative = check_int("derivative", derivative, 0, 4)
         x = np.atleast_1d(check_finite_array("x", x))
+        if x.ndim != 1:
+            raise ValueError(f"x must be a number or a 1-D array of positions (m), got shape {x.shape}.")
         if np.any((x < -1e-12) | (x > self.length * (1 + 1e-12))):
             raise ValueError(f"x must lie in [0, {self.length:g}] m (the beam), got values in "
                              f"[{x.min():.3g}, {x.max():.3g}].")

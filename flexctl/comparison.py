@@ -382,12 +382,15 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     -------
     CompareResult
     """
-    from .simulation import simulate
+    from ._guards import grid_points
+    from .simulation import OUTPUT_STEP, simulate
 
     tf = check_positive("tf", tf)
     dt = check_positive("dt", dt)
     if dt >= tf:
         raise ValueError(f"dt must be smaller than tf = {tf} s, got {dt}.")
+    grid_points(tf, OUTPUT_STEP, step_name="the output step 5 ms")
+    grid_points(tf, dt, step_name="dt")
     band = check_positive("band", band)
     reference = check_real("reference", reference)
     residual_after = check_nonnegative("residual_after", residual_after)

@@ -119,7 +119,7 @@ def _bad_array(rng):
 
 
 # ------------------------------------------------------------------ prebuilt objects
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def obj(name):
     """Cached valid objects the entries take as arguments."""
     if name == "link":
@@ -182,6 +182,10 @@ class Insane(AssertionError):
     """The call returned, but its result is not finite or breaks a stated property."""
 
 
+def _nan_ok(path, allow_nan):
+    return any(path.endswith(a) or path.endswith(f"[{a!r}]") for a in allow_nan)
+
+
 def _finite_walk(value, path="result", allow_nan=(), depth=0):
     if depth > 6:
         return
@@ -189,12 +193,12 @@ def _finite_walk(value, path="result", allow_nan=(), depth=0):
         return
     if isinstance(value, numbers.Number):
         if isinstance(value, numbers.Complex) and not math.isfinite(abs(value)):
-            if not any(path.endswith(a) for a in allow_nan):
+            if not _nan_ok(path, allow_nan):
                 raise Insane(f"{path} = {value!r} is not finite")
         return
     if isinstance(value, np.ndarray):
         if value.dtype.kind in "fc" and not np.all(np.isfinite(value)):
-            if not any(path.endswith(a) for a in allow_nan):
+            if not _nan_ok(path, allow_nan):
                 raise Insane(f"{path} has non-finite entries")
         elif value.dtype == object:
             for i, v in enumerate(value.reshape(-1)[:50]):
@@ -649,13 +653,16 @@ entry("analyze", lambda **kw: flexctl.analyze(None, **kw),
       [Arg("modes", "object", 1), Arg("payload", "choice", "consistent"), Arg("params", "object", TABLE1),
        Arg("shapes", "choice", "clamped-mass"), Arg("kp", "pos", 5.0), Arg("kd", "pos", 5.0)],
       check=lambda r, kw: _finite_walk(r.table, allow_nan=("['max_rhp_zero']",)), sim=True)
-entry("parse_modes", lambda text: flexctl.analysis.parse_modes(text), [Arg("text", "object", "1..2", aliases=("modes",))])
+entry("parse_modes", lambda text: flexctl.analysis.parse_modes(text),
+      [Arg("text", "object", "1..2", aliases=("modes",))])
 # --- shaping
 entry("Shaper", lambda **kw: flexctl.Shaper(**kw),
       [Arg("times", "array", [0.0, 0.3]), Arg("amplitudes", "array", [0.5, 0.5]),
        Arg("name", "name", "s")])
-entry("zv_shaper", lambda **kw: flexctl.zv_shaper(**kw), [Arg("omega", "pos", 10.0), Arg("zeta", "nonneg", 0.05)])
-entry("zvd_shaper", lambda **kw: flexctl.zvd_shaper(**kw), [Arg("omega", "pos", 10.0), Arg("zeta", "nonneg", 0.05)])
+entry("zv_shaper", lambda **kw: flexctl.zv_shaper(**kw),
+      [Arg("omega", "pos", 10.0), Arg("zeta", "nonneg", 0.05)])
+entry("zvd_shaper", lambda **kw: flexctl.zvd_shaper(**kw),
+      [Arg("omega", "pos", 10.0), Arg("zeta", "nonneg", 0.05)])
 entry("convolve_shapers", lambda a, b: flexctl.convolve_shapers(a, b),
       [Arg("a", "object", _o("shaper")), Arg("b", "object", _o("shaper"))])
 entry("design_shaper", lambda **kw: flexctl.design_shaper(**kw),
