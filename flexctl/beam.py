@@ -219,7 +219,7 @@ class ModeShapes:
         if x.ndim != 1:
             raise ValueError(f"x must be a number or a 1-D array of positions (m), got shape {x.shape}.")
         if np.any((x < -1e-12) | (x > self.length * (1 + 1e-12))):
-            raise ValueError(f"x must lie in [0, {self.length:g}] m (the beam), got values in "
+            raise ValueError(f"x must lie in [0, {self.length}] m (the beam), got values in "
                              f"[{x.min():.3g}, {x.max():.3g}].")
         return self._eval_raw(x, derivative)
 

@@ -393,6 +393,10 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     grid_points(tf, dt, step_name="dt")
     band = check_positive("band", band)
     reference = check_real("reference", reference)
+    from .simulation import MAX_STATE
+    if not 0.0 < abs(reference) < MAX_STATE:
+        raise ValueError(f"reference must satisfy 0 < |reference| < {MAX_STATE:g} rad (states beyond count "
+                         f"as divergence), got {show(reference)}.")
     residual_after = check_nonnegative("residual_after", residual_after)
     if workers is not None:
         workers = check_int("workers", workers, lo=0)

@@ -369,7 +369,8 @@ def design_preset(design: FuzzyDesign, link=None, dt=1e-3, *, kp=PAPER_KP, kd_hu
             vib = FuzzyBlockGains(kp=kp, ki=0.0, kd=kd_vib, kupi=4 * dt * design.vib_kp / kp,
                                   kud=4 * design.vib_kd / kd_vib, L=design.L_vib, L_d=L_d, dt=dt)
     except ValueError as exc:
-        raise ValueError(f"design_preset: the scalings made from design, dt = {dt:g} s, kp = {kp:g}, "
+        raise ValueError(f"design_preset: the scalings made from design (L_ratio = {design.L_ratio:g}, "
+                         f"reference = {design.reference:g} rad), dt = {dt:g} s, kp = {kp:g}, "
                          f"kd_hub = {kd_hub:g}, kd_vib = {kd_vib:g} are out of range: {exc}") from None
     return FuzzyPreset(hub=hub, vib=vib, design=design, note=note)
 
