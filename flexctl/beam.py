@@ -215,7 +215,11 @@ class ModeShapes:
     def __call__(self, x, derivative: int = 0) -> np.ndarray:
         """φ_i⁽ᵏ⁾(x) for all shapes: array (n, len(x)) in 1/m^(k+1/2)."""
         derivative = check_int("derivative", derivative, 0, 4)
-        x = np.atleast_1d(check_finite_array("x", x))
+        try:
+            x = np.atleast_1d(check_finite_array("x", x))
+        except ValueError:
+            raise ValueError(f"x must lie in [0, {self.length}] m (the beam), got non-finite "
+                             "values.") from None
         if x.ndim != 1:
             raise ValueError(f"x must be a number or a 1-D array of positions (m), got shape {x.shape}.")
         if np.any((x < -1e-12) | (x > self.length * (1 + 1e-12))):
