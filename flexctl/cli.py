@@ -10,7 +10,10 @@ keeps every finished chunk: ``flexctl sweep --resume DIR`` finishes it).
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
+import threading
 
 import numpy as np
 
@@ -349,6 +352,17 @@ def main(argv=None) -> int:
         return 130
     np.set_printoptions(linewidth=120)
     cmd = f"flexctl {args.command}"
+    main_pid = os.getpid()
+
+    def on_sigint(signum, frame):
+        # Forked worker processes (e.g. flexctl compare's pool) inherit this handler: only this
+        # process turns Ctrl-C into KeyboardInterrupt, so no worker prints a traceback.
+        if os.getpid() == main_pid:
+            raise KeyboardInterrupt
+
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGINT, on_sigint)
     try:
         return args.func(args)
     except KeyboardInterrupt as exc:
@@ -365,6 +379,9 @@ def main(argv=None) -> int:
         print(f"{cmd}: error: internal error, please report it: {type(exc).__name__}: "
               f"{_one_line(exc)}", file=sys.stderr)
         return 1
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

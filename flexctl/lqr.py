@@ -385,7 +385,7 @@ def match_peak_torque(link, peak_torque: float, Q=None, *, reference: float = 1.
     reference = check_positive("reference", reference)
     tf = check_positive("tf", tf)
     dt = check_positive("dt", dt)
-    rtol = check_positive("rtol", rtol)
+    rtol = check_positive("rtol", rtol, lo=1e-14, hi=1.0)
     max_iter = check_int("max_iter", max_iter, 1, 10_000)
     grid_points(tf, dt, step_name="dt")
     try:

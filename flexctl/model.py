@@ -605,24 +605,30 @@ def _finite_signal(name, a):
         raise ValueError(f"{name} must contain only finite values (no NaN or inf).")
 
 
-def _blame(params: LinkParams) -> str:
-    """The parameter most likely to make the model singular or overflow (for messages)."""
+def _blame(params: LinkParams, mass: bool = True) -> str:
+    """The parameter most likely to blame (for messages).
+
+    ``mass``: a singular / indefinite mass matrix — the payload's ratio to the beam (the
+    larger of m_p/(ρL), J_p/(ρL³)), else the hub's. Otherwise an overflow — the scale field
+    farthest from 1.
+    """
     p = params
-    ratios = {"payload_mass": p.payload_mass / (p.rho * p.length),
-              "payload_inertia": p.payload_inertia / (p.rho * p.length ** 3),
-              "hub_inertia": p.hub_inertia / (p.rho * p.length ** 3)}
-    worst = max(ratios, key=lambda k: abs(math.log10(ratios[k])) if ratios[k] > 0 else 0.0)
-    if ratios[worst] > 1e6 or ratios[worst] < 1e-6:
-        return f"{worst} (ratio to the beam's {'mass' if worst == 'payload_mass' else 'inertia'}: " \
-               f"{ratios[worst]:.3g})"
-    scale = {k: getattr(p, k) for k in ("length", "rho", "EI")}
+    if mass:
+        ratios = {"payload_mass": p.payload_mass / (p.rho * p.length),
+                  "payload_inertia": p.payload_inertia / (p.rho * p.length ** 3)}
+        worst = max(ratios, key=ratios.get)
+        if ratios[worst] == 0.0:
+            worst, ratios = "hub_inertia", {"hub_inertia": p.hub_inertia / (p.rho * p.length ** 3)}
+        return f"{worst} (its ratio to the beam's {'mass' if worst == 'payload_mass' else 'inertia'} " \
+               f"is {ratios[worst]:.3g})"
+    scale = {k: getattr(p, k) for k in ("length", "rho", "EI", "hub_inertia")}
     worst = max(scale, key=lambda k: abs(math.log10(scale[k])))
     return f"{worst} = {scale[worst]:g}"
 
 
-def _model_error(link, what):
+def _model_error(link, what, mass=True):
     raise ValueError(f"FlexibleLink({link.params!r}, n_modes={link.n_modes}): {what}; check "
-                     f"{_blame(link.params)}.")
+                     f"{_blame(link.params, mass)}.")
 
 
 def check_model(link: FlexibleLink) -> None:
@@ -631,7 +637,7 @@ def check_model(link: FlexibleLink) -> None:
     M, K, D = link._M0, link._K, link._D
     for nm, A in (("M", M), ("K", K), ("D", D), ("M^-1", link._M0inv)):
         if not np.all(np.isfinite(A)):
-            _model_error(link, f"the matrix {nm} is not finite")
+            _model_error(link, f"the matrix {nm} is not finite", mass=False)
     if not np.allclose(M, M.T, rtol=1e-12, atol=0.0):
         _model_error(link, "the mass matrix M is not symmetric")
     try:
@@ -641,7 +647,8 @@ def check_model(link: FlexibleLink) -> None:
         _model_error(link, "the mass matrix M is not positive definite")
     w2 = np.sort(w2)[1:]
     if not (np.all(np.isfinite(w2)) and np.all(w2 > 0)):
-        _model_error(link, f"the natural frequencies are not finite and positive (omega^2 = {w2})")
+        _model_error(link, f"the natural frequencies are not finite and positive (omega^2 = {w2})",
+                     mass=False)
 
 
 def paper_link(name: str = "link") -> FlexibleLink:

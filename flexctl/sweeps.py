@@ -129,6 +129,8 @@ class SweepResult:
 
     def column(self, controller, name) -> np.ndarray:
         """Column ``name`` for one controller, in design-point order."""
+        check_choice("controller", controller, tuple(self.controllers))
+        check_choice("name", name, tuple(self.table))
         m = self.table["controller"] == controller
         return self.table[name][m]
 

@@ -325,6 +325,37 @@ def _bad_cli_inputs(tmp_path):
     return table
 
 
+def test_ctrl_c_on_compare_is_one_line_and_exit_130(tmp_path):
+    out = tmp_path / "cmp"
+    p = subprocess.Popen([sys.executable, "-m", "flexctl.cli", "compare", "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV, cwd=ROOT,
+                         start_new_session=True)
+    t0 = time.time()
+    while not out.exists() and time.time() - t0 < 60 and p.poll() is None:
+        time.sleep(0.05)
+    time.sleep(1.0)                                   # the batches are running in the pool
+    assert p.poll() is None
+    os.killpg(p.pid, signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130 and "Traceback" not in err, err
+    assert err.strip().splitlines()[-1] == "flexctl compare: interrupted; files written so far may be " \
+                                           "incomplete"
+
+
+def test_the_model_check_names_the_parameter_to_blame():
+    from flexctl.model import check_model
+
+    link = FlexibleLink(TABLE1.replace(payload_mass=1e6 * TABLE1.rho * TABLE1.length), 1)
+    check_model(link)                                 # a heavy payload is valid physics
+    link._M0 = link._M0 * np.array([[1.0, 1.0], [1.0, -1.0]])   # not positive definite
+    with pytest.raises(ValueError, match=r"not positive definite; check payload_mass"):
+        check_model(link)
+    bad = FlexibleLink(TABLE1, 1)
+    bad._K = bad._K * np.nan
+    with pytest.raises(ValueError, match="K is not finite"):
+        check_model(bad)
+
+
 def test_the_cli_never_prints_a_traceback(tmp_path, capsys):
     for argv in _bad_cli_inputs(tmp_path):
         try:
