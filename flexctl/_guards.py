@@ -64,7 +64,8 @@ def check_step_count(n_steps: float, limit: int, detail: str, *, name: str = "st
 def _advice(name):
     if name == "max_steps":
         return "raise max_steps, shorten tf or check the gains and the link parameters (a stiff loop)."
-    return "shorten tf, or check the gains and the link parameters (a very fast closed loop)."
+    return ("shorten tf, or check params: the gains (kp, kd, lam, phi, ki, ks) and the link parameters "
+            "(link_*) make a very fast closed loop.")
 
 
 def check_finite_result(value, what: str, blame: str):

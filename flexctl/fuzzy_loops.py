@@ -1072,10 +1072,16 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
         vibd[w] = vibration_design(link, w)
         for ti in integral_times:
             for lr in L_ratios:
-                design = FuzzyDesign(omega_r=w, integral_time=ti, L_ratio=lr,
-                                     vib_kp=vibd[w]["vib_kp"], vib_kd=vibd[w]["vib_kd"],
-                                     L_vib=max(L_vibs), reference=reference)
-                preset = design_preset(design, link, dt)
+                try:
+                    design = FuzzyDesign(omega_r=w, integral_time=ti, L_ratio=lr,
+                                         vib_kp=vibd[w]["vib_kp"], vib_kd=vibd[w]["vib_kd"],
+                                         L_vib=max(L_vibs), reference=reference)
+                    preset = design_preset(design, link, dt)
+                except ValueError as exc:
+                    # e.g. the best vibration gain on the grid is zero for this omega_r: no block
+                    rows.append({"omega_r": w, "integral_time": ti, "L_ratio": lr,
+                                 "feasible": False, "error": str(exc)})
+                    continue
                 hub = preset.hub.block(name="hub", inputs=("r", "y"), outputs="u")
                 first = abs(float(hub.outfcn(0.0, np.zeros(len(FUZZY_PID_STATES)), ref_in, {})[0]))
                 row = {"omega_r": w, "integral_time": ti, "L_ratio": lr, "L_vib": design.L_vib,
@@ -1090,8 +1096,8 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
                 if verbose:
                     print(row, flush=True)
     if best is None:
-        raise ValueError(f"No candidate keeps the peak torque within tau_cap = {tau_cap!r} N m; "
-                         "raise the cap or widen the grid.")
+        raise ValueError(f"No candidate keeps the peak torque within tau_cap = {tau_cap!r} N m for a "
+                         f"step of reference = {reference:g} rad; raise the cap or widen the grid.")
     stage1 = best[1]
     for lv in L_vibs:
         if lv == stage1.L_vib:

@@ -157,6 +157,15 @@ def test_simulation_entry_point_errors_are_clean_or_results_sane(name):
     _property(name, N_ANALYZE if name in ("analyze", "compare", "tune_fuzzy") else N_SIM)
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name", CHEAP + SIMS)
+def test_every_entry_point_many_examples(name):
+    """The same property with 8x the examples (``-m slow``)."""
+    base = N_CHEAP if name in CHEAP else (N_ANALYZE if name in ("analyze", "compare", "tune_fuzzy")
+                                          else N_SIM)
+    _property(name, 8 * base)
+
+
 def test_every_public_name_with_arguments_has_an_entry():
     import flexctl
 
