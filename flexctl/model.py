@@ -379,14 +379,21 @@ class FlexibleLink:
     def rigid_inertia(self, delta=None):
         """Hub-row inertia M_θθ(δ) = M_θθ(0) + δᵀGδ, kg·m² (vectorized over δ[..., n]).
 
-        Called on every right-hand side of a simulation (the augmented PD):
-        shape and finiteness are checked with a dot product.
+        Called on every right-hand side of a simulation (the augmented PD): a
+        float ndarray of n entries takes a fast path; a non-finite result
+        (non-finite or overflowing δ) is a ``ValueError`` naming ``delta``.
         """
         if delta is None:
             return float(self._M0[0, 0])
-        d = _signal_array("delta", delta, self.n_modes)
-        if not math.isfinite(d.reshape(-1).dot(d.reshape(-1))):
-            _finite_signal("delta", d)
+        n = self.n_modes
+        if type(delta) is np.ndarray and delta.dtype == np.float64 and delta.shape == (n,):
+            r = rigid_inertia(self._M0[0, 0], self._G, delta)
+            if not math.isfinite(r):
+                _finite_signal("delta", delta)
+                check_finite_result(r, "The rigid inertia", "delta")
+            return r
+        d = _signal_array("delta", delta, n)
+        _finite_signal("delta", d)
         if d.ndim > 1:
             d = np.moveaxis(d, -1, 0)
         return check_finite_result(rigid_inertia(self._M0[0, 0], self._G, d), "The rigid inertia",
@@ -395,16 +402,23 @@ class FlexibleLink:
     def hub_coriolis(self, delta, delta_dot, theta_dot):
         """Hub-equation Coriolis torque 2 θ̇ δᵀGδ̇, N·m (vectorized over δ[..., n]).
 
-        Shapes and finiteness are checked (see :meth:`rigid_inertia`).
+        Shapes and finiteness are checked, with a fast path as in :meth:`rigid_inertia`.
         """
-        d = _signal_array("delta", delta, self.n_modes)
-        dd = _signal_array("delta_dot", delta_dot, self.n_modes)
+        n = self.n_modes
+        if (type(delta) is np.ndarray and type(delta_dot) is np.ndarray and delta.dtype == np.float64
+                and delta_dot.dtype == np.float64 and delta.shape == (n,) and delta_dot.shape == (n,)
+                and isinstance(theta_dot, (float, np.floating))):
+            r = hub_coriolis(self._G, delta, delta_dot, np.asarray(theta_dot))
+            if not math.isfinite(r):
+                for nm, v in (("delta", delta), ("delta_dot", delta_dot), ("theta_dot", theta_dot)):
+                    _finite_signal(nm, v)
+                check_finite_result(r, "The Coriolis torque", "delta, delta_dot or theta_dot")
+            return r
+        d = _signal_array("delta", delta, n)
+        dd = _signal_array("delta_dot", delta_dot, n)
         thd = _signal_array("theta_dot", theta_dot, None)
-        if not (math.isfinite(d.reshape(-1).dot(d.reshape(-1))) and math.isfinite(
-                dd.reshape(-1).dot(dd.reshape(-1))) and math.isfinite(thd.reshape(-1).dot(thd.reshape(-1)))):
-            _finite_signal("delta", d)
-            _finite_signal("delta_dot", dd)
-            _finite_signal("theta_dot", thd)
+        for nm, v in (("delta", d), ("delta_dot", dd), ("theta_dot", thd)):
+            _finite_signal(nm, v)
         if d.shape != dd.shape:
             raise ValueError(f"delta and delta_dot must have the same shape, got {d.shape} and "
                              f"{dd.shape}.")
@@ -463,12 +477,12 @@ class FlexibleLink:
         tau = np.asarray(tau, dtype=float) if isinstance(tau, (float, np.floating)) else \
             _signal_array("tau", tau, None)
         if x.ndim == 1 and tau.ndim == 0 and x.shape[0] == N:
-            # The right-hand side of every simulation: two dot products guard it (~1 µs).
-            if not (math.isfinite(x.dot(x)) and math.isfinite(tau)):
-                _finite_signal("x", x)
-                _finite_signal("tau", tau)
+            # The right-hand side of every simulation: one dot product guards it (NaN or inf in
+            # x or tau make ẋ non-finite; then the inputs are checked to name the culprit).
             xdot = link_state_derivative(x, tau, self._arrays, nonlinear)
             if not math.isfinite(xdot.dot(xdot)):
+                _finite_signal("x", x)
+                _finite_signal("tau", tau)
                 check_finite_result(xdot, "The state derivatives", "x or tau")
             return xdot
         if x.ndim == 0 or x.shape[-1] != N:
