@@ -307,6 +307,8 @@ class FuzzyPreset:
         Named ``hub`` (inputs theta_ref, theta; output u_r) and ``vib``
         (inputs w_tip_ref, w_tip; output u_vib), as :func:`fuzzy_loop` uses them.
         """
+        check_name("hub_name", hub_name)
+        check_name("vib_name", vib_name)
         return (self.hub.block(dt, name=hub_name, inputs=("theta_ref", "theta"), outputs="u_r"),
                 self.vib.block(dt, name=vib_name, inputs=("w_tip_ref", "w_tip"), outputs="u_vib"))
 

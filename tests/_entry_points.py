@@ -153,6 +153,8 @@ def obj(name):
         return obj("link").linear()
     if name == "batch":
         return flexctl.simulate_batch("pd", {"kp": [4.0, 5.0]}, tf=0.2)
+    if name == "sweep_result":
+        return flexctl.sweep({"kp": [4.0, 5.0]}, "pd", tf=0.2, workers=0, progress=False, figure=False)
     raise KeyError(name)
 
 
@@ -697,6 +699,15 @@ entry("match_peak_torque", lambda **kw: flexctl.match_peak_torque(**kw),
       [Arg("link", "link", _o("link")), Arg("peak_torque", "pos", 8.0), Arg("reference", "pos", 1.0),
        Arg("tf", "time", 1.0), Arg("dt", "pos", 5e-3), Arg("bracket", "object", (1e-4, 1e2)),
        Arg("rtol", "pos", 1e-3), Arg("max_iter", "int", 50)], sim=True)
+
+entry("SweepResult.column", lambda controller, name: obj("sweep_result").column(controller, name),
+      [Arg("controller", "choice", "pd"), Arg("name", "choice", "iae")])
+entry("FuzzyPreset.blocks", lambda **kw: flexctl.PAPER_FUZZY.blocks(**kw),
+      [Arg("dt", "pos", 2e-3), Arg("hub_name", "name", "h"), Arg("vib_name", "name", "v")])
+entry("FuzzyBlockGains.block", lambda **kw: flexctl.PAPER_FUZZY.vib.block(**kw),
+      [Arg("dt", "pos", 2e-3), Arg("name", "name", "v"), Arg("inputs", "object", ("r", "y")),
+       Arg("outputs", "object", "u")])
+entry("LinkParams.from_toml", lambda path: LinkParams.from_toml(path), [Arg("path", "toml", None)])
 
 ENTRY_BY_NAME = {e.name: e for e in ENTRIES}
 
