@@ -377,8 +377,8 @@ def test_file_errors_name_the_file(tmp_path, capsys):
     assert "junk.toml" in err and "UTF-8" in err and "codec" not in err
 
 
-def test_cli_subprocess_bad_input_one_line():
+def test_cli_subprocess_bad_input_one_line(tmp_path):
     r = _run_cli(["sweep", "--param", "kp=-1:-1:1", "--controller", "pd", "--tf", "0.1", "--workers", "0",
-                  "--quiet", "--out", str(ROOT / "flexctl_out" / "never")], timeout=120)
+                  "--quiet", "--out", str(tmp_path / "never")], timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "params['kp']" in r.stderr
