@@ -927,6 +927,8 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
         raise TypeError(f"link must be a flexctl.FlexibleLink, got {type(link).__name__}.")
     if seed is not None:
         seed = check_int("seed", seed, lo=0)
+    if monte_carlo is not None:
+        monte_carlo = check_int("monte_carlo", monte_carlo, lo=1, hi=MAX_POINTS)
     study = {
         "grid": grid, "controllers": controllers, "monte_carlo": monte_carlo, "seed": seed,
         "tf": check_positive("tf", tf), "dt": check_positive("dt", dt),
