@@ -38,9 +38,13 @@ Integration (stated in ``BatchResult.info``):
 - continuous loops (``"hybrid"``, ``"pd"``): fixed-step RK4, outputs every
   ``output_step`` (5 ms, the grid of :func:`flexctl.simulate`), step
   h = ``output_step``/m with m = ⌈output_step/step⌉ and default step
-  min(5 ms, 0.5/ω_max) — the rule of ``simulate(..., solver="fixed-step")``
-  — and, for the PI laws, also ≤ ``reset_time`` (1 ms by default: the
-  integral's reset decay −I/ε must be resolved, |λh| ≤ 1);
+  min(5 ms, 0.5/|λ|max) — the rule of ``simulate(..., solver="fixed-step")``
+  — with |λ|max the larger of the undamped ω_max and the fastest eigenvalue
+  of the linearized closed loops (:func:`stable_step`: plant damping and
+  gains included, so a stiff but stable run is not flagged as diverged),
+  and, for the PI laws, also ≤ ``reset_time`` (1 ms by default: the
+  integral's reset decay −I/ε must be resolved, |λh| ≤ 1); at most
+  ``MAX_BATCH_STEPS`` (500 000) steps per run;
 - ``"fuzzy"``: the sampled scheme of :func:`~flexctl.fuzzy_loops.fuzzy_loop`
   at ``dt`` (1 ms): controllers at nT, τ held, the link integrated over the
   period by RK4 with :func:`~flexctl.sampling.rk4_substeps` substeps (exact
@@ -388,7 +392,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         Final time, s.
     step : float, optional
         RK4 step of the continuous loops, s (default in the module notes:
-        min(5 ms, 0.5/ω_max), and ≤ ``reset_time`` for the PI laws).
+        min(5 ms, 0.5/|λ|max), and ≤ ``reset_time`` for the PI laws).
     output_step : float, optional
         Output grid of the continuous loops, s (default 5 ms, as ``simulate``).
     dt : float, optional
@@ -425,7 +429,10 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     ValueError
         Unknown ``loop``/``law``/``plant``/``controller_model`` or parameter
         name, arrays of different lengths, an empty array, values out of
-        range, or plant parameters for ``paper_link()``.
+        range (plant values by :class:`flexctl.LinkParams`' ranges, named as
+        ``params['link_...']``), plant parameters for ``paper_link()``, more
+        than 10⁶ output samples (``tf``/``output_step``, ``tf``/``dt``) or more
+        than 500 000 RK4 steps per run (``step``, ``dt``).
 
     Notes
     -----

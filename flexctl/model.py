@@ -646,8 +646,20 @@ def _model_error(link, what, mass=True):
 
 
 def check_model(link: FlexibleLink) -> None:
-    """Raise ``ValueError`` unless the model is regular: M, D, K finite, M symmetric positive
-    definite, the frequencies finite and positive; the message names the parameter to blame."""
+    """Check that a built model is regular (called by :class:`FlexibleLink`).
+
+    Parameters
+    ----------
+    link : FlexibleLink
+
+    Raises
+    ------
+    ValueError
+        Unless M, D, K and M⁻¹ are finite, M is symmetric positive definite
+        and the natural frequencies are finite and positive; the message
+        names the parameter to blame (the payload's or hub's ratio to the
+        beam for M, the scale farthest from 1 for an overflow).
+    """
     M, K, D = link._M0, link._K, link._D
     for nm, A in (("M", M), ("K", K), ("D", D), ("M^-1", link._M0inv)):
         if not np.all(np.isfinite(A)):
