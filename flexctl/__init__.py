@@ -6,6 +6,7 @@ loops are wired with ``control.interconnect``.
 """
 
 import importlib
+import importlib.util
 
 __version__ = "0.1.0"
 
@@ -77,6 +78,8 @@ _LAZY = {
     "simulate": ("simulation", "simulate"),
     "SweepResult": ("sweeps", "SweepResult"),
     "sweep": ("sweeps", "sweep"),
+    "resume_sweep": ("sweeps", "resume_sweep"),
+    "SweepInterrupted": ("sweeps", "SweepInterrupted"),
     "is_minimum_phase": ("zeros", "is_minimum_phase"),
     "siso": ("zeros", "siso"),
     "transmission_zeros": ("zeros", "transmission_zeros"),
@@ -158,7 +161,9 @@ __all__ = [
     "BatchResult",
     "step_metrics_arrays",
     "sweep",
+    "resume_sweep",
     "SweepResult",
+    "SweepInterrupted",
     # paper reproduction
     "compare",
     "CompareResult",
@@ -211,6 +216,9 @@ def __getattr__(name):
     try:
         module, attr = _LAZY[name]
     except KeyError:
+        # a submodule reached as an attribute (flexctl.sweeps.parse_range), as before the lazy import
+        if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+            return importlib.import_module(f".{name}", __name__)
         raise AttributeError(f"module 'flexctl' has no attribute {name!r}") from None
     value = getattr(importlib.import_module(f".{module}", __name__), attr)
     globals()[name] = value          # cache: later look-ups are plain attribute access

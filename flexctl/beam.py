@@ -32,8 +32,8 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from ._validate import check_int, check_nonnegative, check_positive
-from .params import LinkParams
+from ._validate import check_finite_array, check_int, check_nonnegative, check_positive
+from .params import SCALE_RANGE, LinkParams, check_payload
 from .vocabulary import MAX_MODES
 
 __all__ = ["exact_frequencies", "exact_betas", "ModeShapes", "MAX_MODES"]
@@ -169,11 +169,13 @@ class ModeShapes:
     Parameters
     ----------
     length, rho : float
-        Beam length (m) and mass per length (kg/m).
+        Beam length (m) and mass per length (kg/m), each in [1e-30, 1e30]
+        (:data:`flexctl.params.SCALE_RANGE`).
     n : int
         Number of shapes, 1 to ``MAX_MODES``.
     tip_mass, tip_inertia : float, optional
-        Tip mass (kg) and inertia (kg·m²) used in the boundary conditions.
+        Tip mass (kg) and inertia (kg·m²) used in the boundary conditions,
+        in [0, 1e9 ρL] and [0, 1e9 ρL³] (:data:`flexctl.params.MAX_PAYLOAD_RATIO`).
 
     Attributes
     ----------
@@ -184,11 +186,13 @@ class ModeShapes:
     """
 
     def __init__(self, length, rho, n, tip_mass=0.0, tip_inertia=0.0):
-        self.length = check_positive("length", length)
-        self.rho = check_positive("rho", rho)
+        lo, hi = SCALE_RANGE
+        self.length = check_positive("length", length, lo=lo, hi=hi, unit="m")
+        self.rho = check_positive("rho", rho, lo=lo, hi=hi, unit="kg/m")
         self.n = check_int("n_modes", n, 1, MAX_MODES)
-        self.tip_mass = check_nonnegative("tip_mass", tip_mass)
-        self.tip_inertia = check_nonnegative("tip_inertia", tip_inertia)
+        self.tip_mass = check_nonnegative("tip_mass", tip_mass, hi=hi, unit="kg")
+        self.tip_inertia = check_nonnegative("tip_inertia", tip_inertia, hi=hi, unit="kg m^2")
+        check_payload("tip_mass", self.tip_mass, "tip_inertia", self.tip_inertia, self.rho, self.length)
         self.betas = _roots(self.n, self.length, self.rho, None, self.tip_mass, self.tip_inertia)
         coeffs = []
         for b in self.betas:
@@ -213,9 +217,16 @@ class ModeShapes:
     def __call__(self, x, derivative: int = 0) -> np.ndarray:
         """φ_i⁽ᵏ⁾(x) for all shapes: array (n, len(x)) in 1/m^(k+1/2)."""
         derivative = check_int("derivative", derivative, 0, 4)
-        x = np.atleast_1d(np.asarray(x, dtype=float))
-        if np.any((x < -1e-12) | (x > self.length * (1 + 1e-12))) or not np.all(np.isfinite(x)):
-            raise ValueError(f"x must lie in [0, {self.length}] m (the beam), got {x}.")
+        try:
+            x = np.atleast_1d(check_finite_array("x", x))
+        except ValueError:
+            raise ValueError(f"x must lie in [0, {self.length}] m (the beam), got non-finite "
+                             "values.") from None
+        if x.ndim != 1:
+            raise ValueError(f"x must be a number or a 1-D array of positions (m), got shape {x.shape}.")
+        if np.any((x < -1e-12) | (x > self.length * (1 + 1e-12))):
+            raise ValueError(f"x must lie in [0, {self.length}] m (the beam), got values in "
+                             f"[{x.min():.3g}, {x.max():.3g}].")
         return self._eval_raw(x, derivative)
 
     def integral(self, f) -> np.ndarray:

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import check_choice, check_positive
+from ._validate import check_choice, check_int, check_nonnegative, check_positive, check_real, show
 from .metrics import step_metrics
 from .model import FlexibleLink, paper_link
 from .params import TABLE1
@@ -530,13 +530,32 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         ``verdict`` holds the short verdict (which claims hold under which
         reading); ``claims`` one row per claim, reading and plant.
     """
-    from .simulation import simulate
+    from ._guards import grid_points
+    from .simulation import OUTPUT_STEP, simulate
 
     tf = check_positive("tf", tf)
     dt = check_positive("dt", dt)
     if dt >= tf:
         raise ValueError(f"dt must be smaller than tf = {tf} s, got {dt}.")
+    grid_points(tf, OUTPUT_STEP, step_name="the output step 5 ms")
+    grid_points(tf, dt, step_name="dt")
     band = check_positive("band", band)
+    reference = check_real("reference", reference)
+    from .simulation import MAX_STATE
+    if not 0.0 < abs(reference) < MAX_STATE:
+        raise ValueError(f"reference must satisfy 0 < |reference| < {MAX_STATE:g} rad (states beyond count "
+                         f"as divergence), got {show(reference)}.")
+    residual_after = check_nonnegative("residual_after", residual_after)
+    if workers is not None:
+        workers = check_int("workers", workers, lo=0)
+    for nm, v in (("formats", formats), ("fig_formats", fig_formats)):
+        if isinstance(v, str) or not all(isinstance(f, str) for f in v):
+            raise TypeError(f"{nm} must be a sequence of format names (str), got {show(v)}.")
+    if controllers is not None and (not isinstance(controllers, (list, tuple))
+                                    or not all(isinstance(c, str) for c in controllers)):
+        raise TypeError(f"controllers must be a list of names of CONTROLLERS, got {show(controllers)}.")
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be None or a callable, got {type(progress).__name__}.")
     engine = check_choice("engine", engine, ENGINES)
     for f in formats:
         check_choice("format", f, FORMATS)

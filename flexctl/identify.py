@@ -160,8 +160,9 @@ class FreeVibration:
 def _as_series(name, value, n=None):
     try:
         arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a 1-D array of real numbers, got {type(value).__name__}.") from None
+    except (TypeError, ValueError, OverflowError):
+        raise TypeError(f"{name} must be a 1-D array of real (float-sized) numbers, got "
+                        f"{type(value).__name__}.") from None
     if arr.ndim != 1:
         raise ValueError(f"{name} must be a 1-D array, got shape {arr.shape}.")
     if n is not None and arr.size != n:

@@ -26,8 +26,17 @@ import control as ct
 import numpy as np
 import scipy.linalg
 
+from ._guards import check_finite_result
 from ._ops import dot, mv
-from ._validate import check_choice, check_finite_array, check_int
+from ._validate import (
+    check_bool,
+    check_choice,
+    check_finite_array,
+    check_int,
+    check_name,
+    is_complex,
+    show,
+)
 from .beam import MAX_MODES, ModeShapes
 from .params import TABLE1, LinkParams
 from .vocabulary import ACTUATIONS, PAYLOADS, SHAPES
@@ -248,9 +257,7 @@ class FlexibleLink:
         self.n_modes = check_int("n_modes", n_modes, 1, MAX_MODES)
         self.shapes = check_choice("shapes", shapes, SHAPES)
         self.payload = check_choice("payload", payload, PAYLOADS)
-        if not isinstance(name, str) or not name:
-            raise TypeError(f"name must be a non-empty string, got {name!r}.")
-        self.name = name
+        self.name = check_name("name", name)
         p = params
         if shapes == "clamped-free":
             tip_m, tip_j = 0.0, 0.0
@@ -259,7 +266,11 @@ class FlexibleLink:
         else:
             tip_m, tip_j = p.payload_mass, 0.0
         self.mode_shapes = ModeShapes(p.length, p.rho, self.n_modes, tip_m, tip_j)
-        self._build_matrices()
+        try:
+            self._build_matrices()
+        except np.linalg.LinAlgError:
+            _model_error(self, "the mass matrix M is singular")
+        check_model(self)
 
     # ------------------------------------------------------------------ math
     def _build_matrices(self):
@@ -349,6 +360,7 @@ class FlexibleLink:
         if delta is not None:
             d = self._check_delta(delta)
             M[0, 0] += d @ self._G @ d
+            check_finite_result(M, "The mass matrix entries", "delta")
         return M
 
     def stiffness_matrix(self) -> np.ndarray:
@@ -378,21 +390,60 @@ class FlexibleLink:
         return self._arrays
 
     def rigid_inertia(self, delta=None):
-        """Hub-row inertia M_θθ(δ) = M_θθ(0) + δᵀGδ, kg·m² (vectorized over δ[..., n])."""
+        """Hub-row inertia M_θθ(δ) = M_θθ(0) + δᵀGδ, kg·m² (vectorized over δ[..., n]).
+
+        Called on every right-hand side of a simulation (the augmented PD): a
+        float ndarray of n entries takes a fast path; a non-finite result
+        (non-finite or overflowing δ) is a ``ValueError`` naming ``delta``.
+        """
         if delta is None:
             return float(self._M0[0, 0])
-        d = np.asarray(delta, dtype=float)
+        n = self.n_modes
+        if type(delta) is np.ndarray and delta.dtype == np.float64 and delta.shape == (n,):
+            r = rigid_inertia(self._M0[0, 0], self._G, delta)
+            if not math.isfinite(r):
+                _finite_signal("delta", delta)
+                check_finite_result(r, "The rigid inertia", "delta")
+            return r
+        d = _signal_array("delta", delta, n)
+        _finite_signal("delta", d)
         if d.ndim > 1:
             d = np.moveaxis(d, -1, 0)
-        return rigid_inertia(self._M0[0, 0], self._G, d)
+        return check_finite_result(rigid_inertia(self._M0[0, 0], self._G, d), "The rigid inertia",
+                                   "delta")
 
     def hub_coriolis(self, delta, delta_dot, theta_dot):
-        """Hub-equation Coriolis torque 2 θ̇ δᵀGδ̇, N·m (vectorized over δ[..., n])."""
-        d = np.asarray(delta, dtype=float)
-        dd = np.asarray(delta_dot, dtype=float)
+        """Hub-equation Coriolis torque 2 θ̇ δᵀGδ̇, N·m (vectorized over δ[..., n]).
+
+        Shapes and finiteness are checked, with a fast path as in :meth:`rigid_inertia`.
+        """
+        n = self.n_modes
+        if (type(delta) is np.ndarray and type(delta_dot) is np.ndarray and delta.dtype == np.float64
+                and delta_dot.dtype == np.float64 and delta.shape == (n,) and delta_dot.shape == (n,)
+                and isinstance(theta_dot, (float, np.floating))):
+            r = hub_coriolis(self._G, delta, delta_dot, np.asarray(theta_dot))
+            if not math.isfinite(r):
+                for nm, v in (("delta", delta), ("delta_dot", delta_dot), ("theta_dot", theta_dot)):
+                    _finite_signal(nm, v)
+                check_finite_result(r, "The Coriolis torque", "delta, delta_dot or theta_dot")
+            return r
+        d = _signal_array("delta", delta, n)
+        dd = _signal_array("delta_dot", delta_dot, n)
+        thd = _signal_array("theta_dot", theta_dot, None)
+        for nm, v in (("delta", d), ("delta_dot", dd), ("theta_dot", thd)):
+            _finite_signal(nm, v)
+        if d.shape != dd.shape:
+            raise ValueError(f"delta and delta_dot must have the same shape, got {d.shape} and "
+                             f"{dd.shape}.")
+        try:
+            np.broadcast_shapes(d.shape[:-1], thd.shape)
+        except ValueError:
+            raise ValueError(f"theta_dot of shape {thd.shape} does not broadcast with delta of shape "
+                             f"{d.shape} (one value per delta[..., :]).") from None
         if d.ndim > 1 or dd.ndim > 1:
             d, dd = np.moveaxis(np.atleast_1d(d), -1, 0), np.moveaxis(np.atleast_1d(dd), -1, 0)
-        return hub_coriolis(self._G, d, dd, np.asarray(theta_dot))
+        return check_finite_result(hub_coriolis(self._G, d, dd, thd), "The Coriolis torque",
+                                   "delta, delta_dot or theta_dot")
 
     def accelerations(self, q, qd, tau, nonlinear: bool = True) -> np.ndarray:
         """Generalized accelerations q̈ from the equations of motion.
@@ -411,8 +462,23 @@ class FlexibleLink:
         numpy.ndarray, shape (..., n+1)
         """
         nq = self.n_modes + 1
-        x = np.concatenate([np.asarray(q, dtype=float), np.asarray(qd, dtype=float)], axis=-1)
-        return self.state_derivative(x, tau, nonlinear)[..., nq:]
+        q = check_finite_array("q", q)
+        qd = check_finite_array("qd", qd)
+        for nm, a in (("q", q), ("qd", qd)):
+            if a.ndim == 0 or a.shape[-1] != nq:
+                raise ValueError(f"{nm} must have shape (..., {nq}) (theta and {self.n_modes} modal "
+                                 f"coordinates), got shape {a.shape}.")
+        if q.shape != qd.shape:
+            raise ValueError(f"q and qd must have the same shape, got {q.shape} and {qd.shape}.")
+        tau = check_finite_array("tau", tau)
+        nonlinear = check_bool("nonlinear", nonlinear)
+        x = np.concatenate([q, qd], axis=-1)
+        try:
+            acc = self.state_derivative(x, tau, nonlinear)[..., nq:]
+        except ValueError as exc:
+            raise ValueError(f"accelerations of q, qd, tau: {exc}".replace("x, tau or force",
+                                                                          "q, qd or tau")) from None
+        return check_finite_result(acc, "The accelerations", "q, qd or tau")
 
     def state_derivative(self, x, tau, nonlinear: bool = True, force=None) -> np.ndarray:
         """ẋ for x = (q, q̇) (..., 2(n+1)) and torque τ (...): the one RHS of the model.
@@ -424,41 +490,74 @@ class FlexibleLink:
         :func:`link_state_derivative` (the formula, in Notes there), which
         :func:`flexctl.simulate_batch` calls too, with the model's arrays.
         """
-        x = np.asarray(x, dtype=float)
-        tau = np.asarray(tau, dtype=float)
-        f = None if force is None else np.asarray(force, dtype=float)
-        if x.ndim == 1 and tau.ndim == 0 and (f is None or f.ndim == 1):
-            return link_state_derivative(x, tau, self._arrays, nonlinear, f)
-        shape = np.broadcast_shapes(x.shape[:-1], tau.shape, () if f is None else f.shape[:-1])
+        N = 2 * (self.n_modes + 1)
+        if not (type(x) is np.ndarray and x.dtype == np.float64):
+            x = _signal_array("x", x, N)
+        tau = np.asarray(tau, dtype=float) if isinstance(tau, (float, np.floating)) else \
+            _signal_array("tau", tau, None)
+        f = None if force is None else _signal_array("force", force, self.n_modes)
+        if x.ndim == 1 and tau.ndim == 0 and x.shape[0] == N and (f is None or f.ndim == 1):
+            # The right-hand side of every simulation: one dot product guards it (NaN or inf in
+            # x, tau or force make ẋ non-finite; then the inputs are checked to name the culprit).
+            xdot = link_state_derivative(x, tau, self._arrays, nonlinear, f)
+            if not math.isfinite(xdot.dot(xdot)):
+                _finite_signal("x", x)
+                _finite_signal("tau", tau)
+                if f is not None:
+                    _finite_signal("force", f)
+                check_finite_result(xdot, "The state derivatives", "x, tau or force")
+            return xdot
+        if x.ndim == 0 or x.shape[-1] != N:
+            raise ValueError(f"x must have shape (..., {N}) (the states {self.state_labels}), got "
+                             f"shape {x.shape}.")
+        _finite_signal("x", x)
+        _finite_signal("tau", tau)
+        if f is not None:
+            _finite_signal("force", f)
+        try:
+            shape = np.broadcast_shapes(x.shape[:-1], tau.shape, () if f is None else f.shape[:-1])
+        except ValueError:
+            raise ValueError(f"tau of shape {tau.shape} (or force) does not broadcast with x of shape "
+                             f"{x.shape} (one torque per state x[..., :]).") from None
         xs = np.moveaxis(np.broadcast_to(x, shape + x.shape[-1:]), -1, 0)
         fs = None if f is None else np.moveaxis(np.broadcast_to(f, shape + f.shape[-1:]), -1, 0)
         m = self._arrays.with_batch_axes(len(shape))
-        return np.moveaxis(link_state_derivative(xs, np.broadcast_to(tau, shape), m, nonlinear, fs),
+        xdot = np.moveaxis(link_state_derivative(xs, np.broadcast_to(tau, shape), m, nonlinear, fs),
                            0, -1)
+        return check_finite_result(xdot, "The state derivatives", "x, tau or force")
 
     def energy(self, x) -> np.ndarray:
         """Total mechanical energy T + V, J, at states x (..., 2(n+1)) (nonlinear model)."""
-        x = np.asarray(x, dtype=float)
+        x = self._check_state(x)
         nq = self.n_modes + 1
         q, qd = x[..., :nq], x[..., nq:]
         d = q[..., 1:]
         g = np.einsum("...i,ij,...j->...", d, self._G, d)
         T = 0.5 * np.einsum("...i,ij,...j->...", qd, self._M0, qd) + 0.5 * g * qd[..., 0] ** 2
         V = 0.5 * np.einsum("...i,ij,...j->...", q, self._K, q)
-        return T + V
+        return check_finite_result(T + V, "The energy", "x")
 
     def output(self, x) -> np.ndarray:
         """Outputs (see :attr:`output_labels`) at states x (..., 2(n+1))."""
-        x = np.asarray(x, dtype=float)
+        x = self._check_state(x)
         if x.ndim == 1:
-            return link_output(x, self._arrays)
-        return np.moveaxis(link_output(np.moveaxis(x, -1, 0), self._arrays), 0, -1)
+            return check_finite_result(link_output(x, self._arrays), "The outputs", "x")
+        y = np.moveaxis(link_output(np.moveaxis(x, -1, 0), self._arrays), 0, -1)
+        return check_finite_result(y, "The outputs", "x")
 
     def _check_delta(self, delta):
         d = check_finite_array("delta", delta).reshape(-1)
         if d.shape != (self.n_modes,):
             raise ValueError(f"delta must have {self.n_modes} entries (one per mode), got {d.size}.")
         return d
+
+    def _check_state(self, x):
+        x = check_finite_array("x", x)
+        N = 2 * (self.n_modes + 1)
+        if x.ndim == 0 or x.shape[-1] != N:
+            raise ValueError(f"x must have shape (..., {N}) (the states {self.state_labels}), got "
+                             f"shape {x.shape}.")
+        return x
 
     # --------------------------------------------------------- IO systems
     def system_params(self) -> dict:
@@ -493,6 +592,7 @@ class FlexibleLink:
         paper's hybrid figures are reproduced, **not physically realizable**
         with one hub motor (see :data:`ACTUATIONS`).
         """
+        check_name("name", name, allow_none=True)
         inputs = self.input_labels(actuation)
         nq = self.n_modes + 1
         B = np.zeros((2 * nq, len(inputs)))
@@ -511,6 +611,7 @@ class FlexibleLink:
         fields with prefix ``link_`` (e.g. ``link_EI``); passing new values to
         ``control.input_output_response(..., params=...)`` rebuilds the model.
         """
+        check_name("name", name, allow_none=True)
         fixed = getattr(self, "_printed", False)
         inputs = self.input_labels(actuation)
         modal = actuation == "modal"
@@ -541,6 +642,85 @@ PAPER_D = np.array([[0.0, 0.0], [0.0, 0.1]])
 PAPER_K = np.array([[0.0, 0.0], [0.0, 31.6931]])
 
 
+def _signal_array(name, value, last):
+    """``value`` as a float array (non-finite allowed) whose last axis is ``last`` (None: any)."""
+    if isinstance(value, (str, bytes, dict)) or value is None or is_complex(value):
+        raise TypeError(f"{name} must be a real number or an array of real numbers, got "
+                        f"{show(value)}.")
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise TypeError(f"{name} must be a real number or an array of real numbers, got "
+                        f"{show(value)}.") from None
+    if last is not None and (a.ndim == 0 or a.shape[-1] != last):
+        raise ValueError(f"{name} must have shape (..., {last}), got shape {a.shape}.")
+    return a
+
+
+def _finite_signal(name, a):
+    """Raise ``ValueError`` naming ``name`` unless every entry of ``a`` is finite."""
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must contain only finite values (no NaN or inf).")
+
+
+def _blame(params: LinkParams, mass: bool = True) -> str:
+    """The parameter most likely to blame (for messages).
+
+    ``mass``: a singular / indefinite mass matrix — the payload's ratio to the beam (the
+    larger of m_p/(ρL), J_p/(ρL³)), else the hub's. Otherwise an overflow — the scale field
+    farthest from 1.
+    """
+    p = params
+    if mass:
+        ratios = {"payload_mass": p.payload_mass / (p.rho * p.length),
+                  "payload_inertia": p.payload_inertia / (p.rho * p.length ** 3)}
+        worst = max(ratios, key=ratios.get)
+        if ratios[worst] == 0.0:
+            worst, ratios = "hub_inertia", {"hub_inertia": p.hub_inertia / (p.rho * p.length ** 3)}
+        return f"{worst} (its ratio to the beam's {'mass' if worst == 'payload_mass' else 'inertia'} " \
+               f"is {ratios[worst]:.3g})"
+    scale = {k: getattr(p, k) for k in ("length", "rho", "EI", "hub_inertia")}
+    worst = max(scale, key=lambda k: abs(math.log10(scale[k])))
+    return f"{worst} = {scale[worst]:g}"
+
+
+def _model_error(link, what, mass=True):
+    raise ValueError(f"FlexibleLink({link.params!r}, n_modes={link.n_modes}): {what}; check "
+                     f"{_blame(link.params, mass)}.")
+
+
+def check_model(link: FlexibleLink) -> None:
+    """Check that a built model is regular (called by :class:`FlexibleLink`).
+
+    Parameters
+    ----------
+    link : FlexibleLink
+
+    Raises
+    ------
+    ValueError
+        Unless M, D, K and M⁻¹ are finite, M is symmetric positive definite
+        and the natural frequencies are finite and positive; the message
+        names the parameter to blame (the payload's or hub's ratio to the
+        beam for M, the scale farthest from 1 for an overflow).
+    """
+    M, K, D = link._M0, link._K, link._D
+    for nm, A in (("M", M), ("K", K), ("D", D), ("M^-1", link._M0inv)):
+        if not np.all(np.isfinite(A)):
+            _model_error(link, f"the matrix {nm} is not finite", mass=False)
+    if not np.allclose(M, M.T, rtol=1e-12, atol=0.0):
+        _model_error(link, "the mass matrix M is not symmetric")
+    try:
+        np.linalg.cholesky(M)
+        w2 = scipy.linalg.eigh(K, M, eigvals_only=True)
+    except (np.linalg.LinAlgError, ValueError):
+        _model_error(link, "the mass matrix M is not positive definite")
+    w2 = np.sort(w2)[1:]
+    if not (np.all(np.isfinite(w2)) and np.all(w2 > 0)):
+        _model_error(link, f"the natural frequencies are not finite and positive (omega^2 = {w2})",
+                     mass=False)
+
+
 def paper_link(name: str = "link") -> FlexibleLink:
     """The paper's printed 1-mode model: M, D, K exactly as printed in section 5.
 
@@ -556,6 +736,7 @@ def paper_link(name: str = "link") -> FlexibleLink:
     matrices are kept verbatim; physical parameters changed through
     ``params`` do not affect this model.
     """
+    check_name("name", name)
     link = FlexibleLink(TABLE1, 1, "clamped-mass", "paper", name=name)
     link._printed = True
     link._set_matrices(PAPER_M, PAPER_D, PAPER_K, link._G, link.phi_tip, link.dphi_tip,
