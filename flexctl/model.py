@@ -460,7 +460,16 @@ class FlexibleLink:
         tau = check_finite_array("tau", tau)
         nonlinear = check_bool("nonlinear", nonlinear)
         x = np.concatenate([q, qd], axis=-1)
-        acc = self.state_derivative(x, tau, nonlinear)[..., nq:]
+        try:
+            shape = np.broadcast_shapes(x.shape[:-1], tau.shape)
+        except ValueError:
+            raise ValueError(f"tau of shape {tau.shape} does not broadcast with q of shape {q.shape} "
+                             f"(one torque per q[..., :]).") from None
+        xs = np.moveaxis(np.broadcast_to(x, shape + x.shape[-1:]), -1, 0)
+        m = self._arrays.with_batch_axes(len(shape))
+        with np.errstate(all="ignore"):
+            xdot = link_state_derivative(xs, np.broadcast_to(tau, shape), m, nonlinear)
+        acc = np.moveaxis(xdot, 0, -1)[..., nq:]
         return check_finite_result(acc, "The accelerations", "q, qd or tau")
 
     def state_derivative(self, x, tau, nonlinear: bool = True) -> np.ndarray:
