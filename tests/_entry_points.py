@@ -60,6 +60,7 @@ REAL_BAD = [math.nan, math.inf, -math.inf, 0.0, -0.0, -1.0, 1e-300, 5e-324, 1e30
             np.nan, "1.0", True, None, 1 + 0j, np.array(1.0), np.array([1.0])]
 INT_BAD = [0, -1, 1.5, 2.0, "3", None, True, 10 ** 9, 10 ** 400, np.int64(2), -(2 ** 63),
            np.array([1]), math.nan]
+COUNT_BAD = [0, -1, 1.5, "3", None, True, 10 ** 8, 10 ** 400, np.int64(2), 3, math.nan]
 CHOICE_BAD = ["nope", "", " ", None, 1, 1.0, np.array(["a", "b"]), np.array("x"), ["a"], b"a",
               _Opaque()]
 NAME_BAD = [1, 1.5, None, "", b"name", ["a"], np.array(["a"]), _Opaque(), "a.b", "x$y"]
@@ -88,6 +89,8 @@ def bad_values(kind, rng, n=1):
                 v = log_uniform(rng, sign=(kind == "real" or rng.random() < 0.2))
         elif kind == "int":
             v = INT_BAD[rng.integers(len(INT_BAD))]
+        elif kind == "count":      # a number of runs: bad values, or small valid ones (work ~ count)
+            v = COUNT_BAD[rng.integers(len(COUNT_BAD))]
         elif kind == "choice":
             v = CHOICE_BAD[rng.integers(len(CHOICE_BAD))]
         elif kind == "name":
@@ -618,7 +621,7 @@ def sweep_grid_values(rng):
 
 entry("sweep", lambda **kw: flexctl.sweep(workers=0, progress=False, figure=False, **kw),
       [Arg("grid", "sweep_grid", {"link_payload_mass": [0.0, 0.5]}), Arg("controllers", "choice", "pd"),
-       Arg("monte_carlo", "int", None), Arg("seed", "int", 0), Arg("tf", "time", TF),
+       Arg("monte_carlo", "count", None), Arg("seed", "int", 0), Arg("tf", "time", TF),
        Arg("dt", "pos", 1e-3), Arg("plant", "choice", "nonlinear"), Arg("reference", "real", None),
        Arg("band", "pos", 0.02), Arg("chunk", "int", 1000)],
       check=lambda r, kw: check_sweep(r), sim=True)

@@ -81,6 +81,8 @@ def value_strategy(arg: ep.Arg, sim: bool):
     elif kind == "int":
         v = st.one_of(generic, st.sampled_from(ep.INT_BAD), st.integers(min_value=-10 ** 12,
                                                                       max_value=10 ** 12))
+    elif kind == "count":   # a number of runs: bad values, or small valid ones (the work grows with it)
+        v = st.one_of(generic, st.sampled_from(ep.COUNT_BAD), st.integers(min_value=-5, max_value=20))
     elif kind == "choice":
         v = st.one_of(st.sampled_from(ep.CHOICE_BAD), st.text(max_size=6))
     elif kind == "name":
