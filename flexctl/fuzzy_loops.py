@@ -612,6 +612,11 @@ def _controller_substeps(block, dt):
         # |λ| h <= 0.5 on the reset decay dI/dt = -I/reset: RK4 then matches
         # exp(-h/reset) to 4e-4 relative per substep.
         n = max(n, math.ceil(dt / (0.5 * reset) - 1e-9))
+        from ._guards import MAX_SUBSTEPS
+        if n > MAX_SUBSTEPS:
+            raise ValueError(f"dt = {dt:g} s needs {n:,} RK4 substeps per sample to resolve the "
+                             f"{block.name!r} block's reset time {reset:g} s, more than the limit of "
+                             f"{MAX_SUBSTEPS:,}; shorten dt (at most {MAX_SUBSTEPS * 0.5 * reset:g} s).")
     return n
 
 
