@@ -1076,7 +1076,11 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
     best = None
     ref_in = np.array([reference, 0.0])
     for w in omegas:
-        vibd[w] = vibration_design(link, w)
+        try:
+            vibd[w] = vibration_design(link, w)
+        except ValueError as exc:
+            raise ValueError(f"omegas holds omega_r = {w:g} rad/s, for which the vibration design "
+                             f"fails: {exc}") from None
         for ti in integral_times:
             for lr in L_ratios:
                 try:
@@ -1087,7 +1091,7 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
                 except ValueError as exc:
                     # e.g. the best vibration gain on the grid is zero for this omega_r: no block
                     rows.append({"omega_r": w, "integral_time": ti, "L_ratio": lr,
-                                 "feasible": False, "error": str(exc)})
+                                 "feasible": False, "error": f"omega_r = {w:g}: {exc}"})
                     continue
                 hub = preset.hub.block(name="hub", inputs=("r", "y"), outputs="u")
                 first = abs(float(hub.outfcn(0.0, np.zeros(len(FUZZY_PID_STATES)), ref_in, {})[0]))
@@ -1103,8 +1107,12 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
                 if verbose:
                     print(row, flush=True)
     if best is None:
-        raise ValueError(f"No candidate keeps the peak torque within tau_cap = {tau_cap!r} N m for a "
-                         f"step of reference = {reference:g} rad; raise the cap or widen the grid.")
+        errors = [r["error"] for r in rows if r.get("error")]
+        why = f" (the candidates could not be built or run, e.g.: {errors[0]})" if errors else ""
+        raise ValueError(f"No candidate of the grid (omegas, integral_times, L_ratios, L_vibs) keeps the "
+                         f"peak torque within tau_cap = {tau_cap!r} N m for a "
+                         f"step of reference = {reference:g} rad at dt = {dt:g} s{why}; raise the cap or "
+                         "widen the grid.")
     stage1 = best[1]
     for lv in L_vibs:
         if lv == stage1.L_vib:
