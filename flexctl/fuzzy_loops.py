@@ -635,6 +635,11 @@ def _controller_substeps(block, dt):
         # |λ| h <= 0.5 on the reset decay dI/dt = -I/reset: RK4 then matches
         # exp(-h/reset) to 4e-4 relative per substep.
         n = max(n, math.ceil(dt / (0.5 * reset) - 1e-9))
+        from ._guards import MAX_SUBSTEPS
+        if n > MAX_SUBSTEPS:
+            raise ValueError(f"dt = {dt:g} s needs {n:,} RK4 substeps per sample to resolve the "
+                             f"{block.name!r} block's reset time {reset:g} s, more than the limit of "
+                             f"{MAX_SUBSTEPS:,}; shorten dt (at most {MAX_SUBSTEPS * 0.5 * reset:g} s).")
     return n
 
 
@@ -1142,7 +1147,11 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
     best = None
     ref_in = np.array([reference, 0.0])
     for w in omegas:
-        vibd[w] = vibration_design(link, w)
+        try:
+            vibd[w] = vibration_design(link, w)
+        except ValueError as exc:
+            raise ValueError(f"omegas holds omega_r = {w:g} rad/s, for which the vibration design "
+                             f"fails: {exc}") from None
         for ti in integral_times:
             for lr in L_ratios:
                 try:
@@ -1153,7 +1162,7 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
                 except ValueError as exc:
                     # e.g. the best vibration gain on the grid is zero for this omega_r: no block
                     rows.append({"omega_r": w, "integral_time": ti, "L_ratio": lr,
-                                 "feasible": False, "error": str(exc)})
+                                 "feasible": False, "error": f"omega_r = {w:g}: {exc}"})
                     continue
                 hub = preset.hub.block(name="hub", inputs=("r", "y"), outputs="u")
                 first = abs(float(hub.outfcn(0.0, np.zeros(len(FUZZY_PID_STATES)), ref_in, {})[0]))
@@ -1169,8 +1178,12 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
                 if verbose:
                     print(row, flush=True)
     if best is None:
-        raise ValueError(f"No candidate keeps the peak torque within tau_cap = {tau_cap!r} N m for a "
-                         f"step of reference = {reference:g} rad; raise the cap or widen the grid.")
+        errors = [r["error"] for r in rows if r.get("error")]
+        why = f" (the candidates could not be built or run, e.g.: {errors[0]})" if errors else ""
+        raise ValueError(f"No candidate of the grid (omegas, integral_times, L_ratios, L_vibs) keeps the "
+                         f"peak torque within tau_cap = {tau_cap!r} N m for a "
+                         f"step of reference = {reference:g} rad at dt = {dt:g} s{why}; raise the cap or "
+                         "widen the grid.")
     stage1 = best[1]
     for ti_v in vib_integral_times:
         for lv in L_vibs:
