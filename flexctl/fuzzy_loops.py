@@ -33,6 +33,7 @@ import control as ct
 import numpy as np
 
 from ._validate import check_choice, check_positive, check_real
+from ._wiring import ERROR_SUM, error_junction
 from .fuzzy_controller import FUZZY_PID_STATES, PIDGains, equivalent_pid, fuzzy_pid
 from .hybrid import _DEFAULT, PLANTS, coupling_signs, resolve_hybrid_blocks, wire_hybrid
 from .metrics import step_metrics
@@ -565,10 +566,14 @@ def fuzzy_loop(link, hub=_DEFAULT, vib=_DEFAULT, dt=1e-3, plant="nonlinear", *, 
         uf = []
     conn.append(tau_sum)
     outputs = list(link_d.output_labels) + ["tau", "u_r", "u_f", "theta_error"]
+    # every output a block output (print(loop) works): tau = u_r + s u_vib of the blocks'
+    # outputs, theta_error from a summing junction (flexctl._wiring)
+    conn.append([f"{ERROR_SUM}.theta", "link.theta"])
     outlist = [f"link.{o}" for o in link_d.output_labels] + [
-        "link.tau", hub_out, uf, [f"{hub.name}.{hub.input_labels[0]}", "-link.theta"]]
-    blocks = [link_d, hub] + ([vib] if vib is not None else [])
-    loop = ct.interconnect(blocks, connections=conn, inplist=[f"{hub.name}.{hub.input_labels[0]}"],
+        tau_sum[1:], hub_out, uf, f"{ERROR_SUM}.theta_error"]
+    blocks = [link_d, hub] + ([vib] if vib is not None else []) + [error_junction(dt)]
+    loop = ct.interconnect(blocks, connections=conn,
+                           inplist=[[f"{hub.name}.{hub.input_labels[0]}", f"{ERROR_SUM}.theta_ref"]],
                            inputs=["theta_ref"], outlist=outlist, outputs=outputs,
                            ignore_inputs=ignore, dt=dt, name=name)
     loop.vib_sign = s

@@ -36,7 +36,9 @@ import control as ct
 import numpy as np
 
 from ._ops import clip, sign, where
+from ._sentinel import DEFAULT
 from ._validate import check_choice, check_positive
+from ._wiring import ERROR_SUM, error_junction
 from .model import modal_force_labels
 from .vocabulary import ACTUATIONS, LAW_DESCRIPTIONS, LAW_LEAKS, LAW_STATES, PLANTS, SMC_LAWS
 
@@ -70,7 +72,7 @@ DEFAULT_WASHOUT = 0.02
 #: Time constant of the integral reset outside the boundary layer, s.
 DEFAULT_RESET_TIME = 1e-3
 
-_DEFAULT = object()  # sentinel: "build the paper's default block"
+_DEFAULT = DEFAULT  # sentinel: "build the paper's default block" (repr: DEFAULT)
 
 
 def _check_link(link):
@@ -702,27 +704,39 @@ def wire_hybrid(link_sys, pd, smc, ref_all, name, actuation="hub", **kwargs):
     smc's ``f_delta_i`` (not physically realizable).
     """
     refs = [s for s in ref_all if s in pd.input_labels or s in smc.input_labels]
+    # Every loop output is a block output (python-control then prints the loop: print(loop),
+    # connection_table()): tau is the sum u_r + u_f of the blocks' outputs, as the link's input
+    # is, and theta_error comes from a summing junction (flexctl._wiring). A junction *feeding*
+    # link.tau would add one output-propagation pass per right-hand side (1.7x the run time).
+    dt = kwargs.get("dt", 0)
     if actuation == "modal":
         forces = [s for s in link_sys.input_labels if s != "tau"]
-        connections = [["link.tau", f"{pd.name}.u_r"]] + [
+        tau_terms = [f"{pd.name}.u_r"]
+        connections = [["link.tau", *tau_terms]] + [
             [f"link.{s}", f"{smc.name}.{s}"] for s in forces]
     else:
-        connections = [["link.tau", f"{pd.name}.u_r", f"{smc.name}.u_f"]]
+        tau_terms = [f"{pd.name}.u_r", f"{smc.name}.u_f"]
+        connections = [["link.tau", *tau_terms]]
+    connections.append([f"{ERROR_SUM}.theta", "link.theta"])
     for block in (pd, smc):
         for s in block.input_labels:
             if s not in ref_all:
                 connections.append([f"{block.name}.{s}", f"link.{s}"])
-    inplist = [[f"{b.name}.{s}" for b in (pd, smc) if s in b.input_labels] for s in refs]
+    inplist = [[f"{b.name}.{s}" for b in (pd, smc) if s in b.input_labels]
+               + ([f"{ERROR_SUM}.theta_ref"] if s == "theta_ref" else []) for s in refs]
     outputs = list(link_sys.output_labels) + ["tau", "u_r", "u_f", "theta_error"]
     outlist = [f"link.{s}" for s in link_sys.output_labels] + [
-        "link.tau", f"{pd.name}.u_r", f"{smc.name}.u_f", [f"{pd.name}.theta_ref", "-link.theta"]]
+        tau_terms, f"{pd.name}.u_r", f"{smc.name}.u_f", f"{ERROR_SUM}.theta_error"]
     for block, main in ((pd, "u_r"), (smc, "u_f")):
         for s in block.output_labels:
             if s != main and s not in outputs:
                 outputs.append(s)
                 outlist.append(f"{block.name}.{s}")
-    return ct.interconnect([link_sys, pd, smc], connections=connections, inplist=inplist,
-                           inputs=refs, outlist=outlist, outputs=outputs, name=name, **kwargs)
+    linear = all(isinstance(b, ct.StateSpace) for b in (link_sys, pd, smc))
+    err = error_junction(dt, linear=linear)
+    return ct.interconnect([link_sys, pd, smc, err], connections=connections,
+                           inplist=inplist, inputs=refs, outlist=outlist, outputs=outputs, name=name,
+                           **kwargs)
 
 
 #: Reference inputs a rigid controller may read.

@@ -236,7 +236,8 @@ def lqr_loop(link, Q=None, R: float = 1.0, *, K=None, plant: str = "nonlinear",
     >>> bool(all(loop.poles().real < 0)), loop.input_labels
     (True, ['theta_ref'])
     """
-    from .hybrid import SOLVER_ATTR
+    from ._wiring import ERROR_SUM, error_junction
+    from .hybrid import SOLVER_ATTR, STEP_ATTR
 
     _check_link(link)
     plant = check_choice("plant", plant, LQR_PLANTS)
@@ -262,10 +263,17 @@ def lqr_loop(link, Q=None, R: float = 1.0, *, K=None, plant: str = "nonlinear",
     for s in link.state_labels:
         connections.append([f"lqr_ctrl.{s}", f"link.{s}"])
     outputs = list(link_sys.output_labels) + ["tau", "u_r", "u_f", "theta_error"]
+    # every output a block output (print(loop) works): tau = u_r + u_f of the controller's
+    # outputs, theta_error from a summing junction (flexctl._wiring)
+    connections.append([f"{ERROR_SUM}.theta", "link.theta"])
     outlist = [f"link.{s}" for s in link_sys.output_labels] + [
-        "link.tau", "lqr_ctrl.u_r", "lqr_ctrl.u_f", ["lqr_ctrl.theta_ref", "-link.theta"]]
-    loop = ct.interconnect([link_sys, ctrl], connections=connections, inplist=["lqr_ctrl.theta_ref"],
+        ["lqr_ctrl.u_r", "lqr_ctrl.u_f"], "lqr_ctrl.u_r", "lqr_ctrl.u_f", f"{ERROR_SUM}.theta_error"]
+    err = error_junction(linear=all(isinstance(b, ct.StateSpace) for b in (link_sys, ctrl)))
+    loop = ct.interconnect([link_sys, ctrl, err], connections=connections,
+                           inplist=[["lqr_ctrl.theta_ref", f"{ERROR_SUM}.theta_ref"]],
                            inputs=["theta_ref"], outlist=outlist, outputs=outputs, name=name)
+    # fastest open-loop mode, for simulate's step budget (as hybrid_loop sets it)
+    setattr(loop, STEP_ATTR, 0.5 / float(np.max(link.frequencies())))
     loop.K = np.asarray(K, dtype=float).reshape(1, -1)
     loop.Q, loop.R, loop.plant = Q, R, plant
     setattr(loop, SOLVER_ATTR, "adaptive")
