@@ -16,6 +16,7 @@ from ._validate import check_choice, check_int, check_positive
 from .beam import MAX_MODES
 from .model import PAYLOADS, SHAPES, FlexibleLink
 from .params import TABLE1, LinkParams
+from .readout import num
 from .reporting import prepare_out, save_figure, write_table
 from .zeros import is_minimum_phase, siso, transmission_zeros
 
@@ -68,8 +69,8 @@ def parse_modes(text) -> list[int]:
 
 
 def _fmt(z):
-    return "; ".join(f"{c.real:.5g}{c.imag:+.5g}j" if abs(c.imag) > 1e-9 * max(1, abs(c))
-                     else f"{c.real:.5g}" for c in z)
+    return "; ".join(f"{num(c.real, '.5g')}{num(c.imag, '+.5g')}j" if abs(c.imag) > 1e-9 * max(1, abs(c))
+                     else num(c.real, ".5g") for c in z)
 
 
 def pole_zero_table(modes=(1, 2, 3), payload: str = "consistent", params: LinkParams = TABLE1,

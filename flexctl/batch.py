@@ -61,6 +61,7 @@ from ._ops import dot
 from ._validate import check_choice, check_int, check_positive
 from .fuzzy_controller import FUZZY_PID_STATES, fuzzy_pid_step
 from .fuzzy_loops import PAPER_FUZZY, FuzzyPreset, vibration_sign
+from .guards import warn_reference
 from .hybrid import (
     ACTUATIONS,
     PLANTS,
@@ -176,6 +177,11 @@ class BatchResult:
     diverged: np.ndarray
     output_labels: list
     info: dict = field(default_factory=dict)
+
+    def __repr__(self) -> str:     # short: no arrays
+        from .readout import repr_batch
+
+        return repr_batch(self)
 
     def __len__(self) -> int:
         return int(self.diverged.size)
@@ -488,6 +494,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
 
     # full per-run parameter table (defaults filled in)
     table = {"reference": values.get("reference", np.asarray(1.0))}
+    warn_reference(table["reference"])     # |reference| > 2 pi: degrees?
     if loop in ("hybrid", "pd"):
         for k in _PD:
             table[k] = values.get(k, np.asarray(_PD_DEFAULTS[k]))

@@ -22,15 +22,19 @@ class CLIError(Exception):
 
 
 def _matrix(name, A):
-    rows = ["  [" + "  ".join(f"{v:12.6g}" for v in row) + "]" for row in A]
+    from .readout import num
+
+    rows = ["  [" + "  ".join(f"{num(v, '.6g'):>12}" for v in row) + "]" for row in A]
     return f"{name} =\n" + "\n".join(rows)
 
 
 def _fmt_zeros(z):
+    from .readout import num
+
     if z.size == 0:
         return "none"
-    return ", ".join(f"{c.real:.4g}{c.imag:+.4g}j" if abs(c.imag) > 1e-9 else f"{c.real:.4g}"
-                     for c in z)
+    return ", ".join(f"{num(c.real, '.4g')}{num(c.imag, '+.4g')}j" if abs(c.imag) > 1e-9
+                     else num(c.real, ".4g") for c in z)
 
 
 def cmd_model(args) -> int:

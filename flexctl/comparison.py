@@ -19,6 +19,7 @@ from ._validate import check_choice, check_positive
 from .metrics import step_metrics
 from .model import FlexibleLink, paper_link
 from .params import TABLE1
+from .readout import DRIFT_RULE, drift, num, overshoot_text, plural
 from .reporting import prepare_out, save_figure, write_table
 from .vocabulary import (
     CLAIM_HYBRIDS,
@@ -136,12 +137,21 @@ class CompareResult:
     verdict: list = field(default_factory=list)
     by_reading: list = field(default_factory=list)
 
+    def __repr__(self) -> str:     # short: counts, no responses
+        from .readout import repr_compare
 
-def metrics_rows(metrics: dict) -> list[dict]:
+        return repr_compare(self)
+
+
+def metrics_rows(metrics: dict, responses: dict | None = None, reference: float = 1.0) -> list[dict]:
     """Table rows from ``{(plant, controller): StepMetrics}`` with the paper's values beside.
 
     Settling times at the 2 % and 5 % bands about the reference (the paper's
-    2.5 s is the 5 % time) and at ``band`` about the final value.
+    2.5 s is the 5 % time) and at ``band`` about the final value. With the
+    ``responses`` (same keys), three more columns: ``final_angle_rad`` θ(t_f),
+    ``drifting`` (still moving at t_f, :data:`flexctl.readout.DRIFT_RULE`) and
+    ``overshoot_or_drift`` (the overshoot, or the drift in words when the
+    "overshoot" is one: "drifts to 2.26 rad (not settled …)").
     """
     rows = []
     for (plant, ctrl), m in metrics.items():
@@ -169,6 +179,10 @@ def metrics_rows(metrics: dict) -> list[dict]:
             "band": m.band,
             "settling_time_s": m.settling_time,
         })
+        if responses is not None and (plant, ctrl) in responses:
+            d = _drift(responses[(plant, ctrl)], reference, m.band)
+            rows[-1].update({"final_angle_rad": d.final_value, "drifting": d.drifting,
+                             "overshoot_or_drift": overshoot_text(m.overshoot, None, d)})
     return rows
 
 
@@ -193,7 +207,12 @@ def _secs(t):
 
 
 def _pct(v):
-    return f"{max(v, 0.0) + 0.0:.3g} %"   # + 0.0: no "-0 %"
+    return f"{num(max(v, 0.0))} %"        # num: no "-0 %"
+
+
+def _drift(resp, reference, band=0.02):
+    """:func:`flexctl.readout.drift` of a response's hub angle."""
+    return drift(resp.time, _sig(resp, "theta"), reference, band)
 
 
 #: The hybrid claims that concern the hybrid alone (the rest compare it with the fuzzy loop).
@@ -230,12 +249,12 @@ def check_claims(responses: dict, metrics: dict, reference: float = 1.0) -> list
                 f"{_secs(m.settling_time_5pct)} at 5 % ({_secs(m.settling_time_2pct)} at 2 %)",
                 m.settling_time_5pct <= 2.75)
             add(plant, ctrl, "almost no overshoot or undershoot", "—",
-                "overshoot and undershoot <= 2 %",
-                f"overshoot {_pct(m.overshoot)}, undershoot {_pct(m.undershoot)}",
+                f"overshoot and undershoot <= 2 % ({DRIFT_RULE})",
+                overshoot_text(m.overshoot, m.undershoot, _drift(r, reference)),
                 m.overshoot <= 2 and m.undershoot <= 2)
             add(plant, ctrl, "zero steady-state error after about 3 s", "2 %",
                 "abs(theta_d - theta) <= 1e-3 rad at t_f and settled (2 % band) by 3.3 s",
-                f"error {m.steady_state_error:.3g} rad, settled {_secs(m.settling_time_2pct)} at 2 %",
+                f"error {num(m.steady_state_error)} rad, settled {_secs(m.settling_time_2pct)} at 2 %",
                 abs(m.steady_state_error) <= 1e-3 and m.settling_time_2pct <= 3.3)
             add(plant, ctrl, "virtually no ripple", "—",
                 f"RMS w_tip after {m.residual_after:g} s <= 1 % of peak abs(w_tip)",
@@ -257,7 +276,7 @@ def check_claims(responses: dict, metrics: dict, reference: float = 1.0) -> list
             n = _oscillates(fz_resp, reference, t_end)
             add(plant, ctrl, "small oscillations in the transient", "2 %",
                 "hub error changes sign >= 2 times before settling (2 % band), overshoot <= 20 %",
-                f"{n} sign change{'' if n == 1 else 's'}, overshoot {_pct(fz.overshoot)}",
+                f"{plural(n, 'sign change')}, overshoot {_pct(fz.overshoot)}",
                 n >= 2 and fz.overshoot <= 20)
             add(plant, ctrl, "settles in 4.7 s (also quoted 3.5 s)", "5 %",
                 "settling time (5 % band) in [3.15, 5.17] s",
@@ -265,7 +284,7 @@ def check_claims(responses: dict, metrics: dict, reference: float = 1.0) -> list
                 3.15 <= fz.settling_time_5pct <= 5.17)
             add(plant, ctrl, "0.1 steady-state error", "—",
                 "abs(theta_d - theta) at t_f in [0.05, 0.15] rad",
-                f"{fz.steady_state_error:.3g} rad", 0.05 <= abs(fz.steady_state_error) <= 0.15)
+                f"{num(fz.steady_state_error)} rad", 0.05 <= abs(fz.steady_state_error) <= 0.15)
     return claims
 
 
@@ -575,7 +594,7 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
                 timings[(pname, ctrl)] = time.perf_counter() - t0
             responses[(pname, ctrl)] = resp
             metrics[(pname, ctrl)] = step_metrics(resp, reference, band, residual_after=res_after)
-    rows = metrics_rows(metrics)
+    rows = metrics_rows(metrics, responses, reference)
     claims = check_claims(responses, metrics, reference)
     result = CompareResult(responses, metrics, rows, claims, timings=timings,
                            verdict=verdict(claims), by_reading=claims_by_reading(claims))

@@ -35,6 +35,7 @@ import numpy as np
 from ._validate import check_choice, check_positive, check_real
 from ._wiring import ERROR_SUM, error_junction
 from .fuzzy_controller import FUZZY_PID_STATES, PIDGains, equivalent_pid, fuzzy_pid
+from .guards import warn_reference
 from .hybrid import _DEFAULT, PLANTS, coupling_signs, resolve_hybrid_blocks, wire_hybrid
 from .metrics import step_metrics
 from .sampling import rk4_substeps, sampled
@@ -295,6 +296,11 @@ class FuzzyPreset:
     vib: FuzzyBlockGains
     design: FuzzyDesign | None = None
     note: str = ""
+
+    def __repr__(self) -> str:     # short: gains to 3 digits, no float noise
+        from .readout import repr_fuzzy_preset
+
+        return repr_fuzzy_preset(self)
 
     def blocks(self, dt=None, *, hub_name="hub", vib_name="vib"):
         """The two fuzzy_pid systems (hub, vib) at period ``dt`` (default the preset's).
@@ -723,6 +729,7 @@ def fast_response(loop, tf=10.0, reference=1.0) -> ct.TimeResponseData:
                         "'fuzzy_blocks').")
     tf = check_positive("tf", tf)
     reference = check_real("reference", reference)
+    warn_reference(reference)
     link_d, hub, vib = blocks
     dt = float(loop.dt)
     s = float(loop.vib_sign)

@@ -92,6 +92,12 @@ class StepMetrics:
     settling_time_final_2pct: float = float("nan")
     settling_time_final_5pct: float = float("nan")
 
+    def __repr__(self) -> str:
+        """Short: settling (2 %, 5 %), overshoot, error, IAE, torque, residual (all fields: as_dict)."""
+        from .readout import repr_step_metrics
+
+        return repr_step_metrics(self)
+
     def as_dict(self) -> dict:
         """Return the metrics as a plain ``{field: value}`` dict."""
         return dataclasses.asdict(self)

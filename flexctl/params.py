@@ -8,6 +8,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from ._validate import check_nonnegative, check_positive
+from .guards import check_plausible
 
 __all__ = ["LinkParams", "TABLE1", "TABLE1_CENTROIDAL_JP", "DE_LUCA_SICILIANO_1989",
            "DE_LUCA_SICILIANO_1989_IMPERIAL", "from_imperial", "load_params"]
@@ -77,6 +78,7 @@ class LinkParams:
         }
         for key, value in checked.items():
             object.__setattr__(self, key, value)
+        check_plausible(self)   # SI mistakes (a 1,220 m link): UnitsWarning
 
     def replace(self, **changes) -> LinkParams:
         """Return a validated copy with the given fields changed."""

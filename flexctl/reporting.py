@@ -13,6 +13,7 @@ import math
 import os
 from pathlib import Path
 
+from .readout import num
 from .vocabulary import FIG_FORMATS, FORMATS
 
 __all__ = ["prepare_out", "save_figure", "table_text", "write_table", "FORMATS", "FIG_FORMATS"]
@@ -55,7 +56,7 @@ def _cell(v, digits):
     if isinstance(v, float):
         if math.isnan(v):
             return "—"
-        return f"{v:.{digits}g}"
+        return num(v, f".{digits}g")      # never "-0"
     return "—" if v is None else str(v)
 
 

@@ -33,6 +33,7 @@ import control as ct
 import numpy as np
 
 from ._validate import check_choice, check_finite_array, check_positive, check_real
+from .guards import StepBudget, check_loop_params, default_max_steps, warn_reference
 from .hybrid import SOLVER_ATTR, STEP_ATTR
 from .sampling import rk4_step
 
@@ -82,6 +83,21 @@ def _check_solution(x, t, max_state, sysname):
             "for these gains, or the solver is unsuited to the law.")
 
 
+def _check_budget(budget, sysname, tf):
+    """Raise SimulationError when the StepBudget event stopped the run."""
+    if budget.reason == "state":
+        raise SimulationError(
+            f"The simulation of {sysname!r} diverged: a state exceeded {budget.max_state:g} in "
+            f"magnitude at t = {budget.t_hit:.6g} s (of {tf:g} s). The closed loop is unstable "
+            "for these gains or this reference.")
+    if budget.reason == "steps":
+        raise SimulationError(
+            f"The simulation of {sysname!r} stopped at t = {budget.t_hit:.6g} s of {tf:g} s: the "
+            f"adaptive solver took {budget.max_steps} steps (max_steps) and its step size "
+            "collapsed. The law chatters or is too stiff at these gains: use "
+            "solver='fixed-step', smaller gains, or raise max_steps.")
+
+
 def _rk4(loop, T, U, x0, step, max_state):
     """Fixed-step classical RK4 on the loop's right-hand side; outputs on T."""
     dt_out = T[1] - T[0]
@@ -116,7 +132,7 @@ def _rk4(loop, T, U, x0, step, max_state):
 
 def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45", rtol=RTOL,
              atol=ATOL, step=None, step_time=0.0, initial_state=None, params=None,
-             input_name=None, max_state=MAX_STATE) -> ct.TimeResponseData:
+             input_name=None, max_state=MAX_STATE, max_steps=None) -> ct.TimeResponseData:
     """Simulate the step response of a closed loop.
 
     Parameters
@@ -128,7 +144,8 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
         Final time, s (finite, > 0).
     reference : float, optional
         Step height, rad (finite), applied to the reference input from
-        ``step_time`` on.
+        ``step_time`` on. Beyond one turn (|reference| > 2π) a
+        :class:`flexctl.guards.UnitsWarning` asks whether degrees were meant.
     dt : float, optional
         Output sample step of a continuous loop, s (default
         :data:`OUTPUT_STEP` = 5 ms; the grid is ``linspace(0, tf, round(tf/dt)+1)``).
@@ -151,12 +168,20 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
     initial_state : array_like, optional
         Initial state (default zeros).
     params : dict, optional
-        python-control parameters for the run (e.g. ``{"link_EI": 20.0}``).
+        python-control parameters for the run (e.g. ``{"link_EI": 20.0}``);
+        a key the loop does not have raises ``ValueError`` naming the
+        accepted ones (python-control would ignore it).
     input_name : str, optional
         Input receiving the step. Default ``"theta_ref"`` if the loop has it,
         else its only input. Other inputs are held at zero.
     max_state : float, optional
-        Divergence threshold on |x| (default 1e6).
+        Divergence threshold on |x| (default 1e6); an adaptive run stops
+        at the step where it is passed.
+    max_steps : int, optional
+        Most accepted solve_ivp steps of an adaptive run (default
+        :func:`flexctl.guards.default_max_steps`: ⌈t_f (200 + 20 ω_max)⌉
+        + 5000, ~20x what a well-posed loop needs); a run whose step size
+        collapses stops there with a ``SimulationError``.
 
     Returns
     -------
@@ -172,8 +197,9 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
         For tf not finite and positive, a reference that is not finite, a
         bad ``dt``, ``solver``, ``step_time`` or ``input_name``.
     SimulationError
-        When the solver fails or the solution diverges (a non-finite state
-        or one beyond ``max_state``).
+        When the solver fails, the solution diverges (a non-finite state
+        or one beyond ``max_state``) or an adaptive run exhausts
+        ``max_steps``.
 
     Notes
     -----
@@ -196,6 +222,8 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
                         f"got {type(loop).__name__}.")
     tf = check_positive("tf", tf)
     reference = check_real("reference", reference)
+    warn_reference(reference)
+    params = check_loop_params(loop, params)
     step_time = check_real("step_time", step_time)
     if not 0.0 <= step_time < tf:
         raise ValueError(f"step_time must be in [0, tf) = [0, {tf:g}), got {step_time!r}.")
@@ -250,15 +278,19 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
             rtol = check_positive("rtol", rtol)
             atol = check_positive("atol", atol)
             info = {"solver": "adaptive", "method": method, "rtol": rtol, "atol": atol}
+            budget = StepBudget(default_max_steps(loop, tf) if max_steps is None
+                                else check_positive("max_steps", max_steps), max_state)
             try:
                 resp = ct.input_output_response(
                     loop, T, U, x0, params=params, solve_ivp_method=method,
-                    solve_ivp_kwargs={"rtol": rtol, "atol": atol})
+                    solve_ivp_kwargs={"rtol": rtol, "atol": atol, "events": [budget]})
             except RuntimeError as exc:  # "solve_ivp failed: ..."
                 raise SimulationError(
                     f"The simulation of {loop.name!r} failed ({exc}): the loop may be "
                     "unstable (finite-time blow-up), or its law discontinuous (then use "
                     "solver='fixed-step').") from exc
+            _check_budget(budget, loop.name, tf)
+            info["steps"] = budget.steps
         else:
             if step is None:
                 step = min(FIXED_STEP, getattr(loop, STEP_ATTR, FIXED_STEP))

@@ -74,6 +74,11 @@ class SweepResult:
     wall_time: float = 0.0
     info: dict = field(default_factory=dict)
 
+    def __repr__(self) -> str:     # short: no arrays
+        from .readout import repr_sweep
+
+        return repr_sweep(self)
+
     def rows(self) -> list[dict]:
         """The table as one dict per run."""
         keys = list(self.table)
