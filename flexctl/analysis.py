@@ -101,22 +101,27 @@ def pole_zero_table(modes=(1, 2, 3), payload: str = "consistent", params: LinkPa
 
 @dataclass
 class AnalysisResult:
-    """What :func:`analyze` computed: the table, the links, figures and files."""
+    """What :func:`analyze` computed: the table, the links, figures and files.
+
+    ``figures`` holds matplotlib figures by name; ``plots`` the same as the
+    ``control.ControlPlot`` objects :mod:`flexctl.plots` returned (lines, axes, legend).
+    """
 
     table: list[dict]
     links: dict[int, FlexibleLink]
     figures: dict = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
+    plots: dict = field(default_factory=dict)
 
 
 def _mark_rhp(ax, zeros, n, first):
     """Circle the right-half-plane zeros; annotate the slowest one with n."""
     rhp = [z for z in zeros if z.real > 1e-9 * max(1.0, abs(z))]
     if rhp:
-        ax.plot([z.real for z in rhp], [z.imag for z in rhp], "o", ms=14, mfc="none",
-                mec="red", mew=1.5, label="non-minimum-phase zero" if first else None)
+        ax.plot([z.real for z in rhp], [z.imag for z in rhp], "o", ms=20, mfc="none",
+                mec="red", mew=1.2, label="non-minimum-phase zero" if first else None)
         z0 = min(rhp, key=abs)
-        ax.annotate(f"n={n}: {z0.real:.3g}", (z0.real, z0.imag), xytext=(-10, 14 + 12 * (n % 3)),
+        ax.annotate(f"n={n}: {z0.real:.3g}", (z0.real, z0.imag), xytext=(-10, 16 + 11 * (n - 1)),
                     textcoords="offset points", color="red", fontsize="small")
     return bool(rhp)
 
@@ -140,8 +145,8 @@ def analyze(out=None, modes=3, payload: str = "consistent", params: LinkParams =
         PD gains (1/s², 1/s) of the root-locus loops; the locus gain k
         multiplies (s + kp/kd) and the augmented PD's linearization,
         k = M_θθ·kd, is marked.
-    formats : tuple of {"png", "svg"}
-        Figure formats.
+    formats : tuple of {"png", "svg", "pdf"}
+        Figure formats (PNG at 150 dpi).
 
     Returns
     -------
@@ -151,11 +156,14 @@ def analyze(out=None, modes=3, payload: str = "consistent", params: LinkParams =
 
     Figures
     -------
-    ``pzmap_theta``, ``pzmap_y_tip`` (all n overlaid; NMP zeros circled),
-    ``bode`` (τ → θ and τ → y_tip/L at the largest n), ``rlocus_theta``,
-    ``rlocus_y_tip`` (PD loop closed on θ and on y_tip/L at the largest n).
+    ``pzmap_theta``, ``pzmap_y_tip`` (all n overlaid, one marker size per n so
+    that shared poles and zeros show as rings; NMP zeros circled), ``bode``
+    (τ → θ and τ → y_tip/L at the largest n, magnitude in dB),
+    ``rlocus_theta``, ``rlocus_y_tip`` (PD loop closed on θ and on y_tip/L at
+    the largest n, with a zoom panel on the first flexible mode), drawn by
+    :mod:`flexctl.plots`.
     """
-    import matplotlib.pyplot as plt
+    from . import plots
 
     payload = check_choice("payload", payload, PAYLOADS)
     shapes = check_choice("shapes", shapes, SHAPES)
@@ -172,44 +180,38 @@ def analyze(out=None, modes=3, payload: str = "consistent", params: LinkParams =
 
     for out_name in OUTPUTS:
         say(f"pole-zero map tau -> {out_name}")
-        fig, ax = plt.subplots(figsize=(7, 5))
         systems = [siso(links[n], out_name) for n in mode_list]
-        ct.pole_zero_plot(systems, ax=ax, label=[f"n = {n}" for n in mode_list])
-        ax.set_title(f"Poles (x) and zeros (o) of tau -> {out_name} ({payload} payload)")
+        cplt = plots.pzmap(systems, [f"n = {n}" for n in mode_list],
+                           title=f"Poles (x) and zeros (o) of tau -> {out_name} ({payload} payload)")
+        ax = cplt.axes[0, 0]
         first = True
         for n in mode_list:
             if _mark_rhp(ax, transmission_zeros(links[n], out_name), n, first):
                 first = False
-        ax.set_xlabel("Re s (rad/s)")
-        ax.set_ylabel("Im s (rad/s)")
         ax.legend(loc="upper left", fontsize="small")
-        res.figures[f"pzmap_{out_name}"] = fig
+        res.plots[f"pzmap_{out_name}"] = cplt
+        res.figures[f"pzmap_{out_name}"] = cplt.figure
 
     say("Bode plots")
     g_th = siso(links[nmax], "theta")
     g_y = siso(links[nmax], "y_tip") * (1.0 / L)
     w = links[nmax].frequencies()
-    fig = plt.figure(figsize=(8, 6))
-    ct.bode_plot([g_th, g_y], omega_limits=(0.3 * w[0], 3 * w[-1]), omega_num=2000,
-                 label=["tau -> theta (collocated)", "tau -> y_tip/L (non-collocated)"],
-                 title=f"Bode, n = {nmax} ({payload} payload): rad/(N m)")
-    res.figures["bode"] = fig
+    cplt = plots.bode([g_th, g_y], ["tau -> theta (collocated)", "tau -> y_tip/L (non-collocated)"],
+                      omega_limits=(0.3 * w[0], 3 * w[-1]),
+                      title=f"Bode, n = {nmax} ({payload} payload): rad/(N m), magnitude in dB")
+    res.plots["bode"] = cplt
+    res.figures["bode"] = cplt.figure
 
     kdesign = links[nmax].rigid_inertia() * kd
     for out_name, scale in (("theta", 1.0), ("y_tip", 1.0 / L)):
         say(f"root locus of the PD loop on {out_name}")
         loop = ct.tf([1.0, kp / kd], [1.0]) * channel_tf(links[nmax], out_name, scale)
-        fig, ax = plt.subplots(figsize=(7, 5))
         gains = np.concatenate([[0.0], np.logspace(-3, 3, 600) * kdesign])
-        ct.root_locus_plot(loop, gains=gains, ax=ax, initial_gain=kdesign)
-        ax.set_title(f"Root locus, PD on {'theta' if scale == 1 else 'y_tip/L'}: "
-                     f"k (s + {kp / kd:g}), n = {nmax}; squares: design k = {kdesign:.3g}")
-        ax.set_xlabel("Re s (rad/s)")
-        ax.set_ylabel("Im s (rad/s)")
-        wmax = 1.3 * w[min(1, len(w) - 1)]
-        ax.set_xlim(-wmax, wmax)
-        ax.set_ylim(-wmax, wmax)
-        res.figures[f"rlocus_{out_name}"] = fig
+        cplt = plots.rlocus(loop, gains, design_gain=kdesign,
+                            title=f"Root locus, PD on {'theta' if scale == 1 else 'y_tip/L'}: "
+                                  f"k (s + {kp / kd:g}), n = {nmax}; squares: design k = {kdesign:.3g}")
+        res.plots[f"rlocus_{out_name}"] = cplt
+        res.figures[f"rlocus_{out_name}"] = cplt.figure
 
     if outdir is not None:
         for name, fig in res.figures.items():

@@ -43,18 +43,6 @@ PAPER_CLAIMS = {
     "hybrid": {"settling_time": 2.5, "steady_state_error": 0.0, "overshoot": 0.0},
     "fuzzy": {"settling_time": 4.7, "steady_state_error": 0.1},
 }
-_STYLE = {
-    "hybrid (paper law, modal force)": dict(color="C0", lw=2.0),
-    "hybrid (paper law)": dict(color="C2", lw=1.4, ls="--"),
-    "hybrid (paper-saturated)": dict(color="C8", lw=1.2, ls="--"),
-    "hybrid (no-integral)": dict(color="C1", lw=1.4),
-    "hybrid (zero-offset)": dict(color="C9", lw=1.2, ls="-."),
-    "hybrid (sign law)": dict(color="C4", lw=0.9, ls=":"),
-    "fuzzy (PI+D)^2": dict(color="C3", lw=1.6),
-    "PD only": dict(color="0.5", lw=1.0, ls="-."),
-}
-
-
 def reading(controller: str) -> str:
     """How a controller of :data:`CONTROLLERS` is read: actuation and law, in words."""
     fam, law, act = CONTROLLERS[controller]
@@ -370,48 +358,11 @@ def _sig(resp, name, scale=1.0):
     return np.asarray(resp.outputs[resp.output_labels.index(name)]) * scale
 
 
-def _figures(responses, plants, controllers, reference, band):
-    import matplotlib.pyplot as plt
+def _figures(responses, plants, controllers, reference, band, lengths=None):
+    """Figs. 4–7 per plant, drawn by :func:`flexctl.plots.compare_figures` (one palette)."""
+    from .plots import compare_figures
 
-    specs = {
-        "fig4_tracking": ("Fig. 4 — hub tracking", [("theta", 1.0, "hub angle θ (rad)", "(a) position"),
-                                                   ("theta_dot", 1.0, "hub rate θ̇ (rad/s)", "(b) velocity")]),
-        "fig5_vibration": ("Fig. 5 — first-mode suppression",
-                           [("w_tip", 1e3, "tip deflection w(L) (mm)", "(a) tip deflection"),
-                            ("w_tip_dot", 1e3, "tip deflection rate (mm/s)", "(b) tip deflection rate")]),
-        "fig6_torque": ("Fig. 6 — control torque", [("u_r", 1.0, "u_r (N m)", "(a) rigid part"),
-                                                   ("u_f", 1.0, "u_f (N m)", "(b) flexible part")]),
-        "fig7_errors": ("Fig. 7 — tracking errors",
-                        [("theta_error", 1.0, "θ_d − θ (rad)", "(a) rigid part error"),
-                         ("w_tip", -1e3, "0 − w(L) (mm)", "(b) flexible part error")]),
-    }
-    figs = {}
-    for plant in plants:
-        for key, (title, panels) in specs.items():
-            fig, axes = plt.subplots(2, 1, figsize=(10.5, 6.5), sharex=True)
-            for ax, (sig, scale, ylabel, sub) in zip(axes, panels, strict=True):
-                for ctrl in controllers:
-                    r = responses.get((plant, ctrl))
-                    if r is None:
-                        continue
-                    label = ctrl + (" [not realizable]" if CONTROLLERS[ctrl][2] == "modal" else "")
-                    ax.plot(r.time, _sig(r, sig, scale), label=label, **_STYLE.get(ctrl, {}))
-                if sig == "theta":
-                    ax.axhline(reference, color="k", lw=0.8, label="reference")
-                    ax.axhspan(reference * (1 - band), reference * (1 + band), color="0.85",
-                               label=f"±{100 * band:g} % band")
-                if sig == "theta_error":
-                    ax.axhspan(-band * reference, band * reference, color="0.85",
-                               label=f"±{100 * band:g} % band")
-                ax.set_ylabel(ylabel)
-                ax.set_title(sub, fontsize="medium", loc="left")
-                ax.grid(True, lw=0.4)
-            axes[-1].set_xlabel("time t (s)")
-            axes[0].legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
-            fig.suptitle(f"{title}, 1 rad step — plant: {plant}")
-            fig.tight_layout()
-            figs[f"{key}_{plant}"] = fig
-    return figs
+    return compare_figures(responses, plants, controllers, reference, band, lengths)
 
 
 def _batch_groups(ctrls):
@@ -513,8 +464,8 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         tf is shorter).
     formats : tuple of {"md", "csv", "json"}, optional
         Table formats written (metrics and claims).
-    fig_formats : tuple of {"png", "svg"}, optional
-        Figure formats.
+    fig_formats : tuple of {"png", "svg", "pdf"}, optional
+        Figure formats (PNG at 150 dpi).
     figures : bool, optional
         Draw the figures.
     progress : callable, optional
@@ -600,7 +551,8 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
                            verdict=verdict(claims), by_reading=claims_by_reading(claims))
     if figures:
         say("figures")
-        result.figures = _figures(responses, list(links), ctrls, reference, band)
+        result.figures = _figures(responses, list(links), ctrls, reference, band,
+                                  {p: lk.params.length for p, lk in links.items()})
     if outdir is not None:
         for name, fig in result.figures.items():
             result.files += save_figure(fig, outdir, name, fig_formats)

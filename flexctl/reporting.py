@@ -40,16 +40,14 @@ def prepare_out(out) -> Path:
     return path
 
 
-def save_figure(fig, out: Path, name: str, formats=("png",), dpi: int = 120) -> list[Path]:
-    """Save ``fig`` as ``out/name.<fmt>`` for each format; return the paths."""
-    paths = []
-    for fmt in formats:
-        if fmt not in FIG_FORMATS:
-            raise ValueError(f"figure format must be one of {FIG_FORMATS}; got {fmt!r}.")
-        p = Path(out) / f"{name}.{fmt}"
-        fig.savefig(p, dpi=dpi, bbox_inches="tight")
-        paths.append(p)
-    return paths
+def save_figure(fig, out: Path, name: str, formats=("png",), dpi: int = 150) -> list[Path]:
+    """Save a Figure (or ``control.ControlPlot``) as ``out/name.<fmt>`` (png, svg, pdf); return the paths.
+
+    Raster figures are written at ``dpi`` but never below 150 (:func:`flexctl.plots.save`).
+    """
+    from .plots import save
+
+    return save(fig, out, name, formats, dpi)
 
 
 def _cell(v, digits):

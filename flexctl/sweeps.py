@@ -399,51 +399,8 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
     return result
 
 
-_FIG_METRICS = (("settling_time", 1.0, "settling time (s)"),
-                ("residual_vibration", 1e3, "residual vibration RMS w_tip (mm)"))
-
-
 def _figure(result, axes, random):
-    """Settling time and residual vibration against the swept keys, one column per controller."""
-    import matplotlib.pyplot as plt
+    """Settling time and residual vibration against the swept keys (:func:`flexctl.plots.sweep_map`)."""
+    from .plots import sweep_map
 
-    keys = list(axes)
-    ctrls = result.controllers
-    fig, grid = plt.subplots(len(_FIG_METRICS), len(ctrls), figsize=(4.2 * len(ctrls), 6.5),
-                             squeeze=False)
-    for j, c in enumerate(ctrls):
-        x0 = result.column(c, keys[0])
-        for i, (m, scale, label) in enumerate(_FIG_METRICS):
-            ax = grid[i, j]
-            v = result.column(c, m).astype(float) * scale
-            if len(keys) == 2 and not random:
-                a0, a1 = axes[keys[0]], axes[keys[1]]
-                Z = v.reshape(a0.size, a1.size)
-                if a0.size > 1 and a1.size > 1:
-                    pc = ax.pcolormesh(a1, a0, Z, shading="nearest")
-                    fig.colorbar(pc, ax=ax, label=label)
-                    ax.set_xlabel(keys[1])
-                    ax.set_ylabel(keys[0])
-                else:
-                    ax.plot(a1 if a0.size == 1 else a0, Z.ravel(), "o-")
-                    ax.set_xlabel(keys[1] if a0.size == 1 else keys[0])
-                    ax.set_ylabel(label)
-            elif len(keys) >= 2:
-                sc = ax.scatter(x0, v, c=result.column(c, keys[1]), s=8)
-                fig.colorbar(sc, ax=ax, label=keys[1])
-                ax.set_xlabel(keys[0])
-                ax.set_ylabel(label)
-            else:
-                order = np.argsort(x0)
-                ax.plot(x0[order], v[order], "o-" if not random else ".")
-                ax.set_xlabel(keys[0])
-                ax.set_ylabel(label)
-            if i == 0:
-                ax.set_title(c)
-            ax.grid(True, lw=0.4)
-    fig.suptitle(f"Sweep: {result.info['runs']} runs "
-                 + ("(Monte Carlo)" if random else "(grid)") + " — NaN: not settled / diverged")
-    fig.tight_layout()
-    return fig
-
-
+    return sweep_map(result, axes, random)

@@ -15,7 +15,7 @@ __all__ = [
     "SMC_LAWS", "PI_LAWS", "LAW_DESCRIPTIONS", "LAW_STATES", "LAW_LEAKS",
     "LOOPS", "CONTROLLER_MODELS", "SWEEP_CONTROLLERS", "SWEEP_ALL",
     "COMPARE_CONTROLLERS", "CLAIM_HYBRIDS", "PLANT_CHOICES", "ENGINES", "FORMATS", "FIG_FORMATS",
-    "residual_window",
+    "SAMPLERS", "PARAMETER_LABELS", "residual_window",
 ]
 
 #: Shape-function families of :class:`flexctl.FlexibleLink`.
@@ -92,7 +92,35 @@ ENGINES = ("batch", "python-control")
 #: Table formats written by the studies.
 FORMATS = ("md", "csv", "json")
 #: Figure formats.
-FIG_FORMATS = ("png", "svg")
+FIG_FORMATS = ("png", "svg", "pdf")
+#: Monte Carlo samplers of :func:`flexctl.sweep`: numpy's uniform ``"random"`` draws, or
+#: ``scipy.stats.qmc``'s Latin hypercube and scrambled Sobol' sequences.
+SAMPLERS = ("random", "lhs", "sobol")
+#: Every parameter a sweep (:func:`flexctl.simulate_batch`) accepts, with its label and unit
+#: (axis labels of :mod:`flexctl.plots`, the list in ``flexctl sweep --help``). A key
+#: ``link_<field>_scale`` scales the nominal link's field. ``tests/test_plots.py`` checks this
+#: list against :func:`flexctl.batch.batch_params`.
+PARAMETER_LABELS = {
+    "reference": "step height theta_d (rad)",
+    "link_length": "link length L (m)",
+    "link_rho": "mass per length rho (kg/m)",
+    "link_EI": "flexural rigidity EI (N m^2)",
+    "link_hub_inertia": "hub inertia J_h (kg m^2)",
+    "link_hub_mass": "hub mass m_h (kg)",
+    "link_payload_mass": "payload mass m_p (kg)",
+    "link_payload_inertia": "payload inertia J_p (kg m^2)",
+    "link_damping": "modal damping d (N m s)",
+    "kp": "PD gain K_P (1/s^2)",
+    "kd": "PD gain K_D (1/s)",
+    "lam": "surface slope lambda (1/s)",
+    "phi": "boundary layer Phi (1/s)",
+    "ki": "SMC integral gain K_I (1/s)",
+    "ks": "sliding gain K_s (N m)",
+    "washout": "washout time T_w (s)",
+    "reset_time": "integral reset time eps (s)",
+    **{f"{b}_{f}": f"{b} fuzzy block {f}" + {"u_max": " (N m)", "L": "", "L_d": ""}.get(f, "")
+       for b in ("hub", "vib") for f in ("kp", "ki", "kd", "kupi", "kud", "L", "L_d", "u_max")},
+}
 
 
 def residual_window(tf: float, after: float = 3.0) -> float:
