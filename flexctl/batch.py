@@ -87,6 +87,7 @@ from .model import (
     stack_link_arrays,
 )
 from .params import TABLE1
+from .progress import bar
 from .sampling import rk4_step, rk4_substeps, zoh_matrices, zoh_step
 from .simulation import FIXED_STEP, MAX_STATE, OUTPUT_STEP, _grid
 from .vocabulary import CONTROLLER_MODELS, LAW_LEAKS, LOOPS, PI_LAWS, residual_window
@@ -349,7 +350,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                    plant="nonlinear", tf=10.0, step=None, output_step=None, dt=1e-3,
                    preset=None, controller_model="nominal", outputs=METRIC_SIGNALS,
                    band=0.02, residual_after=None, settle_about="reference",
-                   max_state=MAX_STATE, chunk_size=None, actuation="hub") -> BatchResult:
+                   max_state=MAX_STATE, chunk_size=None, actuation="hub",
+                   progress=False) -> BatchResult:
     """Simulate B step responses of closed loops of one structure, vectorized over the batch.
 
     Parameters
@@ -412,6 +414,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         generalized force on the modal equations (the paper's simulation,
         not physically realizable); ``tau`` is then the hub torque u_r.
         ``"hybrid"`` loops only.
+    progress : bool, optional
+        Show a progress bar over the chunks of runs (tqdm, on stderr).
 
     Returns
     -------
@@ -598,6 +602,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     else:
         csigns = [coupling_signs(m).astype(float) for m in cmodels]
 
+    pbar = bar(B, f"simulate_batch {loop}", bool(progress) and B > chunk_size, unit="run")
     for b0 in range(0, B, chunk_size):
         rows = slice(b0, min(B, b0 + chunk_size))
         nb = rows.stop - rows.start
@@ -644,6 +649,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                 metrics[k] = v
             else:
                 metrics.setdefault(k, np.empty(B))[rows] = v
+        pbar.update(nb)
+    pbar.close()
     for s in keep:
         series[s][diverged] = np.nan
     params_out = {k: np.broadcast_to(np.asarray(v, dtype=float), (B,)).copy() for k, v in table.items()}

@@ -19,8 +19,9 @@ from ._validate import check_choice, check_positive
 from .metrics import step_metrics
 from .model import FlexibleLink, paper_link
 from .params import TABLE1
+from .progress import bar
 from .readout import DRIFT_RULE, drift, num, overshoot_text, plural
-from .reporting import prepare_out, save_figure, write_table
+from .reporting import prepare_out, save_figure
 from .vocabulary import (
     CLAIM_HYBRIDS,
     COMPARE_CONTROLLERS,
@@ -129,6 +130,16 @@ class CompareResult:
         from .readout import repr_compare
 
         return repr_compare(self)
+
+    def to_frame(self, table: str = "metrics"):
+        """A table as a ``pandas.DataFrame``: ``"metrics"`` (default), ``"claims"`` or ``"by_reading"``.
+
+        The files ``metrics.csv``, ``claims.csv`` and ``claims_by_reading.csv`` are written from
+        these frames (:func:`flexctl.frames.write_frame`): ``pandas.read_csv`` reads them back equal.
+        """
+        from .frames import compare_frame
+
+        return compare_frame(self, table)
 
 
 def metrics_rows(metrics: dict, responses: dict | None = None, reference: float = 1.0) -> list[dict]:
@@ -395,7 +406,8 @@ def _run_group(job):
     return res, time.perf_counter() - t0
 
 
-def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, workers, preset):
+def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, workers, preset,
+                      show_bar=False):
     """Every (plant, controller) response by the batch path: one batch per loop structure.
 
     The batches run side by side in ``workers`` processes (each is one vectorized
@@ -421,11 +433,21 @@ def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, wor
 
         # Longest first: the smooth hybrid batches (1 ms steps) are the longest.
         order = sorted(range(len(jobs)), key=lambda i: jobs[i][0] not in ("hybrid", "modal"))
+        pbar = bar(len(jobs), "compare", show_bar, unit="batch")
         with cf.ProcessPoolExecutor(max_workers=workers) as pool:
-            futs = {i: pool.submit(_run_group, jobs[i]) for i in order}
-            done = {i: f.result() for i, f in futs.items()}
+            futs = {pool.submit(_run_group, jobs[i]): i for i in order}
+            done = {}
+            for f in cf.as_completed(futs):
+                done[futs[f]] = f.result()
+                pbar.update(1)
+        pbar.close()
     else:
-        done = {i: _run_group(job) for i, job in enumerate(jobs)}
+        pbar = bar(len(jobs), "compare", show_bar, unit="batch")
+        done = {}
+        for i, job in enumerate(jobs):
+            done[i] = _run_group(job)
+            pbar.update(1)
+        pbar.close()
     responses, timings = {}, {}
     for i, (key, _, _) in enumerate(jobs):
         res, wall = done[i]
@@ -468,8 +490,10 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         Figure formats (PNG at 150 dpi).
     figures : bool, optional
         Draw the figures.
-    progress : callable, optional
-        Called with a one-line message before each simulation.
+    progress : callable or bool, optional
+        A callable is called with a one-line message before each simulation;
+        a callable or True also shows a progress bar over the batches (tqdm,
+        stderr). None or False: quiet.
     engine : {"batch", "python-control"}, optional
         ``"batch"`` (default): :func:`flexctl.simulate_batch`, one batch per
         loop structure over all plants — the zero-offset and paper laws
@@ -522,13 +546,14 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     if not isinstance(preset, FuzzyPreset):
         raise TypeError(f"fuzzy_preset must be a FuzzyPreset, got {type(preset).__name__}.")
     outdir = prepare_out(out) if out is not None else None
-    say = progress or (lambda msg: None)
+    say = progress if callable(progress) else (lambda msg: None)
+    show_bar = progress is not None and progress is not False
     res_after = residual_window(tf, residual_after)
     t_start = time.perf_counter()
     responses, metrics, timings = {}, {}, {}
     if engine == "batch":
         found, timings = _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say,
-                                           workers, preset)
+                                           workers, preset, show_bar)
     total = len(links) * len(ctrls)
     k = 0
     for pname, link in links.items():
@@ -556,9 +581,11 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     if outdir is not None:
         for name, fig in result.figures.items():
             result.files += save_figure(fig, outdir, name, fig_formats)
-        result.files += write_table(rows, outdir, "metrics", formats)
-        result.files += write_table(claims, outdir, "claims", formats)
-        result.files += write_table(result.by_reading, outdir, "claims_by_reading", formats)
+        from .frames import write_frame
+
+        result.files += write_frame(result.to_frame("metrics"), outdir, "metrics", formats)
+        result.files += write_frame(result.to_frame("claims"), outdir, "claims", formats)
+        result.files += write_frame(result.to_frame("by_reading"), outdir, "claims_by_reading", formats)
     result.timings["total"] = time.perf_counter() - t_start
     return result
 

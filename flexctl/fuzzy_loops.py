@@ -38,6 +38,7 @@ from .fuzzy_controller import FUZZY_PID_STATES, PIDGains, equivalent_pid, fuzzy_
 from .guards import warn_reference
 from .hybrid import _DEFAULT, PLANTS, coupling_signs, resolve_hybrid_blocks, wire_hybrid
 from .metrics import step_metrics
+from .progress import bar
 from .sampling import rk4_substeps, sampled
 
 __all__ = [
@@ -966,7 +967,7 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
                L_ratios=(1 / 8, 1 / 4, 1 / 3, 1 / 2, 1.0, 4.0, 64.0),
                L_vibs=(250.0, 1000.0, 4000.0, 1.0e6), vib_integral_times=(math.inf, 8.0, 4.0, 2.0, 1.0),
                tau_cap=None, tf=10.0, reference=1.0, plant="linear", itae_scale=1.0,
-               vibration_scale=2.5e-4, verbose=False) -> FuzzyTuning:
+               vibration_scale=2.5e-4, verbose=False, progress=False) -> FuzzyTuning:
     """Choose the fuzzy scalings the paper does not give, by the procedure of :class:`FuzzyPreset`.
 
     Parameters
@@ -1002,6 +1003,8 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
         (rad s², m).
     verbose : bool, optional
         Print each candidate.
+    progress : bool, optional
+        Show a progress bar over the candidates (tqdm, on stderr).
 
     Returns
     -------
@@ -1034,6 +1037,8 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
     vibd = {}
     best = None
     ref_in = np.array([reference, 0.0])
+    pbar = bar(len(omegas) * len(integral_times) * len(L_ratios)
+               + len(vib_integral_times) * len(L_vibs), "tune_fuzzy", bool(progress), unit="candidate")
     for w in omegas:
         vibd[w] = vibration_design(link, w)
         for ti in integral_times:
@@ -1053,25 +1058,30 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
                 else:
                     row["feasible"] = False
                 rows.append(row)
+                pbar.update(1)
                 if verbose:
                     print(row, flush=True)
     if best is None:
+        pbar.close()
         raise ValueError(f"No candidate keeps the peak torque within tau_cap = {tau_cap!r} N m; "
                          "raise the cap or widen the grid.")
     stage1 = best[1]
     for ti_v in vib_integral_times:
         for lv in L_vibs:
             if lv == stage1.L_vib and ti_v == stage1.vib_integral_time:
+                pbar.update(1)                 # the stage-1 winner: scored already
                 continue
             design = replace(stage1, L_vib=lv, vib_integral_time=ti_v)
             row = {"omega_r": design.omega_r, "integral_time": design.integral_time,
                    "L_ratio": design.L_ratio, "L_vib": lv, "vib_integral_time": ti_v}
             row.update(_score_candidate(link, design_preset(design, link, dt), *args))
             rows.append(row)
+            pbar.update(1)
             if verbose:
                 print(row, flush=True)
             if row["feasible"] and row["score"] < best[0]:
                 best = (row["score"], design)
+    pbar.close()
     design = best[1]
     preset = design_preset(design, link, dt, note="tune_fuzzy()")
     return FuzzyTuning(preset=preset, design=design, score=best[0], rows=tuple(rows),

@@ -123,9 +123,8 @@ def _first_crossing(t, y, level):
 
 
 def _trapz(y, t):
-    """Trapezoidal ∫ y dt along the last axis: ½ Σ_k (y_k + y_{k+1}) Δt_k (two matrix-vector products)."""
-    dt = np.diff(t)
-    return 0.5 * (y[..., 1:] @ dt + y[..., :-1] @ dt)
+    """Trapezoidal ∫ y dt along the last axis, ½ Σ_k (y_k + y_{k+1}) Δt_k (``numpy.trapezoid``)."""
+    return np.trapezoid(y, t, axis=-1)
 
 
 def step_metrics_arrays(t, theta, reference=1.0, band=0.02, *, tau=None, w_tip=None,

@@ -600,8 +600,7 @@ def sweep_map(result, axes: dict | None = None, random: bool | None = None, *, c
         values = {c: result.column(c, metric).astype(float) * scale for c in ctrls}
         if per_ctrl:
             norm = _norm(list(values.values()), log)
-            cm = plt.get_cmap(cmap).copy()
-            cm.set_bad("white")
+            cm = plt.get_cmap(cmap).with_extremes(bad="white")
             mappable = None
             for j, c in enumerate(ctrls):
                 ax = grid[i, j]

@@ -16,7 +16,7 @@ import math
 
 import control as ct
 import numpy as np
-import scipy.linalg
+import scipy.signal
 
 from ._ops import mv
 from ._validate import check_choice, check_int, check_positive
@@ -59,7 +59,7 @@ def zoh_matrices(A, B, dt):
 
     Notes
     -----
-    Both come from one matrix exponential,
+    ``scipy.signal.cont2discrete(..., method="zoh")``: both come from one matrix exponential,
     :math:`\exp\bigl(\begin{smallmatrix} A & B \\ 0 & 0 \end{smallmatrix} T\bigr)
     = \bigl(\begin{smallmatrix} A_d & B_d \\ 0 & I \end{smallmatrix}\bigr)`,
     which is valid for singular A (rigid-body modes) too.
@@ -75,11 +75,9 @@ def zoh_matrices(A, B, dt):
     B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
     dt = check_positive("dt", dt)
     n, m = B.shape
-    big = np.zeros((n + m, n + m))
-    big[:n, :n] = A * dt
-    big[:n, n:] = B * dt
-    E = scipy.linalg.expm(big)
-    return E[:n, :n], E[:n, n:]
+    Ad, Bd, _, _, _ = scipy.signal.cont2discrete((A, B, np.zeros((1, n)), np.zeros((1, m))), dt,
+                                                 method="zoh")
+    return Ad, Bd
 
 
 def rk4_step(f, t, x, h, k1=None):

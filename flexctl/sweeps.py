@@ -17,7 +17,6 @@ import concurrent.futures as cf
 import itertools
 import math
 import os
-import sys
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -30,7 +29,7 @@ from .batch import METRIC_SIGNALS, batch_params, simulate_batch
 from .metrics import METRIC_FIELDS
 from .model import PARAM_PREFIX, FlexibleLink
 from .params import TABLE1
-from .vocabulary import SWEEP_ALL, SWEEP_CONTROLLERS, residual_window
+from .vocabulary import SAMPLERS, SWEEP_ALL, SWEEP_CONTROLLERS, residual_window
 
 __all__ = ["sweep", "SweepResult", "SWEEP_CONTROLLERS", "SCALE_SUFFIX", "parse_range"]
 
@@ -78,6 +77,18 @@ class SweepResult:
         from .readout import repr_sweep
 
         return repr_sweep(self)
+
+    def to_frame(self):
+        """The table as a ``pandas.DataFrame``, one row per run (``sweep_metrics.csv`` is written from it)."""
+        from .frames import sweep_frame
+
+        return sweep_frame(self)
+
+    def to_xarray(self):
+        """The table as an ``xarray.Dataset`` with one dimension per swept key (xarray is optional)."""
+        from .frames import sweep_xarray
+
+        return sweep_xarray(self)
 
     def rows(self) -> list[dict]:
         """The table as one dict per run."""
@@ -131,7 +142,24 @@ def _controllers(controllers):
     return list(dict.fromkeys(names))
 
 
-def _design(grid, monte_carlo, seed):
+def _qmc_unit(sampler, d, n, seed):
+    """n points of scipy.stats.qmc's Latin hypercube or scrambled Sobol' sequence in [0, 1)^d."""
+    import warnings
+
+    from scipy.stats import qmc
+
+    cls = qmc.LatinHypercube if sampler == "lhs" else qmc.Sobol
+    try:
+        engine = cls(d, rng=seed)
+    except TypeError:                      # scipy < 1.15: the keyword was seed
+        engine = cls(d, seed=seed)
+    with warnings.catch_warnings():
+        # Sobol' balance is exact for n a power of 2; other n are allowed (documented in sweep)
+        warnings.filterwarnings("ignore", message=".*balance properties.*")
+        return engine.random(n)
+
+
+def _design(grid, monte_carlo, seed, sampler="random"):
     if not isinstance(grid, Mapping) or not grid:
         raise ValueError("grid must be a non-empty mapping of parameter name to values, e.g. "
                          "{'link_payload_mass': np.linspace(0, 0.5, 6)}.")
@@ -150,8 +178,12 @@ def _design(grid, monte_carlo, seed):
         combos = list(itertools.product(*axes.values()))
         return {k: np.array([c[i] for c in combos]) for i, k in enumerate(axes)}, axes
     n = check_int("monte_carlo", monte_carlo, lo=1)
-    rng = np.random.default_rng(seed)
-    return {k: rng.uniform(a.min(), a.max(), n) for k, a in axes.items()}, axes
+    sampler = check_choice("sampler", sampler, SAMPLERS)
+    if sampler == "random":
+        rng = np.random.default_rng(seed)
+        return {k: rng.uniform(a.min(), a.max(), n) for k, a in axes.items()}, axes
+    u = _qmc_unit(sampler, len(axes), n, seed)
+    return {k: a.min() + (a.max() - a.min()) * u[:, i] for i, (k, a) in enumerate(axes.items())}, axes
 
 
 def _resolve(points, link, allowed, controller):
@@ -194,33 +226,32 @@ def _run_chunk(task):
 
 
 class _Progress:
-    """A plain-text progress bar on stderr (or a user callback)."""
+    """Progress of a sweep: a tqdm bar on stderr (:mod:`flexctl.progress`) or a user callback."""
 
     def __init__(self, total_runs, total_chunks, progress):
         self.runs, self.chunks = total_runs, total_chunks
         self.done_runs = self.done_chunks = 0
-        self.t0 = time.perf_counter()
         self.cb = progress if callable(progress) else None
-        self.bar = progress is True
+        from .progress import bar
+
+        self.bar = bar(total_runs, "sweep", progress is True, unit="run",
+                       bar_format="sweep [{bar:30}] {n_fmt}/{total_fmt} runs{postfix}, {elapsed}, "
+                                  "ETA {remaining}")
+        self.bar.set_postfix_str(f"0/{total_chunks} chunks")
 
     def update(self, runs):
         self.done_runs += runs
         self.done_chunks += 1
         if self.cb is not None:
             self.cb(self.done_runs, self.runs)
-        if self.bar:
-            el = time.perf_counter() - self.t0
-            frac = self.done_runs / self.runs
-            eta = el / frac - el if frac > 0 else float("nan")
-            n = int(30 * frac)
-            sys.stderr.write(f"\rsweep [{'#' * n}{'.' * (30 - n)}] {self.done_runs}/{self.runs} runs, "
-                             f"{self.done_chunks}/{self.chunks} chunks, {el:.1f} s, ETA {eta:.0f} s ")
-            if self.done_chunks == self.chunks:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
+        self.bar.set_postfix_str(f"{self.done_chunks}/{self.chunks} chunks", refresh=False)
+        self.bar.update(runs)
+        if self.done_chunks == self.chunks:
+            self.bar.close()
 
 
-def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10.0, dt=1e-3,
+def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, sampler="random", link=None,
+          tf=10.0, dt=1e-3,
           plant="nonlinear", controller_model="nominal", reference=None, band=0.02,
           residual_after=None, out=None, chunk=1000, executor=None, workers=None,
           save_series=False, series=METRIC_SIGNALS, progress=True, figure=True) -> SweepResult:
@@ -243,7 +274,14 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
         Draw this many points uniformly over [min, max] of each grid entry
         (``numpy.random.default_rng(seed)``) instead of the grid.
     seed : int, optional
-        Monte Carlo seed.
+        Monte Carlo seed (every sampler is reproducible from it).
+    sampler : {"random", "lhs", "sobol"}, optional
+        Monte Carlo design: ``"random"`` (default) independent uniform draws
+        (``numpy.random.default_rng(seed).uniform``); ``"lhs"`` a Latin
+        hypercube and ``"sobol"`` a scrambled Sobol' sequence
+        (``scipy.stats.qmc``, seeded; Sobol' is balanced for N a power of 2),
+        scaled to [min, max] of each grid entry. They fill the box more evenly
+        than independent draws (lower discrepancy).
     link : FlexibleLink, optional
         Nominal link (default ``FlexibleLink(TABLE1, 1)``).
     tf, dt, plant, controller_model, band, residual_after : optional
@@ -300,7 +338,7 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
     """
     t_start = time.perf_counter()
     names = _controllers(controllers)
-    points, axes = _design(grid, monte_carlo, seed)
+    points, axes = _design(grid, monte_carlo, seed, sampler)
     link = FlexibleLink(TABLE1, 1) if link is None else link
     if not isinstance(link, FlexibleLink):
         raise TypeError(f"link must be a flexctl.FlexibleLink, got {type(link).__name__}.")
@@ -385,10 +423,11 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
                          info={"chunks": len(tasks), "chunk": chunk, "runs": P * len(names),
                                "points": P, "executor": type(executor).__name__ if executor else "none",
                                "workers": workers, "monte_carlo": monte_carlo, "seed": seed,
+                               "sampler": sampler if monte_carlo is not None else None,
                                "task_time": float(sum(r["wall_time"] for r in results))})
     if outdir is not None:
-        from .reporting import write_table
-        result.files += write_table(result.rows(), outdir, "sweep_metrics", ("csv",))
+        from .frames import write_frame
+        result.files += write_frame(result.to_frame(), outdir, "sweep_metrics", ("csv",))
         result.files += [Path(r["npz"]) for r in results if r["npz"]]
     if figure:
         result.figure = _figure(result, axes, monte_carlo is not None)
