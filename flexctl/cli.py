@@ -12,7 +12,18 @@ import sys
 
 # Only the vocabulary at import time: `flexctl --help` must not load numpy or python-control;
 # each command imports what it uses.
-from .vocabulary import ENGINES, FORMATS, MAX_MODES, PAYLOADS, PLANT_CHOICES, SHAPES, SWEEP_CONTROLLERS
+from .vocabulary import (
+    ENGINES,
+    FIG_FORMATS,
+    FORMATS,
+    MAX_MODES,
+    PARAMETER_LABELS,
+    PAYLOADS,
+    PLANT_CHOICES,
+    SAMPLERS,
+    SHAPES,
+    SWEEP_CONTROLLERS,
+)
 
 __all__ = ["main", "build_parser"]
 
@@ -91,16 +102,17 @@ def cmd_analyze(args) -> int:
     matplotlib.use("Agg")
     from .analysis import analyze
     from .params import TABLE1, load_params
+    from .readout import plural
     from .reporting import table_text
 
     t0 = time.perf_counter()
     params = load_params(args.params) if args.params else TABLE1
-    formats = ("png", "svg") if args.svg else ("png",)
     res = analyze(args.out, modes=args.modes, payload=args.payload, params=params,
-                  shapes=args.shapes, formats=formats, progress=_progress)
+                  shapes=args.shapes, formats=_fig_formats(args),
+                  progress=None if args.quiet else _progress)
     cols = ["n_modes", "output", "minimum_phase", "rhp_zeros", "max_rhp_zero", "zeros"]
     print(table_text(res.table, "md", cols))
-    print(f"wrote {len(res.files)} files to {args.out} in {time.perf_counter() - t0:.1f} s:")
+    print(f"wrote {plural(len(res.files), 'file')} to {args.out} in {time.perf_counter() - t0:.1f} s:")
     for f in res.files:
         print(f"  {f}")
     return 0
@@ -113,23 +125,29 @@ def cmd_compare(args) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
-    from .comparison import compare
+    from .comparison import compare, short_verdict
     from .params import load_params
+    from .readout import plural
     from .reporting import table_text
 
     t0 = time.perf_counter()
     formats = ("md", "csv") + (("json",) if args.format == "json" else ())
     params = load_params(args.params) if args.params else None
+    fig_formats = _fig_formats(args)
     res = compare(args.out, plant=args.plant, tf=args.tf, dt=args.dt, formats=formats,
-                  fig_formats=("png", "svg") if args.svg else ("png",), progress=_progress,
+                  fig_formats=fig_formats, progress=None if args.quiet else _progress,
                   engine=args.engine, params=params, n_modes=args.modes)
+    for line in short_verdict(res.claims, args.out, fig_formats):
+        print(line)
+    if not args.verbose:
+        return 0
     src = f"{args.params}" if args.params else ("Table 1 read with J_p = m_p L^2 "
                                                 "(payload_inertia = 0)")
-    print(f"flexctl compare: the paper's 1 rad step, t_f = {args.tf:g} s; consistent plant: {src}, "
-          f"{args.modes} mode{'s' if args.modes > 1 else ''}.")
+    print(f"\nThe paper's 1 rad step, t_f = {args.tf:g} s; consistent plant: {src}, "
+          f"{plural(args.modes, 'mode')}. Verdict by reading:")
     for line in res.verdict:
         print(f"  - {line}")
-    print(f"Files: {args.out} (metrics, claims, claims_by_reading as .md/.csv; Figs. 4-7 per plant)\n")
+    print()
     cols = ["plant", "controller", "settling_2pct_s", "settling_5pct_s", "paper_settling_time_s",
             "overshoot_pct", "steady_state_error_rad", "paper_steady_state_error_rad", "iae",
             "peak_torque_Nm", "mean_torque_Nm", "residual_vibration_mm"]
@@ -144,7 +162,7 @@ def cmd_compare(args) -> int:
                   f"({c['rule']})")
     else:
         print(table_text(res.claims, args.format))
-    print(f"\nwrote {len(res.files)} files to {args.out} in {time.perf_counter() - t0:.1f} s")
+    print(f"\nwrote {plural(len(res.files), 'file')} to {args.out} in {time.perf_counter() - t0:.1f} s")
     return 0
 
 
@@ -158,6 +176,7 @@ def cmd_sweep(args) -> int:
     matplotlib.use("Agg")
     from .model import FlexibleLink
     from .params import TABLE1, load_params
+    from .readout import plural
     from .sweeps import parse_range, sweep
 
     t0 = time.perf_counter()
@@ -175,12 +194,15 @@ def cmd_sweep(args) -> int:
         raise CLIError("give at least one swept parameter (--payload, --ei-scale or --param)")
     params = load_params(args.params) if args.params else TABLE1
     res = sweep(grid, args.controller, monte_carlo=args.monte_carlo, seed=args.seed,
-                link=FlexibleLink(params, args.modes), tf=args.tf, dt=args.dt, out=args.out,
-                chunk=args.chunk, workers=args.workers, save_series=args.save_series,
-                progress=not args.quiet)
-    print(f"{res.info['runs']} runs ({res.info['points']} points x {len(res.controllers)} "
-          f"controllers) in {res.info['chunks']} chunks on {res.info['executor']}"
-          f" ({res.info['workers'] or 'all'} workers)")
+                sampler=args.sampler, link=FlexibleLink(params, args.modes), tf=args.tf,
+                dt=args.dt, out=args.out, chunk=args.chunk, workers=args.workers,
+                save_series=args.save_series, progress=not args.quiet,
+                fig_formats=_fig_formats(args))
+    workers = res.info["workers"]
+    print(f"{plural(res.info['runs'], 'run')} ({plural(res.info['points'], 'point')} x "
+          f"{plural(len(res.controllers), 'controller')}) in {plural(res.info['chunks'], 'chunk')} "
+          f"on {res.info['executor']} ({'all' if not workers else workers} "
+          f"{'worker' if workers == 1 else 'workers'})")
     print(f"  {'controller':>14} {'settled':>8} {'diverged':>8} {'t_s median (s)':>15} "
           f"{'resid. vib. median (mm)':>24}")
     def med(v):
@@ -192,7 +214,7 @@ def cmd_sweep(args) -> int:
         dv = res.column(c, "diverged").astype(bool)
         print(f"  {c:>14} {int(np.sum(np.isfinite(ts))):>8} {int(dv.sum()):>8} {med(ts):>15} "
               f"{med(1e3 * rv):>24}")
-    print(f"wrote {len(res.files)} files to {args.out} in {time.perf_counter() - t0:.1f} s")
+    print(f"wrote {plural(len(res.files), 'file')} to {args.out} in {time.perf_counter() - t0:.1f} s")
     if res.figure is not None:
         import matplotlib.pyplot as plt
 
@@ -240,6 +262,52 @@ def _count0(text):
     return v
 
 
+def _fig_formats(args) -> tuple:
+    """Figure formats from --svg, --pdf and --fig-format (PNG always)."""
+    fmts = ["png"] + (["svg"] if getattr(args, "svg", False) else []) \
+        + (["pdf"] if getattr(args, "pdf", False) else []) + list(getattr(args, "fig_format", None) or [])
+    return tuple(dict.fromkeys(fmts))
+
+
+def _figure_options(p):
+    p.add_argument("--svg", action="store_true", help="also write SVG figures")
+    p.add_argument("--pdf", action="store_true", help="also write PDF figures")
+    p.add_argument("--fig-format", action="append", choices=FIG_FORMATS, metavar="FMT",
+                   help=f"also write figures as FMT ({', '.join(FIG_FORMATS)}); repeatable. PNG "
+                        "is always written (150 dpi)")
+
+
+_EPILOG_MODEL = """examples:
+  flexctl model --modes 3
+  flexctl model --paper
+  flexctl model --modes 2 --payload paper --params my_link.toml"""
+_EPILOG_ANALYZE = """examples:
+  flexctl analyze --modes 5
+  flexctl analyze --modes 1..3 --payload paper --out out/analyze_paper
+  flexctl analyze --modes 3 --pdf --quiet"""
+_EPILOG_COMPARE = """examples:
+  flexctl compare
+  flexctl compare --plant consistent --tf 15 --verbose
+  flexctl compare --params my_link.toml --modes 2 --svg --format json"""
+
+
+def _epilog_sweep() -> str:
+    names = [k for k in PARAMETER_LABELS if not k.startswith(("hub_", "vib_"))]
+    fuzzy = [k for k in PARAMETER_LABELS if k.startswith(("hub_", "vib_"))]
+    width = max(len(k) for k in names)
+    lines = [f"  {k:<{width}}  {PARAMETER_LABELS[k]}" for k in names]
+    lines += ["  fuzzy blocks (FuzzyBlockGains fields of the hub and vib blocks):",
+              "    " + ", ".join(k for k in fuzzy if k.startswith("hub_")),
+              "    " + ", ".join(k for k in fuzzy if k.startswith("vib_"))]
+    return ("examples:\n"
+            "  flexctl sweep --payload 0:0.5:6 --ei-scale 0.8:1.2:5\n"
+            "  flexctl sweep --controller hybrid --param kp=3:7:5 --param link_damping=0:0.2:3\n"
+            "  flexctl sweep --payload 0:0.5:2 --ei-scale 0.8:1.2:2 --monte-carlo 64 --sampler sobol\n"
+            "\nparameters (NAME of --param; hub_*/vib_* for the fuzzy controller, kp ... for the "
+            "hybrid and PD;\nlink_<field>_scale multiplies the nominal link's field, e.g. "
+            "link_EI_scale):\n" + "\n".join(lines))
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit status 2
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -253,7 +321,9 @@ def build_parser() -> argparse.ArgumentParser:
                      "(model, control, analysis) on python-control.")
     parser.add_argument("--version", action="version", version=f"flexctl {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    p = sub.add_parser("model", help="print M, D, K, frequencies (model vs exact) and zeros")
+    raw = argparse.RawDescriptionHelpFormatter
+    p = sub.add_parser("model", help="print M, D, K, frequencies (model vs exact) and zeros",
+                       epilog=_EPILOG_MODEL, formatter_class=raw)
     p.add_argument("--modes", type=_positive_int, default=1, help="number of assumed modes")
     p.add_argument("--shapes", choices=SHAPES, default="clamped-mass",
                    help="shape-function family (default clamped-mass)")
@@ -264,7 +334,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="use the paper's printed 1-mode matrices (paper_link())")
     p.set_defaults(func=cmd_model)
 
-    p = sub.add_parser("analyze", help="pole-zero maps, Bode, root locus and a pole/zero table")
+    p = sub.add_parser("analyze", help="pole-zero maps, Bode, root locus and a pole/zero table",
+                       epilog=_EPILOG_ANALYZE, formatter_class=raw)
     p.add_argument("--out", default="flexctl_out/analyze", metavar="DIR",
                    help="output folder (default flexctl_out/analyze)")
     p.add_argument("--modes", default="3", metavar="N|a..b",
@@ -274,10 +345,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--shapes", choices=SHAPES, default="clamped-mass",
                    help="shape-function family (default clamped-mass)")
     p.add_argument("--params", metavar="FILE.toml", help="link parameters (default Table 1)")
-    p.add_argument("--svg", action="store_true", help="also write SVG figures")
+    _figure_options(p)
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
     p.set_defaults(func=cmd_analyze)
 
-    p = sub.add_parser("compare", help="reproduce the paper: hybrid vs fuzzy (PI+D)^2 on a 1 rad step")
+    p = sub.add_parser("compare", help="reproduce the paper: hybrid vs fuzzy (PI+D)^2 on a 1 rad step",
+                       description="Reproduce the paper's comparison. Prints a three-line verdict "
+                                   "(claims held, under which reading, where the files are); the "
+                                   "tables are always written to the files, and printed with "
+                                   "--verbose.", epilog=_EPILOG_COMPARE, formatter_class=raw)
     p.add_argument("--out", default="flexctl_out/compare", metavar="DIR",
                    help="output folder (default flexctl_out/compare)")
     p.add_argument("--plant", choices=PLANT_CHOICES, default="both",
@@ -291,12 +367,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="sample period of the fuzzy loop, s (default 0.001)")
     p.add_argument("--format", choices=FORMATS, default="md",
                    help="table format printed (md and csv files are always written; json on request)")
-    p.add_argument("--svg", action="store_true", help="also write SVG figures")
+    _figure_options(p)
     p.add_argument("--engine", choices=ENGINES, default="batch",
                    help="simulation path: flexctl.simulate_batch (default) or python-control, one by one")
+    p.add_argument("--verbose", action="store_true",
+                   help="also print the verdict by reading, the metrics table and every claim")
+    p.add_argument("--quiet", action="store_true", help="no progress messages or bar")
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("sweep", help="parameter/gain grid or Monte Carlo study: metrics CSV and figure")
+    p = sub.add_parser("sweep", help="parameter/gain grid or Monte Carlo study: metrics CSV and figure",
+                       epilog=_epilog_sweep(), formatter_class=raw)
     p.add_argument("--controller", choices=(*SWEEP_CONTROLLERS, "all"), default="all",
                    help="controller(s) (hybrid = zero-offset law; all = hybrid, fuzzy, pd)")
     p.add_argument("--payload", metavar="A:B:N", help="payload mass grid, kg (e.g. 0:0.5:6)")
@@ -304,7 +384,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--param", action="append", metavar="NAME=A:B:N",
                    help="any batch parameter (e.g. kp=3:7:5, link_damping=0:0.2:3); repeatable")
     p.add_argument("--monte-carlo", type=_count, metavar="N",
-                   help="N uniform random points over the ranges instead of the grid")
+                   help="N random points over the ranges instead of the grid")
+    p.add_argument("--sampler", choices=SAMPLERS, default="random",
+                   help="Monte Carlo design: independent uniform draws (random, default), a Latin "
+                        "hypercube (lhs) or a scrambled Sobol' sequence (sobol; scipy.stats.qmc)")
     p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed (default 0)")
     p.add_argument("--modes", type=_positive_int, default=1, help="number of assumed modes")
     p.add_argument("--params", metavar="FILE.toml", help="nominal link parameters (default Table 1)")
@@ -318,6 +401,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="local worker processes (default: all cores; 0: no pool)")
     p.add_argument("--save-series", action="store_true",
                    help="also write theta, tau, w_tip of every run to NPZ files")
+    _figure_options(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
     return parser

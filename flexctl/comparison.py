@@ -34,7 +34,7 @@ from .vocabulary import (
 
 __all__ = ["compare", "CompareResult", "CONTROLLERS", "CLAIM_HYBRIDS", "PLANT_CHOICES",
            "PAPER_CLAIMS", "OWN_HYBRID_CLAIMS", "plant_links", "check_claims", "claims_by_reading",
-           "verdict", "reading", "metrics_rows", "ENGINES"]
+           "verdict", "short_verdict", "reading", "metrics_rows", "ENGINES"]
 
 #: Controllers compared (:data:`flexctl.vocabulary.COMPARE_CONTROLLERS`): key → (family,
 #: SMC law or None, actuation).
@@ -363,6 +363,48 @@ def verdict(claims: list[dict]) -> list[str]:
                      "hold " + _per_plant({p: f"{by[(p, fz)]['held']} of {n}" for p in plants})
                      + ".")
     return lines
+
+
+def short_verdict(claims: list[dict], out=None, fig_formats=("png",)) -> list[str]:
+    """The three lines ``flexctl compare`` prints first: claims held, under which reading, files.
+
+    1. the hybrid's own claims (of :data:`OWN_HYBRID_CLAIMS`) as the paper simulated it (modal
+       force, not physically realizable) and under the best hub-motor law, per plant;
+    2. the fuzzy stand-in's own claims, and how often the hybrid beats it on tracking;
+    3. where the files are (``out``), and that ``--verbose`` prints the tables.
+    """
+    summary = claims_by_reading(claims)
+    plants = list(dict.fromkeys(r["plant"] for r in summary))
+    by = {(r["plant"], r["controller"]): r for r in summary}
+    modal = "hybrid (paper law, modal force)"
+    parts = []
+    if plants and all((p, modal) in by for p in plants):
+        n = by[(plants[0], modal)]["own_checked"]
+        parts.append("Hybrid: "
+                     + _per_plant({p: f"{by[(p, modal)]['own_held']} of {n} claims" for p in plants})
+                     + " hold with u_f as a modal force (NOT physically realizable)")
+    hub = [c for c in CLAIM_HYBRIDS if CONTROLLERS[c][2] == "hub" and all((p, c) in by for p in plants)]
+    if hub:
+        best = max(hub, key=lambda c: sum(by[(p, c)]["own_held"] for p in plants))
+        n = by[(plants[0], best)]["own_checked"]
+        parts.append(f"with the hub motor, best law {CONTROLLERS[best][1]}: "
+                     + _per_plant({p: f"{by[(p, best)]['own_held']} of {n}" for p in plants}))
+    line1 = "; ".join(parts) + "." if parts else "No hybrid claim was checked."
+    fz = "fuzzy (PI+D)^2"
+    line2 = ""
+    if plants and all((p, fz) in by for p in plants):
+        n = by[(plants[0], fz)]["checked"]
+        line2 = ("Fuzzy (PI+D)² stand-in: "
+                 + _per_plant({p: f"{by[(p, fz)]['held']} of {n} claims" for p in plants}) + " hold")
+        track = [c for c in claims if c["claim"] == "better tracking than fuzzy (PI+D)^2"]
+        if track:
+            line2 += (f"; the hybrid tracks better in {sum(c['held'] for c in track)} of "
+                      f"{plural(len(track), 'reading')}")
+        line2 += "."
+    where = f"Files: {out}" if out is not None else "No files written (out=None)"
+    figs = "/".join(dict.fromkeys(fig_formats))
+    line3 = where + f" (tables .md/.csv, Figs. 4–7 .{figs}); --verbose prints the tables."
+    return [line1, line2, line3] if line2 else [line1, line3]
 
 
 def _sig(resp, name, scale=1.0):

@@ -254,7 +254,8 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, sampler="random"
           tf=10.0, dt=1e-3,
           plant="nonlinear", controller_model="nominal", reference=None, band=0.02,
           residual_after=None, out=None, chunk=1000, executor=None, workers=None,
-          save_series=False, series=METRIC_SIGNALS, progress=True, figure=True) -> SweepResult:
+          save_series=False, series=METRIC_SIGNALS, progress=True, figure=True,
+          fig_formats=("png",)) -> SweepResult:
     """Run a parameter or gain study for each controller, in chunks on an Executor.
 
     Parameters
@@ -309,7 +310,10 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, sampler="random"
     progress : bool or callable, optional
         True: a text progress bar on stderr; a callable gets (runs done, runs).
     figure : bool, optional
-        Draw settling time and residual vibration against the swept keys.
+        Draw settling time and residual vibration against the swept keys
+        (:func:`flexctl.plots.sweep_map`).
+    fig_formats : tuple of {"png", "svg", "pdf"}, optional
+        Formats of ``sweep.<fmt>`` (PNG at 150 dpi).
 
     Returns
     -------
@@ -433,7 +437,7 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, sampler="random"
         result.figure = _figure(result, axes, monte_carlo is not None)
         if outdir is not None:
             from .reporting import save_figure
-            result.files += save_figure(result.figure, outdir, "sweep", ("png",))
+            result.files += save_figure(result.figure, outdir, "sweep", fig_formats)
     result.wall_time = time.perf_counter() - t_start
     return result
 
