@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._validate import check_choice, check_positive
+from .guards import warn_reference
 from .metrics import step_metrics
 from .model import FlexibleLink, paper_link
 from .params import TABLE1
@@ -573,6 +574,7 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     if dt >= tf:
         raise ValueError(f"dt must be smaller than tf = {tf} s, got {dt}.")
     band = check_positive("band", band)
+    warn_reference(reference)          # |reference| > 2 pi: degrees? (the batches run in workers)
     engine = check_choice("engine", engine, ENGINES)
     for f in formats:
         check_choice("format", f, FORMATS)

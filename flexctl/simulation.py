@@ -187,9 +187,10 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
     -------
     control.TimeResponseData
         With ``response.outputs``, ``response.states``, ``response.inputs``
-        named as the loop's signals, and an extra attribute
+        named as the loop's signals, and extra attributes
         ``response.solver`` (dict: what integrated it and with which
-        settings).
+        settings) and ``response.solver_steps`` (accepted solve_ivp steps of
+        an adaptive run, else None).
 
     Raises
     ------
@@ -290,7 +291,6 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
                     "unstable (finite-time blow-up), or its law discontinuous (then use "
                     "solver='fixed-step').") from exc
             _check_budget(budget, loop.name, tf)
-            info["steps"] = budget.steps
         else:
             if step is None:
                 step = min(FIXED_STEP, getattr(loop, STEP_ATTR, FIXED_STEP))
@@ -310,4 +310,5 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
     if not np.all(np.isfinite(y)):
         raise SimulationError(f"The simulation of {loop.name!r} produced non-finite outputs.")
     resp.solver = info
+    resp.solver_steps = budget.steps if info["solver"] == "adaptive" else None
     return resp

@@ -26,6 +26,7 @@ import numpy as np
 
 from ._validate import check_choice, check_int, check_positive
 from .batch import METRIC_SIGNALS, batch_params, simulate_batch
+from .guards import warn_reference
 from .metrics import METRIC_FIELDS
 from .model import PARAM_PREFIX, FlexibleLink
 from .params import TABLE1
@@ -362,6 +363,7 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, sampler="random"
     residual_after = residual_window(tf) if residual_after is None else residual_after
     P = next(iter(points.values())).size
     base = {} if reference is None else {"reference": reference}
+    warn_reference(points.get("reference", 1.0 if reference is None else reference))  # degrees?
 
     tasks = []
     for c in names:

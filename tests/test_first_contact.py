@@ -122,6 +122,8 @@ def test_reprs_are_short_and_informative():
 def test_reference_beyond_one_turn_warns_about_degrees():
     with pytest.warns(UnitsWarning, match=r"did you mean radians\? 90° is 1\.571 rad"):
         flexctl.simulate_batch("pd", {"reference": 90.0}, tf=0.2)
+    with pytest.warns(UnitsWarning, match="did you mean radians"):      # in the main process too
+        flexctl.sweep({"reference": [45.0]}, "pd", tf=0.2, workers=0, progress=False, figure=False)
     with warnings.catch_warnings():
         warnings.simplefilter("error")             # 2 pi itself and below: no warning
         flexctl.simulate_batch("pd", {"reference": [1.0, 2 * np.pi]}, tf=0.2)
@@ -195,7 +197,7 @@ def test_step_budget_rule():
     # ⌈tf (200 + 20 ω_max)⌉ + 5000 with ω_max = 13.97 rad/s (the 1-mode link)
     assert default_max_steps(loop, 2.0) == int(np.ceil(2.0 * (200 + 20 * 0.5 / loop.flexctl_max_step))) + 5000
     resp = flexctl.simulate(loop, tf=10.0)      # a well-posed run stays far inside it
-    assert resp.solver["steps"] < default_max_steps(loop, 10.0) / 20
+    assert resp.solver_steps < default_max_steps(loop, 10.0) / 20
 
 
 # ------------------------------------------------------------------ words and numbers

@@ -93,6 +93,10 @@ def test_progress_bars_on_request_and_quiet_otherwise(capsys):
     flexctl.sweep({"kp": [4.0, 5.0]}, "pd", tf=0.3, workers=0, chunk=1, figure=False)
     err = capsys.readouterr().err
     assert "sweep [" in err and "2/2 runs" in err and "2/2 chunks" in err
+    flexctl.tune_fuzzy(omegas=(4.0,), integral_times=(1.0,), L_ratios=(1 / 8, 1 / 4),
+                       L_vibs=(1e6, 1000.0), vib_integral_times=(float("inf"),), tf=1.0, progress=True)
+    err = capsys.readouterr().err
+    assert "tune_fuzzy" in err and "4/4" in err          # 2 + 2 candidates, every one counted
 
 
 def test_cli_quiet_prints_no_progress(tmp_path, capsys):
