@@ -115,6 +115,7 @@ def cmd_analyze(args) -> int:
     print(f"wrote {plural(len(res.files), 'file')} to {args.out} in {time.perf_counter() - t0:.1f} s:")
     for f in res.files:
         print(f"  {f}")
+    _close(res.figures)
     return 0
 
 
@@ -137,6 +138,7 @@ def cmd_compare(args) -> int:
     res = compare(args.out, plant=args.plant, tf=args.tf, dt=args.dt, formats=formats,
                   fig_formats=fig_formats, progress=None if args.quiet else _progress,
                   engine=args.engine, params=params, n_modes=args.modes)
+    _close(res.figures)
     for line in short_verdict(res.claims, args.out, fig_formats):
         print(line)
     if not args.verbose:
@@ -260,6 +262,14 @@ def _count0(text):
     if v < 0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
     return v
+
+
+def _close(figures):
+    """Close the figures a command wrote (the CLI may run in-process, e.g. from the tests)."""
+    import matplotlib.pyplot as plt
+
+    for fig in figures.values():
+        plt.close(fig)
 
 
 def _fig_formats(args) -> tuple:
