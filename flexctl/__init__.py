@@ -180,7 +180,15 @@ __all__ = [
 ]
 
 
+#: Submodules reachable as attributes without an import (``flexctl.plots.style(...)``).
+_SUBMODULES = ("plots", "frames", "readout", "guards")
+
+
 def __getattr__(name):
+    if name in _SUBMODULES:
+        value = importlib.import_module(f".{name}", __name__)
+        globals()[name] = value
+        return value
     try:
         module, attr = _LAZY[name]
     except KeyError:
