@@ -210,9 +210,15 @@ __all__ = [
 _SUBMODULES = ("identify",)
 
 
+#: Submodules reachable as attributes without an import (``flexctl.plots.style(...)``).
+_SUBMODULES = ("plots", "frames", "readout", "guards")
+
+
 def __getattr__(name):
     if name in _SUBMODULES:
-        return importlib.import_module(f".{name}", __name__)
+        value = importlib.import_module(f".{name}", __name__)
+        globals()[name] = value
+        return value
     try:
         module, attr = _LAZY[name]
     except KeyError:

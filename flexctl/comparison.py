@@ -16,10 +16,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._validate import check_choice, check_int, check_nonnegative, check_positive, check_real, show
+from .guards import warn_reference
 from .metrics import step_metrics
 from .model import FlexibleLink, paper_link
 from .params import TABLE1
-from .reporting import prepare_out, save_figure, write_table
+from .progress import bar
+from .readout import DRIFT_RULE, drift, num, overshoot_text, plural
+from .reporting import prepare_out, save_figure
 from .vocabulary import (
     CLAIM_HYBRIDS,
     COMPARE_CONTROLLERS,
@@ -32,7 +35,7 @@ from .vocabulary import (
 
 __all__ = ["compare", "CompareResult", "CONTROLLERS", "CLAIM_HYBRIDS", "PLANT_CHOICES",
            "PAPER_CLAIMS", "OWN_HYBRID_CLAIMS", "plant_links", "check_claims", "claims_by_reading",
-           "verdict", "reading", "metrics_rows", "ENGINES"]
+           "verdict", "short_verdict", "reading", "metrics_rows", "ENGINES"]
 
 #: Controllers compared (:data:`flexctl.vocabulary.COMPARE_CONTROLLERS`): key → (family,
 #: SMC law or None, actuation).
@@ -42,18 +45,6 @@ PAPER_CLAIMS = {
     "hybrid": {"settling_time": 2.5, "steady_state_error": 0.0, "overshoot": 0.0},
     "fuzzy": {"settling_time": 4.7, "steady_state_error": 0.1},
 }
-_STYLE = {
-    "hybrid (paper law, modal force)": dict(color="C0", lw=2.0),
-    "hybrid (paper law)": dict(color="C2", lw=1.4, ls="--"),
-    "hybrid (paper-saturated)": dict(color="C8", lw=1.2, ls="--"),
-    "hybrid (no-integral)": dict(color="C1", lw=1.4),
-    "hybrid (zero-offset)": dict(color="C9", lw=1.2, ls="-."),
-    "hybrid (sign law)": dict(color="C4", lw=0.9, ls=":"),
-    "fuzzy (PI+D)^2": dict(color="C3", lw=1.6),
-    "PD only": dict(color="0.5", lw=1.0, ls="-."),
-}
-
-
 def reading(controller: str) -> str:
     """How a controller of :data:`CONTROLLERS` is read: actuation and law, in words."""
     fam, law, act = CONTROLLERS[controller]
@@ -136,12 +127,31 @@ class CompareResult:
     verdict: list = field(default_factory=list)
     by_reading: list = field(default_factory=list)
 
+    def __repr__(self) -> str:     # short: counts, no responses
+        from .readout import repr_compare
 
-def metrics_rows(metrics: dict) -> list[dict]:
+        return repr_compare(self)
+
+    def to_frame(self, table: str = "metrics"):
+        """A table as a ``pandas.DataFrame``: ``"metrics"`` (default), ``"claims"`` or ``"by_reading"``.
+
+        The files ``metrics.csv``, ``claims.csv`` and ``claims_by_reading.csv`` are written from
+        these frames (:func:`flexctl.frames.write_frame`): ``pandas.read_csv`` reads them back equal.
+        """
+        from .frames import compare_frame
+
+        return compare_frame(self, table)
+
+
+def metrics_rows(metrics: dict, responses: dict | None = None, reference: float = 1.0) -> list[dict]:
     """Table rows from ``{(plant, controller): StepMetrics}`` with the paper's values beside.
 
     Settling times at the 2 % and 5 % bands about the reference (the paper's
-    2.5 s is the 5 % time) and at ``band`` about the final value.
+    2.5 s is the 5 % time) and at ``band`` about the final value. With the
+    ``responses`` (same keys), three more columns: ``final_angle_rad`` θ(t_f),
+    ``drifting`` (still moving at t_f, :data:`flexctl.readout.DRIFT_RULE`) and
+    ``overshoot_or_drift`` (the overshoot, or the drift in words when the
+    "overshoot" is one: "drifts to 2.26 rad (not settled …)").
     """
     rows = []
     for (plant, ctrl), m in metrics.items():
@@ -169,6 +179,10 @@ def metrics_rows(metrics: dict) -> list[dict]:
             "band": m.band,
             "settling_time_s": m.settling_time,
         })
+        if responses is not None and (plant, ctrl) in responses:
+            d = _drift(responses[(plant, ctrl)], reference, m.band)
+            rows[-1].update({"final_angle_rad": d.final_value, "drifting": d.drifting,
+                             "overshoot_or_drift": overshoot_text(m.overshoot, None, d)})
     return rows
 
 
@@ -193,7 +207,12 @@ def _secs(t):
 
 
 def _pct(v):
-    return f"{max(v, 0.0) + 0.0:.3g} %"   # + 0.0: no "-0 %"
+    return f"{num(max(v, 0.0))} %"        # num: no "-0 %"
+
+
+def _drift(resp, reference, band=0.02):
+    """:func:`flexctl.readout.drift` of a response's hub angle."""
+    return drift(resp.time, _sig(resp, "theta"), reference, band)
 
 
 #: The hybrid claims that concern the hybrid alone (the rest compare it with the fuzzy loop).
@@ -230,12 +249,12 @@ def check_claims(responses: dict, metrics: dict, reference: float = 1.0) -> list
                 f"{_secs(m.settling_time_5pct)} at 5 % ({_secs(m.settling_time_2pct)} at 2 %)",
                 m.settling_time_5pct <= 2.75)
             add(plant, ctrl, "almost no overshoot or undershoot", "—",
-                "overshoot and undershoot <= 2 %",
-                f"overshoot {_pct(m.overshoot)}, undershoot {_pct(m.undershoot)}",
+                f"overshoot and undershoot <= 2 % ({DRIFT_RULE})",
+                overshoot_text(m.overshoot, m.undershoot, _drift(r, reference)),
                 m.overshoot <= 2 and m.undershoot <= 2)
             add(plant, ctrl, "zero steady-state error after about 3 s", "2 %",
                 "abs(theta_d - theta) <= 1e-3 rad at t_f and settled (2 % band) by 3.3 s",
-                f"error {m.steady_state_error:.3g} rad, settled {_secs(m.settling_time_2pct)} at 2 %",
+                f"error {num(m.steady_state_error)} rad, settled {_secs(m.settling_time_2pct)} at 2 %",
                 abs(m.steady_state_error) <= 1e-3 and m.settling_time_2pct <= 3.3)
             add(plant, ctrl, "virtually no ripple", "—",
                 f"RMS w_tip after {m.residual_after:g} s <= 1 % of peak abs(w_tip)",
@@ -257,7 +276,7 @@ def check_claims(responses: dict, metrics: dict, reference: float = 1.0) -> list
             n = _oscillates(fz_resp, reference, t_end)
             add(plant, ctrl, "small oscillations in the transient", "2 %",
                 "hub error changes sign >= 2 times before settling (2 % band), overshoot <= 20 %",
-                f"{n} sign change{'' if n == 1 else 's'}, overshoot {_pct(fz.overshoot)}",
+                f"{plural(n, 'sign change')}, overshoot {_pct(fz.overshoot)}",
                 n >= 2 and fz.overshoot <= 20)
             add(plant, ctrl, "settles in 4.7 s (also quoted 3.5 s)", "5 %",
                 "settling time (5 % band) in [3.15, 5.17] s",
@@ -265,7 +284,7 @@ def check_claims(responses: dict, metrics: dict, reference: float = 1.0) -> list
                 3.15 <= fz.settling_time_5pct <= 5.17)
             add(plant, ctrl, "0.1 steady-state error", "—",
                 "abs(theta_d - theta) at t_f in [0.05, 0.15] rad",
-                f"{fz.steady_state_error:.3g} rad", 0.05 <= abs(fz.steady_state_error) <= 0.15)
+                f"{num(fz.steady_state_error)} rad", 0.05 <= abs(fz.steady_state_error) <= 0.15)
     return claims
 
 
@@ -347,52 +366,57 @@ def verdict(claims: list[dict]) -> list[str]:
     return lines
 
 
+def short_verdict(claims: list[dict], out=None, fig_formats=("png",)) -> list[str]:
+    """The three lines ``flexctl compare`` prints first: claims held, under which reading, files.
+
+    1. the hybrid's own claims (of :data:`OWN_HYBRID_CLAIMS`) as the paper simulated it (modal
+       force, not physically realizable) and under the best hub-motor law, per plant;
+    2. the fuzzy stand-in's own claims, and how often the hybrid beats it on tracking;
+    3. where the files are (``out``), and that ``--verbose`` prints the tables.
+    """
+    summary = claims_by_reading(claims)
+    plants = list(dict.fromkeys(r["plant"] for r in summary))
+    by = {(r["plant"], r["controller"]): r for r in summary}
+    modal = "hybrid (paper law, modal force)"
+    parts = []
+    if plants and all((p, modal) in by for p in plants):
+        n = by[(plants[0], modal)]["own_checked"]
+        parts.append("Hybrid: "
+                     + _per_plant({p: f"{by[(p, modal)]['own_held']} of {n} claims" for p in plants})
+                     + " hold with u_f as a modal force (NOT physically realizable)")
+    hub = [c for c in CLAIM_HYBRIDS if CONTROLLERS[c][2] == "hub" and all((p, c) in by for p in plants)]
+    if hub:
+        best = max(hub, key=lambda c: sum(by[(p, c)]["own_held"] for p in plants))
+        n = by[(plants[0], best)]["own_checked"]
+        parts.append(f"with the hub motor, best law {CONTROLLERS[best][1]}: "
+                     + _per_plant({p: f"{by[(p, best)]['own_held']} of {n}" for p in plants}))
+    line1 = "; ".join(parts) + "." if parts else "No hybrid claim was checked."
+    fz = "fuzzy (PI+D)^2"
+    line2 = ""
+    if plants and all((p, fz) in by for p in plants):
+        n = by[(plants[0], fz)]["checked"]
+        line2 = ("Fuzzy (PI+D)² stand-in: "
+                 + _per_plant({p: f"{by[(p, fz)]['held']} of {n} claims" for p in plants}) + " hold")
+        track = [c for c in claims if c["claim"] == "better tracking than fuzzy (PI+D)^2"]
+        if track:
+            line2 += (f"; the hybrid tracks better in {sum(c['held'] for c in track)} of "
+                      f"{plural(len(track), 'reading')}")
+        line2 += "."
+    where = f"Files: {out}" if out is not None else "No files written (out=None)"
+    figs = "/".join(dict.fromkeys(fig_formats))
+    line3 = where + f" (tables .md/.csv, Figs. 4–7 .{figs}); --verbose prints the tables."
+    return [line1, line2, line3] if line2 else [line1, line3]
+
+
 def _sig(resp, name, scale=1.0):
     return np.asarray(resp.outputs[resp.output_labels.index(name)]) * scale
 
 
-def _figures(responses, plants, controllers, reference, band):
-    import matplotlib.pyplot as plt
+def _figures(responses, plants, controllers, reference, band, lengths=None):
+    """Figs. 4–7 per plant, drawn by :func:`flexctl.plots.compare_figures` (one palette)."""
+    from .plots import compare_figures
 
-    specs = {
-        "fig4_tracking": ("Fig. 4 — hub tracking", [("theta", 1.0, "hub angle θ (rad)", "(a) position"),
-                                                   ("theta_dot", 1.0, "hub rate θ̇ (rad/s)", "(b) velocity")]),
-        "fig5_vibration": ("Fig. 5 — first-mode suppression",
-                           [("w_tip", 1e3, "tip deflection w(L) (mm)", "(a) tip deflection"),
-                            ("w_tip_dot", 1e3, "tip deflection rate (mm/s)", "(b) tip deflection rate")]),
-        "fig6_torque": ("Fig. 6 — control torque", [("u_r", 1.0, "u_r (N m)", "(a) rigid part"),
-                                                   ("u_f", 1.0, "u_f (N m)", "(b) flexible part")]),
-        "fig7_errors": ("Fig. 7 — tracking errors",
-                        [("theta_error", 1.0, "θ_d − θ (rad)", "(a) rigid part error"),
-                         ("w_tip", -1e3, "0 − w(L) (mm)", "(b) flexible part error")]),
-    }
-    figs = {}
-    for plant in plants:
-        for key, (title, panels) in specs.items():
-            fig, axes = plt.subplots(2, 1, figsize=(10.5, 6.5), sharex=True)
-            for ax, (sig, scale, ylabel, sub) in zip(axes, panels, strict=True):
-                for ctrl in controllers:
-                    r = responses.get((plant, ctrl))
-                    if r is None:
-                        continue
-                    label = ctrl + (" [not realizable]" if CONTROLLERS[ctrl][2] == "modal" else "")
-                    ax.plot(r.time, _sig(r, sig, scale), label=label, **_STYLE.get(ctrl, {}))
-                if sig == "theta":
-                    ax.axhline(reference, color="k", lw=0.8, label="reference")
-                    ax.axhspan(reference * (1 - band), reference * (1 + band), color="0.85",
-                               label=f"±{100 * band:g} % band")
-                if sig == "theta_error":
-                    ax.axhspan(-band * reference, band * reference, color="0.85",
-                               label=f"±{100 * band:g} % band")
-                ax.set_ylabel(ylabel)
-                ax.set_title(sub, fontsize="medium", loc="left")
-                ax.grid(True, lw=0.4)
-            axes[-1].set_xlabel("time t (s)")
-            axes[0].legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
-            fig.suptitle(f"{title}, 1 rad step — plant: {plant}")
-            fig.tight_layout()
-            figs[f"{key}_{plant}"] = fig
-    return figs
+    return compare_figures(responses, plants, controllers, reference, band, lengths)
 
 
 def _batch_groups(ctrls):
@@ -425,7 +449,8 @@ def _run_group(job):
     return res, time.perf_counter() - t0
 
 
-def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, workers, preset):
+def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, workers, preset,
+                      show_bar=False):
     """Every (plant, controller) response by the batch path: one batch per loop structure.
 
     The batches run side by side in ``workers`` processes (each is one vectorized
@@ -451,11 +476,21 @@ def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, wor
 
         # Longest first: the smooth hybrid batches (1 ms steps) are the longest.
         order = sorted(range(len(jobs)), key=lambda i: jobs[i][0] not in ("hybrid", "modal"))
+        pbar = bar(len(jobs), "compare", show_bar, unit="batch")
         with cf.ProcessPoolExecutor(max_workers=workers) as pool:
-            futs = {i: pool.submit(_run_group, jobs[i]) for i in order}
-            done = {i: f.result() for i, f in futs.items()}
+            futs = {pool.submit(_run_group, jobs[i]): i for i in order}
+            done = {}
+            for f in cf.as_completed(futs):
+                done[futs[f]] = f.result()
+                pbar.update(1)
+        pbar.close()
     else:
-        done = {i: _run_group(job) for i, job in enumerate(jobs)}
+        pbar = bar(len(jobs), "compare", show_bar, unit="batch")
+        done = {}
+        for i, job in enumerate(jobs):
+            done[i] = _run_group(job)
+            pbar.update(1)
+        pbar.close()
     responses, timings = {}, {}
     for i, (key, _, _) in enumerate(jobs):
         res, wall = done[i]
@@ -494,12 +529,14 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         tf is shorter).
     formats : tuple of {"md", "csv", "json"}, optional
         Table formats written (metrics and claims).
-    fig_formats : tuple of {"png", "svg"}, optional
-        Figure formats.
+    fig_formats : tuple of {"png", "svg", "pdf"}, optional
+        Figure formats (PNG at 150 dpi).
     figures : bool, optional
         Draw the figures.
-    progress : callable, optional
-        Called with a one-line message before each simulation.
+    progress : callable or bool, optional
+        A callable is called with a one-line message before each simulation;
+        a callable or True also shows a progress bar over the batches (tqdm,
+        stderr). None or False: quiet.
     engine : {"batch", "python-control"}, optional
         ``"batch"`` (default): :func:`flexctl.simulate_batch`, one batch per
         loop structure over all plants — the zero-offset and paper laws
@@ -545,6 +582,7 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     if not 0.0 < abs(reference) < MAX_STATE:
         raise ValueError(f"reference must satisfy 0 < |reference| < {MAX_STATE:g} rad (states beyond count "
                          f"as divergence), got {show(reference)}.")
+    warn_reference(reference)          # |reference| > 2 pi: degrees? (the batches run in workers)
     residual_after = check_nonnegative("residual_after", residual_after)
     if workers is not None:
         workers = check_int("workers", workers, lo=0)
@@ -554,8 +592,8 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     if controllers is not None and (not isinstance(controllers, (list, tuple))
                                     or not all(isinstance(c, str) for c in controllers)):
         raise TypeError(f"controllers must be a list of names of CONTROLLERS, got {show(controllers)}.")
-    if progress is not None and not callable(progress):
-        raise TypeError(f"progress must be None or a callable, got {type(progress).__name__}.")
+    if progress is not None and not callable(progress) and not isinstance(progress, bool):
+        raise TypeError(f"progress must be None, a bool or a callable, got {type(progress).__name__}.")
     engine = check_choice("engine", engine, ENGINES)
     for f in formats:
         check_choice("format", f, FORMATS)
@@ -571,13 +609,14 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     if not isinstance(preset, FuzzyPreset):
         raise TypeError(f"fuzzy_preset must be a FuzzyPreset, got {type(preset).__name__}.")
     outdir = prepare_out(out) if out is not None else None
-    say = progress or (lambda msg: None)
+    say = progress if callable(progress) else (lambda msg: None)
+    show_bar = progress is True          # a message callback (the CLI) prints its own lines
     res_after = residual_window(tf, residual_after)
     t_start = time.perf_counter()
     responses, metrics, timings = {}, {}, {}
     if engine == "batch":
         found, timings = _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say,
-                                           workers, preset)
+                                           workers, preset, show_bar)
     total = len(links) * len(ctrls)
     k = 0
     for pname, link in links.items():
@@ -594,19 +633,22 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
                 timings[(pname, ctrl)] = time.perf_counter() - t0
             responses[(pname, ctrl)] = resp
             metrics[(pname, ctrl)] = step_metrics(resp, reference, band, residual_after=res_after)
-    rows = metrics_rows(metrics)
+    rows = metrics_rows(metrics, responses, reference)
     claims = check_claims(responses, metrics, reference)
     result = CompareResult(responses, metrics, rows, claims, timings=timings,
                            verdict=verdict(claims), by_reading=claims_by_reading(claims))
     if figures:
         say("figures")
-        result.figures = _figures(responses, list(links), ctrls, reference, band)
+        result.figures = _figures(responses, list(links), ctrls, reference, band,
+                                  {p: lk.params.length for p, lk in links.items()})
     if outdir is not None:
         for name, fig in result.figures.items():
             result.files += save_figure(fig, outdir, name, fig_formats)
-        result.files += write_table(rows, outdir, "metrics", formats)
-        result.files += write_table(claims, outdir, "claims", formats)
-        result.files += write_table(result.by_reading, outdir, "claims_by_reading", formats)
+        from .frames import write_frame
+
+        result.files += write_frame(result.to_frame("metrics"), outdir, "metrics", formats)
+        result.files += write_frame(result.to_frame("claims"), outdir, "claims", formats)
+        result.files += write_frame(result.to_frame("by_reading"), outdir, "claims_by_reading", formats)
     result.timings["total"] = time.perf_counter() - t_start
     return result
 

@@ -44,10 +44,13 @@ from ._validate import (
     check_response,
     show,
 )
+from ._wiring import ERROR_SUM, error_junction
 from .fuzzy import check_universe
 from .fuzzy_controller import FUZZY_PID_STATES, PIDGains, equivalent_pid, fuzzy_pid
+from .guards import warn_reference
 from .hybrid import _DEFAULT, PLANTS, coupling_signs, resolve_hybrid_blocks, wire_hybrid
 from .metrics import step_metrics
+from .progress import bar
 from .sampling import rk4_substeps, sampled
 
 __all__ = [
@@ -321,6 +324,10 @@ class FuzzyPreset:
             raise TypeError(f"design must be a FuzzyDesign or None, got {type(self.design).__name__}.")
         if not isinstance(self.note, str):
             raise TypeError(f"note must be a string, got {type(self.note).__name__}.")
+    def __repr__(self) -> str:     # short: gains to 3 digits, no float noise
+        from .readout import repr_fuzzy_preset
+
+        return repr_fuzzy_preset(self)
 
     def blocks(self, dt=None, *, hub_name="hub", vib_name="vib"):
         """The two fuzzy_pid systems (hub, vib) at period ``dt`` (default the preset's).
@@ -612,10 +619,14 @@ def fuzzy_loop(link, hub=_DEFAULT, vib=_DEFAULT, dt=1e-3, plant="nonlinear", *, 
         uf = []
     conn.append(tau_sum)
     outputs = list(link_d.output_labels) + ["tau", "u_r", "u_f", "theta_error"]
+    # every output a block output (print(loop) works): tau = u_r + s u_vib of the blocks'
+    # outputs, theta_error from a summing junction (flexctl._wiring)
+    conn.append([f"{ERROR_SUM}.theta", "link.theta"])
     outlist = [f"link.{o}" for o in link_d.output_labels] + [
-        "link.tau", hub_out, uf, [f"{hub.name}.{hub.input_labels[0]}", "-link.theta"]]
-    blocks = [link_d, hub] + ([vib] if vib is not None else [])
-    loop = ct.interconnect(blocks, connections=conn, inplist=[f"{hub.name}.{hub.input_labels[0]}"],
+        tau_sum[1:], hub_out, uf, f"{ERROR_SUM}.theta_error"]
+    blocks = [link_d, hub] + ([vib] if vib is not None else []) + [error_junction(dt)]
+    loop = ct.interconnect(blocks, connections=conn,
+                           inplist=[[f"{hub.name}.{hub.input_labels[0]}", f"{ERROR_SUM}.theta_ref"]],
                            inputs=["theta_ref"], outlist=outlist, outputs=outputs,
                            ignore_inputs=ignore, dt=dt, name=name)
     loop.vib_sign = s
@@ -779,6 +790,7 @@ def fast_response(loop, tf=10.0, reference=1.0) -> ct.TimeResponseData:
     if not abs(reference) < MAX_STATE:
         raise ValueError(f"reference must satisfy |reference| < {MAX_STATE:g} rad (states beyond "
                          f"count as divergence), got {show(reference)}.")
+    warn_reference(reference)
     link_d, hub, vib = blocks
     dt = float(loop.dt)
     if tf < dt:
@@ -1063,7 +1075,7 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
                L_ratios=(1 / 8, 1 / 4, 1 / 3, 1 / 2, 1.0, 4.0, 64.0),
                L_vibs=(250.0, 1000.0, 4000.0, 1.0e6), vib_integral_times=(math.inf, 8.0, 4.0, 2.0, 1.0),
                tau_cap=None, tf=10.0, reference=1.0, plant="linear", itae_scale=1.0,
-               vibration_scale=2.5e-4, verbose=False) -> FuzzyTuning:
+               vibration_scale=2.5e-4, verbose=False, progress=False) -> FuzzyTuning:
     """Choose the fuzzy scalings the paper does not give, by the procedure of :class:`FuzzyPreset`.
 
     Parameters
@@ -1099,6 +1111,8 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
         (rad s², m).
     verbose : bool, optional
         Print each candidate.
+    progress : bool, optional
+        Show a progress bar over the candidates (tqdm, on stderr).
 
     Returns
     -------
@@ -1146,6 +1160,8 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
     vibd = {}
     best = None
     ref_in = np.array([reference, 0.0])
+    pbar = bar(len(omegas) * len(integral_times) * len(L_ratios)
+               + len(vib_integral_times) * len(L_vibs), "tune_fuzzy", bool(progress), unit="candidate")
     for w in omegas:
         try:
             vibd[w] = vibration_design(link, w)
@@ -1175,9 +1191,11 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
                 else:
                     row["feasible"] = False
                 rows.append(row)
+                pbar.update(1)
                 if verbose:
                     print(row, flush=True)
     if best is None:
+        pbar.close()
         errors = [r["error"] for r in rows if r.get("error")]
         why = f" (the candidates could not be built or run, e.g.: {errors[0]})" if errors else ""
         raise ValueError(f"No candidate of the grid (omegas, integral_times, L_ratios, L_vibs) keeps the "
@@ -1188,16 +1206,19 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
     for ti_v in vib_integral_times:
         for lv in L_vibs:
             if lv == stage1.L_vib and ti_v == stage1.vib_integral_time:
+                pbar.update(1)                 # the stage-1 winner: scored already
                 continue
             design = replace(stage1, L_vib=lv, vib_integral_time=ti_v)
             row = {"omega_r": design.omega_r, "integral_time": design.integral_time,
                    "L_ratio": design.L_ratio, "L_vib": lv, "vib_integral_time": ti_v}
             row.update(_score_candidate(link, design_preset(design, link, dt), *args))
             rows.append(row)
+            pbar.update(1)
             if verbose:
                 print(row, flush=True)
             if row["feasible"] and row["score"] < best[0]:
                 best = (row["score"], design)
+    pbar.close()
     design = best[1]
     preset = design_preset(design, link, dt, note="tune_fuzzy()")
     return FuzzyTuning(preset=preset, design=design, score=best[0], rows=tuple(rows),

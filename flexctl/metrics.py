@@ -101,6 +101,12 @@ class StepMetrics:
     settling_time_final_2pct: float = float("nan")
     settling_time_final_5pct: float = float("nan")
 
+    def __repr__(self) -> str:
+        """Short: settling (2 %, 5 %), overshoot, error, IAE, torque, residual (all fields: as_dict)."""
+        from .readout import repr_step_metrics
+
+        return repr_step_metrics(self)
+
     def as_dict(self) -> dict:
         """Return the metrics as a plain ``{field: value}`` dict."""
         return dataclasses.asdict(self)
@@ -126,9 +132,8 @@ def _first_crossing(t, y, level):
 
 
 def _trapz(y, t):
-    """Trapezoidal ∫ y dt along the last axis: ½ Σ_k (y_k + y_{k+1}) Δt_k (two matrix-vector products)."""
-    dt = np.diff(t)
-    return 0.5 * (y[..., 1:] @ dt + y[..., :-1] @ dt)
+    """Trapezoidal ∫ y dt along the last axis, ½ Σ_k (y_k + y_{k+1}) Δt_k (``numpy.trapezoid``)."""
+    return np.trapezoid(y, t, axis=-1)
 
 
 def step_metrics_arrays(t, theta, reference=1.0, band=0.02, *, tau=None, w_tip=None,

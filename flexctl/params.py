@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import dataclasses
 import tomllib
-import warnings
 from dataclasses import dataclass, fields
 
 from ._validate import check_nonnegative, check_path, check_positive, show
+from .guards import check_plausible
 
 __all__ = ["LinkParams", "TABLE1", "TABLE1_CENTROIDAL_JP", "DE_LUCA_SICILIANO_1989",
            "DE_LUCA_SICILIANO_1989_IMPERIAL", "from_imperial", "load_params", "SCALE_RANGE",
@@ -113,9 +113,7 @@ class LinkParams:
                       checked["payload_inertia"], checked["rho"], checked["length"])
         for key, value in checked.items():
             object.__setattr__(self, key, value)
-        if checked["length"] > PLAUSIBLE_LENGTH:
-            warnings.warn(f"length = {checked['length']:g} m: longer than {PLAUSIBLE_LENGTH:g} m, is it "
-                          "in millimetres? LinkParams takes SI units (m).", UserWarning, stacklevel=3)
+        check_plausible(self)   # SI mistakes (a 1,220 m link): UnitsWarning
 
     def replace(self, **changes) -> LinkParams:
         """Return a validated copy with the given fields changed."""

@@ -14,6 +14,7 @@ import os
 from pathlib import Path
 
 from ._validate import check_path
+from .readout import num
 from .vocabulary import FIG_FORMATS, FORMATS
 
 __all__ = ["prepare_out", "save_figure", "table_text", "write_table", "FORMATS", "FIG_FORMATS"]
@@ -40,26 +41,25 @@ def prepare_out(out) -> Path:
     return path
 
 
-def save_figure(fig, out: Path, name: str, formats=("png",), dpi: int = 120) -> list[Path]:
-    """Save ``fig`` as ``out/name.<fmt>`` for each format; return the paths."""
-    paths = []
-    for fmt in formats:
-        if fmt not in FIG_FORMATS:
-            raise ValueError(f"figure format must be one of {FIG_FORMATS}; got {fmt!r}.")
-        p = Path(out) / f"{name}.{fmt}"
-        try:
-            fig.savefig(p, dpi=dpi, bbox_inches="tight")
-        except OSError as exc:
-            raise OSError(f"cannot write the figure {str(p)!r}: {exc.strerror or exc}") from exc
-        paths.append(p)
-    return paths
+def save_figure(fig, out: Path, name: str, formats=("png",), dpi: int = 150) -> list[Path]:
+    """Save a Figure (or ``control.ControlPlot``) as ``out/name.<fmt>`` (png, svg, pdf); return the paths.
+
+    Raster figures are written at ``dpi`` but never below 150 (:func:`flexctl.plots.save`).
+    A file that cannot be written raises ``OSError`` naming it.
+    """
+    from .plots import save
+
+    try:
+        return save(fig, out, name, formats, dpi)
+    except OSError as exc:
+        raise OSError(f"cannot write the figure {name!r} in {str(out)!r}: {exc.strerror or exc}") from exc
 
 
 def _cell(v, digits):
     if isinstance(v, float):
         if math.isnan(v):
             return "—"
-        return f"{v:.{digits}g}"
+        return num(v, f".{digits}g")      # never "-0"
     return "—" if v is None else str(v)
 
 

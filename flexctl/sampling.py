@@ -16,7 +16,7 @@ import math
 
 import control as ct
 import numpy as np
-import scipy.linalg
+import scipy.signal
 
 from ._guards import MAX_SUBSTEPS, check_finite_result
 from ._ops import mv
@@ -60,7 +60,7 @@ def zoh_matrices(A, B, dt):
 
     Notes
     -----
-    Both come from one matrix exponential,
+    ``scipy.signal.cont2discrete(..., method="zoh")``: both come from one matrix exponential,
     :math:`\exp\bigl(\begin{smallmatrix} A & B \\ 0 & 0 \end{smallmatrix} T\bigr)
     = \bigl(\begin{smallmatrix} A_d & B_d \\ 0 & I \end{smallmatrix}\bigr)`,
     which is valid for singular A (rigid-body modes) too.
@@ -89,9 +89,11 @@ def zoh_matrices(A, B, dt):
         raise ValueError(f"dt = {dt:g} s times the entries of A, B is too large ({np.abs(big).max():.3g}) "
                          "for the matrix exponential e^(A dt): shorten dt.")
     with np.errstate(all="ignore"):
-        E = scipy.linalg.expm(big)
-    check_finite_result(E, f"The zero-order-hold matrices e^(A dt) for dt = {dt:g} s", "dt (or A)")
-    return E[:n, :n], E[:n, n:]
+        Ad, Bd, _, _, _ = scipy.signal.cont2discrete((A, B, np.zeros((1, n)), np.zeros((1, m))), dt,
+                                                     method="zoh")
+    check_finite_result(Ad, f"The zero-order-hold matrix e^(A dt) for dt = {dt:g} s", "dt (or A)")
+    check_finite_result(Bd, f"The zero-order-hold input matrix for dt = {dt:g} s", "dt (or A, B)")
+    return Ad, Bd
 
 
 def rk4_step(f, t, x, h, k1=None):

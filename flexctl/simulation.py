@@ -46,6 +46,7 @@ import numpy as np
 
 from ._guards import MAX_SAMPLES, MAX_STEPS, grid_points, spectral_radius
 from ._validate import check_choice, check_finite_array, check_int, check_positive, check_real, show
+from .guards import check_loop_params, warn_reference
 from .hybrid import SOLVER_ATTR, STEP_ATTR
 from .sampling import rk4_step
 
@@ -191,9 +192,11 @@ def _solve_ivp_guarded(loop, T, U, x0, params, method, rtol, atol, max_state, ma
         return 1.0
 
     try:
-        return ct.input_output_response(
+        resp = ct.input_output_response(
             loop, T, U, x0, params=params, solve_ivp_method=method,
             solve_ivp_kwargs={"rtol": rtol, "atol": atol, "events": [guard]})
+        resp.solver_steps = count[0]          # accepted solve_ivp steps (event evaluations)
+        return resp
     except _Abort as a:
         if a.kind == "bound":
             name, v = _worst(loop.state_labels, a.y)
@@ -269,6 +272,21 @@ def _check_solution(x, t, max_state, sysname, labels=None):
         raise _diverged(sysname, name, float(t[k]), v, max_state)
 
 
+def _check_budget(budget, sysname, tf):
+    """Raise SimulationError when the StepBudget event stopped the run."""
+    if budget.reason == "state":
+        raise SimulationError(
+            f"The simulation of {sysname!r} diverged: a state exceeded {budget.max_state:g} in "
+            f"magnitude at t = {budget.t_hit:.6g} s (of {tf:g} s). The closed loop is unstable "
+            "for these gains or this reference.")
+    if budget.reason == "steps":
+        raise SimulationError(
+            f"The simulation of {sysname!r} stopped at t = {budget.t_hit:.6g} s of {tf:g} s: the "
+            f"adaptive solver took {budget.max_steps} steps (max_steps) and its step size "
+            "collapsed. The law chatters or is too stiff at these gains: use "
+            "solver='fixed-step', smaller gains, or raise max_steps.")
+
+
 def _rk4(loop, T, U, x0, step, max_state):
     """Fixed-step classical RK4 on the loop's right-hand side; outputs on T."""
     dt_out = T[1] - T[0]
@@ -314,7 +332,8 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
         Final time, s (finite, > 0; at most :data:`MAX_SAMPLES` output samples).
     reference : float, optional
         Step height, rad, with |reference| < ``max_state``, applied to the
-        reference input from ``step_time`` on.
+        reference input from ``step_time`` on. Beyond one turn (|reference| > 2π) a
+        :class:`flexctl.guards.UnitsWarning` asks whether degrees were meant.
     dt : float, optional
         Output sample step of a continuous loop, s (default
         :data:`OUTPUT_STEP` = 5 ms; the grid is ``linspace(0, tf, round(tf/dt)+1)``).
@@ -337,7 +356,9 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
     initial_state : array_like, optional
         Initial state (default zeros).
     params : dict, optional
-        python-control parameters for the run (e.g. ``{"link_EI": 20.0}``).
+        python-control parameters for the run (e.g. ``{"link_EI": 20.0}``);
+        a key the loop does not have raises ``ValueError`` naming the
+        accepted ones (python-control would ignore it).
     input_name : str, optional
         Input receiving the step. Default ``"theta_ref"`` if the loop has it,
         else its only input. Other inputs are held at zero.
@@ -353,9 +374,10 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
     -------
     control.TimeResponseData
         With ``response.outputs``, ``response.states``, ``response.inputs``
-        named as the loop's signals, and an extra attribute
+        named as the loop's signals, and extra attributes
         ``response.solver`` (dict: what integrated it and with which
-        settings).
+        settings) and ``response.solver_steps`` (accepted solve_ivp steps of
+        an adaptive run, else None).
 
     Raises
     ------
@@ -399,6 +421,8 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
         raise ValueError(f"reference must satisfy |reference| < max_state = {max_state:g} rad (the "
                          f"hub angle follows it, and states beyond max_state count as divergence), "
                          f"got {show(reference)}.")
+    warn_reference(reference)
+    params = check_loop_params(loop, params)
     step_time = check_real("step_time", step_time)
     if not 0.0 <= step_time < tf:
         raise ValueError(f"step_time must be in [0, tf) = [0, {tf:g}), got {step_time!r}.")
@@ -499,4 +523,5 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
     if not np.all(np.isfinite(y)):
         raise SimulationError(f"The simulation of {loop.name!r} produced non-finite outputs.")
     resp.solver = info
+    resp.solver_steps = getattr(resp, "solver_steps", None) if info["solver"] == "adaptive" else None
     return resp

@@ -35,7 +35,6 @@ import json
 import math
 import os
 import signal
-import sys
 import threading
 import time
 import uuid
@@ -57,11 +56,12 @@ from ._validate import (
     show,
 )
 from .batch import METRIC_SIGNALS, batch_params, simulate_batch
+from .guards import warn_reference
 from .hybrid import PLANTS
 from .metrics import METRIC_FIELDS
 from .model import PARAM_PREFIX, FlexibleLink, paper_link
 from .params import TABLE1, LinkParams
-from .vocabulary import SWEEP_ALL, SWEEP_CONTROLLERS, residual_window
+from .vocabulary import SAMPLERS, SWEEP_ALL, SWEEP_CONTROLLERS, residual_window
 
 __all__ = ["sweep", "resume_sweep", "SweepResult", "SweepInterrupted", "SWEEP_CONTROLLERS",
            "SCALE_SUFFIX", "parse_range", "CSV_NAME", "MANIFEST_NAME", "FIGURE_NAME", "MAX_POINTS"]
@@ -115,6 +115,23 @@ class SweepResult:
     figure: object = None
     wall_time: float = 0.0
     info: dict = field(default_factory=dict)
+
+    def __repr__(self) -> str:     # short: no arrays
+        from .readout import repr_sweep
+
+        return repr_sweep(self)
+
+    def to_frame(self):
+        """The table as a ``pandas.DataFrame``, one row per run (``sweep_metrics.csv`` is written from it)."""
+        from .frames import sweep_frame
+
+        return sweep_frame(self)
+
+    def to_xarray(self):
+        """The table as an ``xarray.Dataset`` with one dimension per swept key (xarray is optional)."""
+        from .frames import sweep_xarray
+
+        return sweep_xarray(self)
 
     def rows(self) -> list[dict]:
         """The table as one dict per run."""
@@ -185,7 +202,24 @@ def _controllers(controllers):
     return list(dict.fromkeys(names))
 
 
-def _design(grid, monte_carlo, seed):
+def _qmc_unit(sampler, d, n, seed):
+    """n points of scipy.stats.qmc's Latin hypercube or scrambled Sobol' sequence in [0, 1)^d."""
+    import warnings
+
+    from scipy.stats import qmc
+
+    cls = qmc.LatinHypercube if sampler == "lhs" else qmc.Sobol
+    try:
+        engine = cls(d, rng=seed)
+    except TypeError:                      # scipy < 1.15: the keyword was seed
+        engine = cls(d, seed=seed)
+    with warnings.catch_warnings():
+        # Sobol' balance is exact for n a power of 2; other n are allowed (documented in sweep)
+        warnings.filterwarnings("ignore", message=".*balance properties.*")
+        return engine.random(n)
+
+
+def _design(grid, monte_carlo, seed, sampler="random"):
     if not isinstance(grid, Mapping) or not grid:
         raise ValueError("grid must be a non-empty mapping of parameter name to values, e.g. "
                          "{'link_payload_mass': np.linspace(0, 0.5, 6)}.")
@@ -212,8 +246,12 @@ def _design(grid, monte_carlo, seed):
         combos = list(itertools.product(*axes.values()))
         return {k: np.array([c[i] for c in combos]) for i, k in enumerate(axes)}, axes
     n = check_int("monte_carlo", monte_carlo, lo=1, hi=MAX_POINTS)
-    rng = np.random.default_rng(seed)
-    return {k: rng.uniform(a.min(), a.max(), n) for k, a in axes.items()}, axes
+    sampler = check_choice("sampler", sampler, SAMPLERS)
+    if sampler == "random":
+        rng = np.random.default_rng(seed)
+        return {k: rng.uniform(a.min(), a.max(), n) for k, a in axes.items()}, axes
+    u = _qmc_unit(sampler, len(axes), n, seed)
+    return {k: a.min() + (a.max() - a.min()) * u[:, i] for i, (k, a) in enumerate(axes.items())}, axes
 
 
 def _resolve(points, link, allowed, controller):
@@ -480,7 +518,8 @@ def _columns(points, names, task_params):
 def _prepare(study, link):
     """Validated points, tasks and columns of a study (a dict of the sweep's arguments)."""
     names = _controllers(study["controllers"])
-    points, axes = _design(study["grid"], study["monte_carlo"], study["seed"])
+    points, axes = _design(study["grid"], study["monte_carlo"], study["seed"],
+                           study.get("sampler", "random"))
     tf, dt = study["tf"], study["dt"]
     grid_points(tf, dt, step_name="dt")           # the fuzzy loop's samples
     grid_points(tf, 5e-3, step_name="the output step 5 ms")
@@ -661,48 +700,46 @@ def _terminate_pool(pool):
 
 
 class _Progress:
-    """A plain-text progress bar on stderr (or a user callback)."""
+    """Progress of a sweep: a tqdm bar on stderr (:mod:`flexctl.progress`) or a user callback."""
 
     def __init__(self, total_runs, total_chunks, progress):
+        from .progress import bar
+
         self.runs, self.chunks = total_runs, total_chunks
         self.done_runs = self.done_chunks = 0
-        self.t0 = time.perf_counter()
         self.cb = progress if callable(progress) else None
-        self.bar = progress is True
-        self.drawn = False
+        self.bar = bar(total_runs, "sweep", progress is True, unit="run",
+                       bar_format="sweep [{bar:30}] {n_fmt}/{total_fmt} runs{postfix}, {elapsed}, "
+                                  "ETA {remaining}")
+        self.bar.set_postfix_str(f"0/{total_chunks} chunks")
 
     def start(self, runs, chunks):
-        """Count chunks already done (a resumed sweep) without drawing."""
+        """Count chunks already done (a resumed sweep)."""
         self.done_runs += runs
         self.done_chunks += chunks
+        if runs:
+            self.bar.set_postfix_str(f"{self.done_chunks}/{self.chunks} chunks", refresh=False)
+            self.bar.update(runs)
 
     def close(self):
-        """End the bar's line (before an error message or an interruption)."""
-        if self.drawn and self.done_chunks < self.chunks:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
+        """End the bar (before an error message or an interruption)."""
+        self.bar.close()
 
     def update(self, runs):
         self.done_runs += runs
         self.done_chunks += 1
         if self.cb is not None:
             self.cb(self.done_runs, self.runs)
-        if self.bar:
-            self.drawn = True
-            el = time.perf_counter() - self.t0
-            frac = self.done_runs / max(self.runs, 1)
-            eta = el / frac - el if frac > 0 else float("nan")
-            n = int(30 * frac)
-            sys.stderr.write(f"\rsweep [{'#' * n}{'.' * (30 - n)}] {self.done_runs}/{self.runs} runs, "
-                             f"{self.done_chunks}/{self.chunks} chunks, {el:.1f} s, ETA {eta:.0f} s ")
-            if self.done_chunks == self.chunks:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
+        self.bar.set_postfix_str(f"{self.done_chunks}/{self.chunks} chunks", refresh=False)
+        self.bar.update(runs)
+        if self.done_chunks == self.chunks:
+            self.bar.close()
 
 
 def _execute(study, link, *, files, executor, workers, progress, figure, resumed, overwrite):
     t_start = time.perf_counter()
     names, points, axes, tasks, columns, P = _prepare(study, link)
+    warn_reference(points.get("reference", 1.0 if study["reference"] is None else study["reference"]))
     if files is not None:
         for t in tasks:
             if study["save_series"]:
@@ -801,7 +838,9 @@ def _execute(study, link, *, files, executor, workers, progress, figure, resumed
                          info={"chunks": len(tasks), "chunk": study["chunk"], "runs": P * len(names),
                                "points": P, "executor": type(executor).__name__ if executor else "none",
                                "workers": workers, "monte_carlo": study["monte_carlo"],
-                               "seed": study["seed"], "task_time": float(sum(walls)), "failed": failed,
+                               "seed": study["seed"],
+                               "sampler": study.get("sampler") if study["monte_carlo"] is not None else None,
+                               "task_time": float(sum(walls)), "failed": failed,
                                "resumed": resumed})
     if rows and n_valid_errors == len(rows):
         # No point of the study is valid: a usage error, reported as such.
@@ -819,16 +858,17 @@ def _execute(study, link, *, files, executor, workers, progress, figure, resumed
         result.figure = _figure(result, axes, study["monte_carlo"] is not None)
         if files is not None:
             from .reporting import save_figure
-            result.files += save_figure(result.figure, files.dir, "sweep", ("png",))
+            result.files += save_figure(result.figure, files.dir, "sweep",
+                                        tuple(study.get("fig_formats", ("png",))))
     result.wall_time = time.perf_counter() - t_start
     return result
 
 
-def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10.0, dt=1e-3,
-          plant="nonlinear", controller_model="nominal", reference=None, band=0.02,
-          residual_after=None, out=None, chunk=1000, executor=None, workers=None,
+def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, sampler="random", link=None,
+          tf=10.0, dt=1e-3, plant="nonlinear", controller_model="nominal", reference=None,
+          band=0.02, residual_after=None, out=None, chunk=1000, executor=None, workers=None,
           save_series=False, series=METRIC_SIGNALS, progress=True, figure=True,
-          overwrite=False) -> SweepResult:
+          fig_formats=("png",), overwrite=False) -> SweepResult:
     """Run a parameter or gain study for each controller, in chunks on an Executor.
 
     Parameters
@@ -849,7 +889,15 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
         Draw this many points uniformly over [min, max] of each grid entry
         (``numpy.random.default_rng(seed)``) instead of the grid.
     seed : int, optional
-        Monte Carlo seed, an integer >= 0 (or None: fresh entropy, not resumable).
+        Monte Carlo seed, an integer >= 0 (or None: fresh entropy, not resumable); every
+        sampler is reproducible from it.
+    sampler : {"random", "lhs", "sobol"}, optional
+        Monte Carlo design: ``"random"`` (default) independent uniform draws
+        (``numpy.random.default_rng(seed).uniform``); ``"lhs"`` a Latin
+        hypercube and ``"sobol"`` a scrambled Sobol' sequence
+        (``scipy.stats.qmc``, seeded; Sobol' is balanced for N a power of 2),
+        scaled to [min, max] of each grid entry. They fill the box more evenly
+        than independent draws (lower discrepancy).
     link : FlexibleLink, optional
         Nominal link (default ``FlexibleLink(TABLE1, 1)``).
     tf, dt, plant, controller_model, band, residual_after : optional
@@ -880,7 +928,10 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
     progress : bool or callable, optional
         True: a text progress bar on stderr; a callable gets (runs done, runs).
     figure : bool, optional
-        Draw settling time and residual vibration against the swept keys.
+        Draw settling time and residual vibration against the swept keys
+        (:func:`flexctl.plots.sweep_map`).
+    fig_formats : tuple of {"png", "svg", "pdf"}, optional
+        Formats of ``sweep.<fmt>`` (PNG at 150 dpi).
     overwrite : bool, optional
         Replace an unfinished sweep in ``out`` (otherwise that is an error:
         resume it with :func:`resume_sweep`).
@@ -925,8 +976,12 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, link=None, tf=10
         seed = check_int("seed", seed, lo=0)
     if monte_carlo is not None:
         monte_carlo = check_int("monte_carlo", monte_carlo, lo=1, hi=MAX_POINTS)
+    sampler = check_choice("sampler", sampler, SAMPLERS)
+    if isinstance(fig_formats, str) or not all(isinstance(f, str) for f in fig_formats):
+        raise TypeError(f"fig_formats must be a sequence of format names (str), got {show(fig_formats)}.")
     study = {
         "grid": grid, "controllers": controllers, "monte_carlo": monte_carlo, "seed": seed,
+        "sampler": sampler, "fig_formats": list(fig_formats),
         "tf": check_positive("tf", tf), "dt": check_positive("dt", dt),
         "plant": check_choice("plant", plant, PLANTS),
         "controller_model": check_choice("controller_model", controller_model, _CONTROLLER_MODELS),
@@ -1008,51 +1063,8 @@ def resume_sweep(out, *, executor=None, workers=None, progress=True, figure=True
 
 
 
-_FIG_METRICS = (("settling_time", 1.0, "settling time (s)"),
-                ("residual_vibration", 1e3, "residual vibration RMS w_tip (mm)"))
-
-
 def _figure(result, axes, random):
-    """Settling time and residual vibration against the swept keys, one column per controller."""
-    import matplotlib.pyplot as plt
+    """Settling time and residual vibration against the swept keys (:func:`flexctl.plots.sweep_map`)."""
+    from .plots import sweep_map
 
-    keys = list(axes)
-    ctrls = result.controllers
-    fig, grid = plt.subplots(len(_FIG_METRICS), len(ctrls), figsize=(4.2 * len(ctrls), 6.5),
-                             squeeze=False)
-    for j, c in enumerate(ctrls):
-        x0 = result.column(c, keys[0])
-        for i, (m, scale, label) in enumerate(_FIG_METRICS):
-            ax = grid[i, j]
-            v = result.column(c, m).astype(float) * scale
-            if len(keys) == 2 and not random:
-                a0, a1 = axes[keys[0]], axes[keys[1]]
-                Z = v.reshape(a0.size, a1.size)
-                if a0.size > 1 and a1.size > 1:
-                    pc = ax.pcolormesh(a1, a0, Z, shading="nearest")
-                    fig.colorbar(pc, ax=ax, label=label)
-                    ax.set_xlabel(keys[1])
-                    ax.set_ylabel(keys[0])
-                else:
-                    ax.plot(a1 if a0.size == 1 else a0, Z.ravel(), "o-")
-                    ax.set_xlabel(keys[1] if a0.size == 1 else keys[0])
-                    ax.set_ylabel(label)
-            elif len(keys) >= 2:
-                sc = ax.scatter(x0, v, c=result.column(c, keys[1]), s=8)
-                fig.colorbar(sc, ax=ax, label=keys[1])
-                ax.set_xlabel(keys[0])
-                ax.set_ylabel(label)
-            else:
-                order = np.argsort(x0)
-                ax.plot(x0[order], v[order], "o-" if not random else ".")
-                ax.set_xlabel(keys[0])
-                ax.set_ylabel(label)
-            if i == 0:
-                ax.set_title(c)
-            ax.grid(True, lw=0.4)
-    fig.suptitle(f"Sweep: {result.info['runs']} runs "
-                 + ("(Monte Carlo)" if random else "(grid)") + " — NaN: not settled / diverged")
-    fig.tight_layout()
-    return fig
-
-
+    return sweep_map(result, axes, random)
