@@ -143,10 +143,9 @@ def zoh_step(Ad, Bd, x, u):
     return mv(Ad, x) + mv(Bd, u)
 
 
-def _jacobian(system, x0, u0):
-    """Central-difference state Jacobian of ``system.updfcn`` at (x0, u0)."""
-    params = system.params
-    f = system.updfcn
+def central_jacobian(f, x0):
+    """Central-difference Jacobian ∂f/∂x at ``x0`` (steps 1e-6·max(1, |x_j|)); ``f(x)`` returns ẋ."""
+    x0 = np.asarray(x0, dtype=float)
     n = x0.size
     J = np.empty((n, n))
     for j in range(n):
@@ -154,9 +153,15 @@ def _jacobian(system, x0, u0):
         xp, xm = x0.copy(), x0.copy()
         xp[j] += h
         xm[j] -= h
-        J[:, j] = (np.asarray(f(0.0, xp, u0, params), dtype=float).reshape(-1)
-                   - np.asarray(f(0.0, xm, u0, params), dtype=float).reshape(-1)) / (2 * h)
+        J[:, j] = (np.asarray(f(xp), dtype=float).reshape(-1)
+                   - np.asarray(f(xm), dtype=float).reshape(-1)) / (2 * h)
     return J
+
+
+def _jacobian(system, x0, u0):
+    """Central-difference state Jacobian of ``system.updfcn`` at (x0, u0)."""
+    params = system.params
+    return central_jacobian(lambda x: system.updfcn(0.0, x, u0, params), x0)
 
 
 def rk4_substeps(system, dt, *, max_phase: float = 0.1, x0=None, u0=None) -> int:

@@ -48,7 +48,7 @@ from ._guards import MAX_SAMPLES, MAX_STEPS, grid_points, spectral_radius
 from ._validate import check_choice, check_finite_array, check_int, check_positive, check_real, show
 from .guards import check_loop_params, warn_reference
 from .hybrid import SOLVER_ATTR, STEP_ATTR
-from .sampling import rk4_step
+from .sampling import central_jacobian, rk4_step
 
 __all__ = [
     "simulate",
@@ -132,14 +132,7 @@ def _fastest_rate(loop, x0, u, params):
         return 0.0
     try:
         loop._update_params(params)
-        J = np.empty((n, n))
-        for j in range(n):
-            h = 1e-6 * max(1.0, abs(x0[j]))
-            xp, xm = x0.copy(), x0.copy()
-            xp[j] += h
-            xm[j] -= h
-            J[:, j] = (np.asarray(loop._rhs(0.0, xp, u), dtype=float)
-                       - np.asarray(loop._rhs(0.0, xm, u), dtype=float)) / (2 * h)
+        J = central_jacobian(lambda x: loop._rhs(0.0, x, u), x0)
     except Exception:  # noqa: BLE001 - a loop we cannot linearize is simply not pre-checked
         return None
     rho = spectral_radius(J)
