@@ -382,7 +382,8 @@ def short_verdict(claims: list[dict], out=None, fig_formats=("png",)) -> list[st
     if plants and all((p, modal) in by for p in plants):
         n = by[(plants[0], modal)]["own_checked"]
         parts.append("Hybrid: "
-                     + _per_plant({p: f"{by[(p, modal)]['own_held']} of {n} claims" for p in plants})
+                     + _per_plant({p: f"{by[(p, modal)]['own_held']} of its {n} own claims"
+                                   for p in plants})
                      + " hold with u_f as a modal force (NOT physically realizable)")
     hub = [c for c in CLAIM_HYBRIDS if CONTROLLERS[c][2] == "hub" and all((p, c) in by for p in plants)]
     if hub:

@@ -168,8 +168,11 @@ _RUNAWAY = textwrap.dedent("""
         loop, ref, tf = flexctl.hybrid_loop(link, pd=flexctl.augmented_pd(link, kp=1e4, kd=0.01)), 1.0, 10.0
     else:   # a sliding gain so large that the adaptive step collapses (chattering)
         loop, ref, tf = flexctl.hybrid_loop(link, smc=flexctl.pi_smc(link, ks=1e4)), 1.0, 2.0
+    # the chattering run is stopped by the step guard (max_steps): with the default 50 000 steps it
+    # takes ~26 s for 2 s simulated on an idle machine, too close to the 30 s bound under load
+    kw = {"max_steps": 20_000} if case == "chattering-gain" else {}
     try:
-        flexctl.simulate(loop, tf=tf, reference=ref)
+        flexctl.simulate(loop, tf=tf, reference=ref, **kw)
     except flexctl.SimulationError as exc:
         print("SimulationError:", exc)
 """)
@@ -180,10 +183,9 @@ _RUNAWAY = textwrap.dedent("""
     ("degrees", r"(?s)UnitsWarning.*did you mean radians.*SimulationError: .*diverged at t = .* s: "
                 r"\w+ = \S+ exceeds max_state = 1e\+06"),
     ("diverging-gain", r"SimulationError: .*diverged at t = .* s: \w+ = \S+ exceeds max_state = 1e\+06"),
-    # K_s = 1e4: issue 14's guard (50 000 steps) lets this run finish within the time bound, or
-    # stops it with a message naming max_steps; either way it ends, quietly or clearly
-    ("chattering-gain", r"(SimulationError: .*(took [\d,]+ solver steps to reach t = .* of tf = 2 s|"
-                        r"stopped at t = .* of 2 s))|^$"),
+    # K_s = 1e4: the step guard stops the chattering run with a message naming max_steps
+    ("chattering-gain", r"SimulationError: .*(too stiff for the explicit method 'RK45'.*more than "
+                        r"max_steps = 20,000|took [\d,]+ solver steps .*max_steps = 20,000)"),
 ])
 def test_runaway_simulations_end_within_30_s_with_a_clear_error(case, expect):
     t0 = time.perf_counter()
@@ -234,7 +236,8 @@ def test_compare_prints_three_lines_then_stops_unless_verbose(tmp_path, capsys):
     assert main(["compare", "--plant", "paper", "--tf", "1", "--out", str(tmp_path), "--quiet"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     assert len(lines) == 3, lines
-    assert re.match(r"Hybrid: \d of 4 claims on the paper plant hold with u_f as a modal force", lines[0])
+    assert re.match(r"Hybrid: \d of its 4 own claims on the paper plant hold with u_f as a modal "
+                    r"force", lines[0])
     assert "with the hub motor, best law" in lines[0]
     assert lines[1].startswith("Fuzzy (PI+D)² stand-in: ")
     assert lines[2].startswith(f"Files: {tmp_path} ") and "--verbose" in lines[2]

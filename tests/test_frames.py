@@ -60,7 +60,7 @@ def test_sweep_csv_round_trips_to_the_frame(swept):
     assert len(frame) == 12 and list(frame.columns) == list(res.table)
     read = pd.read_csv(out / "sweep_metrics.csv")
     if "error" in read:            # an empty cell: no error ('' in the frame, NaN when read back)
-        read["error"] = read["error"].fillna("")
+        read["error"] = read["error"].astype(object).where(read["error"].notna(), "")
     pd.testing.assert_frame_equal(read, frame, check_dtype=False)
     sel = frame[(frame.controller == "pd") & (frame.kp == 6.0) & (frame.link_payload_mass == 0.3)]
     one = flexctl.simulate_batch("pd", {"kp": 6.0, "link_payload_mass": 0.3}, tf=1.0)
