@@ -58,18 +58,13 @@ def cmd_model(args) -> int:
     import numpy as np
 
     from .beam import exact_frequencies
-    from .model import FlexibleLink, paper_link
-    from .params import TABLE1, load_params
     from .zeros import is_minimum_phase, transmission_zeros
 
     np.set_printoptions(linewidth=120)
+    link, params = _link_from_args(args)
     if args.paper:
-        link = paper_link()
-        params = TABLE1
         title = "paper_link(): the paper's printed 1-mode matrices"
     else:
-        params = load_params(args.params) if args.params else TABLE1
-        link = FlexibleLink(params, args.modes, args.shapes, args.payload)
         src = args.params or "TABLE1"
         title = (f"FlexibleLink({src}, n_modes={args.modes}, shapes={args.shapes!r}, "
                  f"payload={args.payload!r})")
@@ -264,14 +259,8 @@ def cmd_export(args) -> int:
     from .codegen import export_c
     from .fuzzy_loops import fuzzy_loop, sampled_hybrid_loop
     from .hybrid import augmented_pd, pi_smc
-    from .model import FlexibleLink, paper_link
-    from .params import TABLE1, load_params
 
-    if args.paper:
-        link = paper_link()
-    else:
-        params = load_params(args.params) if args.params else TABLE1
-        link = FlexibleLink(params, args.modes, args.shapes, args.payload)
+    link, _ = _link_from_args(args)
     if args.controller == "fuzzy":
         given = [o for o in ("kp", "kd", "lam", "phi", "ki", "ks", "washout") if getattr(args, o) is not None]
         if given:
@@ -399,6 +388,28 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+def _add_link_options(p, params_help, paper_help):
+    """--modes, --shapes, --payload, --params, --paper: the link of ``model`` and ``export``."""
+    p.add_argument("--modes", type=_positive_int, default=1, help="number of assumed modes")
+    p.add_argument("--shapes", choices=SHAPES, default="clamped-mass",
+                   help="shape-function family (default clamped-mass)")
+    p.add_argument("--payload", choices=PAYLOADS, default="consistent",
+                   help="payload model (default consistent)")
+    p.add_argument("--params", metavar="FILE.toml", help=params_help)
+    p.add_argument("--paper", action="store_true", help=paper_help)
+
+
+def _link_from_args(args):
+    """The link the --paper / --params / --modes / --shapes / --payload options name, and its params."""
+    from .model import FlexibleLink, paper_link
+    from .params import TABLE1, load_params
+
+    if args.paper:
+        return paper_link(), TABLE1
+    params = load_params(args.params) if args.params else TABLE1
+    return FlexibleLink(params, args.modes, args.shapes, args.payload), params
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``flexctl`` argument parser (subcommands)."""
     from . import __version__
@@ -410,14 +421,8 @@ def build_parser() -> argparse.ArgumentParser:
     raw = argparse.RawDescriptionHelpFormatter
     p = sub.add_parser("model", help="print M, D, K, frequencies (model vs exact) and zeros",
                        epilog=_EPILOG_MODEL, formatter_class=raw)
-    p.add_argument("--modes", type=_positive_int, default=1, help="number of assumed modes")
-    p.add_argument("--shapes", choices=SHAPES, default="clamped-mass",
-                   help="shape-function family (default clamped-mass)")
-    p.add_argument("--payload", choices=PAYLOADS, default="consistent",
-                   help="payload model (default consistent)")
-    p.add_argument("--params", metavar="FILE.toml", help="link parameters (default Table 1)")
-    p.add_argument("--paper", action="store_true",
-                   help="use the paper's printed 1-mode matrices (paper_link())")
+    _add_link_options(p, "link parameters (default Table 1)",
+                      "use the paper's printed 1-mode matrices (paper_link())")
     p.set_defaults(func=cmd_model)
 
     p = sub.add_parser("analyze", help="pole-zero maps, Bode, root locus and a pole/zero table",
@@ -526,14 +531,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output folder (default flexctl_out/export)")
     p.add_argument("--float", action="store_true",
                    help="float arithmetic by default (small boards); double otherwise")
-    p.add_argument("--params", metavar="FILE.toml", help="link parameters the controller is "
-                   "designed on (default Table 1), e.g. those identified by flexctl.fit_link")
-    p.add_argument("--modes", type=_positive_int, default=1, help="number of assumed modes")
-    p.add_argument("--shapes", choices=SHAPES, default="clamped-mass",
-                   help="shape-function family (default clamped-mass)")
-    p.add_argument("--payload", choices=PAYLOADS, default="consistent",
-                   help="payload model (default consistent)")
-    p.add_argument("--paper", action="store_true", help="design on the paper's printed matrices")
+    _add_link_options(p, "link parameters the controller is designed on (default Table 1), e.g. "
+                      "those identified by flexctl.fit_link", "design on the paper's printed matrices")
     for name, unit in (("kp", "1/s^2"), ("kd", "1/s"), ("lam", "1/s"), ("phi", "-"), ("ki", "1/s"),
                        ("ks", "N m"), ("washout", "s")):
         p.add_argument(f"--{name}", type=_positive_float, default=None,
