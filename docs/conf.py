@@ -40,6 +40,7 @@ extensions = [
 ]
 
 root_doc = "index"
+templates_path = ["_templates"]   # autosummary/module.rst: a public submodule page lists no members twice
 exclude_patterns = ["_build", "**.ipynb_checkpoints", "_ext"]
 source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}
 

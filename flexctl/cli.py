@@ -57,8 +57,8 @@ def cmd_model(args) -> int:
     """Print M, D, K, model vs exact frequencies and output zeros."""
     import numpy as np
 
-    from .beam import exact_frequencies
-    from .zeros import is_minimum_phase, transmission_zeros
+    from .analysis.zeros import is_minimum_phase, transmission_zeros
+    from .plant.beam import exact_frequencies
 
     np.set_printoptions(linewidth=120)
     link, params = _link_from_args(args)
@@ -100,10 +100,10 @@ def cmd_analyze(args) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
-    from .analysis import analyze
-    from .params import TABLE1, load_params
+    from .analysis.pole_zero import analyze
+    from .plant.params import TABLE1, load_params
     from .readout import plural
-    from .reporting import table_text
+    from .studies.reporting import table_text
 
     t0 = time.perf_counter()
     params = load_params(args.params) if args.params else TABLE1
@@ -126,10 +126,10 @@ def cmd_compare(args) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
-    from .comparison import compare, short_verdict
-    from .params import load_params
+    from .plant.params import load_params
     from .readout import plural
-    from .reporting import table_text
+    from .studies.comparison import compare, short_verdict
+    from .studies.reporting import table_text
 
     t0 = time.perf_counter()
     formats = ("md", "csv") + (("json",) if args.format == "json" else ())
@@ -175,9 +175,9 @@ def cmd_sweep(args) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
-    from .model import FlexibleLink
-    from .params import TABLE1, load_params
-    from .sweeps import parse_range, sweep
+    from .plant.model import FlexibleLink
+    from .plant.params import TABLE1, load_params
+    from .studies.sweeps import parse_range, sweep
 
     t0 = time.perf_counter()
     if args.resume is not None:
@@ -185,7 +185,7 @@ def cmd_sweep(args) -> int:
         if given:
             raise CLIError(f"--resume takes the study from {args.resume}/sweep_manifest.json; do not "
                            f"give {', '.join(given)}")
-        from .sweeps import resume_sweep
+        from .studies.sweeps import resume_sweep
         res = resume_sweep(args.resume, workers=args.workers, progress=not args.quiet)
         args.out = args.resume
         return _sweep_summary(res, args, t0)
@@ -256,9 +256,9 @@ def _sweep_summary(res, args, t0):
 
 def cmd_export(args) -> int:
     """Write the sampled controller as C99 (one header, one source) into a folder."""
-    from .codegen import export_c
-    from .fuzzy_loops import fuzzy_loop, sampled_hybrid_loop
-    from .hybrid import augmented_pd, pi_smc
+    from .controllers.hybrid import augmented_pd, pi_smc
+    from .loops import fuzzy_loop, sampled_hybrid_loop
+    from .rig.codegen import export_c
 
     link, _ = _link_from_args(args)
     if args.controller == "fuzzy":
@@ -401,8 +401,8 @@ def _add_link_options(p, params_help, paper_help):
 
 def _link_from_args(args):
     """The link the --paper / --params / --modes / --shapes / --payload options name, and its params."""
-    from .model import FlexibleLink, paper_link
-    from .params import TABLE1, load_params
+    from .plant.model import FlexibleLink, paper_link
+    from .plant.params import TABLE1, load_params
 
     if args.paper:
         return paper_link(), TABLE1
@@ -552,7 +552,7 @@ def main(argv=None) -> int:
     that failed or an internal error (one line, never a traceback); 130 Ctrl-C
     (one line saying what was kept).
     """
-    from .simulation import SimulationError
+    from .sim.simulation import SimulationError
 
     try:
         parser = build_parser()

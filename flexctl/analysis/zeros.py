@@ -6,7 +6,7 @@ import control as ct
 import numpy as np
 import scipy.linalg
 
-from ._validate import check_positive, show
+from .._validate import check_positive, show
 
 __all__ = ["transmission_zeros", "is_minimum_phase", "siso"]
 

@@ -50,7 +50,7 @@ def compare_frame(result, table: str = "metrics"):
     pandas.DataFrame
         Columns in the order of the rows' keys; missing values (no law) as None/NaN.
     """
-    from ._validate import check_choice
+    from .._validate import check_choice
 
     table = check_choice("table", table, COMPARE_TABLES)
     rows = {"metrics": result.rows, "claims": result.claims, "by_reading": result.by_reading}[table]
@@ -107,8 +107,8 @@ def write_frame(df, out, name: str, formats=("md", "csv"), columns=None) -> list
     :func:`flexctl.reporting.table_text` writes rows (4 significant digits, em dash for a
     missing value; JSON null).
     """
-    from .reporting import table_text
-    from .vocabulary import FORMATS
+    from ..studies.reporting import table_text
+    from ..vocabulary import FORMATS
 
     if columns is not None:
         df = df[list(columns)]

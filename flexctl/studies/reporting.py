@@ -13,9 +13,9 @@ import math
 import os
 from pathlib import Path
 
-from ._validate import check_path
-from .readout import num
-from .vocabulary import FIG_FORMATS, FORMATS
+from .._validate import check_path
+from ..readout import num
+from ..vocabulary import FIG_FORMATS, FORMATS
 
 __all__ = ["prepare_out", "save_figure", "table_text", "write_table", "FORMATS", "FIG_FORMATS"]
 
@@ -47,7 +47,7 @@ def save_figure(fig, out: Path, name: str, formats=("png",), dpi: int = 150) -> 
     Raster figures are written at ``dpi`` but never below 150 (:func:`flexctl.plots.save`).
     A file that cannot be written raises ``OSError`` naming it.
     """
-    from .plots import save
+    from ..studies.plots import save
 
     try:
         return save(fig, out, name, formats, dpi)

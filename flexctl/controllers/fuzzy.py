@@ -29,8 +29,8 @@ import warnings
 
 import numpy as np
 
-from ._ops import clip, maximum
-from ._validate import check_choice, check_finite_array, check_int, check_positive, show
+from .._ops import clip, maximum
+from .._validate import check_choice, check_finite_array, check_int, check_positive, show
 
 #: Accepted range of the universe half-width L: L(x̄ + z̄) stays a normal float.
 L_RANGE = (1e-150, 1e150)

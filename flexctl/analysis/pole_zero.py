@@ -12,14 +12,14 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
-from ._guards import check_finite_result
-from ._validate import check_choice, check_int, check_positive, check_real, show
-from .beam import MAX_MODES
-from .model import PAYLOADS, SHAPES, FlexibleLink
-from .params import TABLE1, LinkParams
-from .readout import num
-from .reporting import prepare_out, save_figure, write_table
-from .zeros import is_minimum_phase, siso, transmission_zeros
+from .._guards import check_finite_result
+from .._validate import check_choice, check_int, check_positive, check_real, show
+from ..analysis.zeros import is_minimum_phase, siso, transmission_zeros
+from ..plant.model import FlexibleLink
+from ..plant.params import TABLE1, LinkParams
+from ..readout import num
+from ..studies.reporting import prepare_out, save_figure, write_table
+from ..vocabulary import MAX_MODES, PAYLOADS, SHAPES
 
 __all__ = ["channel_tf", "pole_zero_table", "analyze", "AnalysisResult", "parse_modes"]
 
@@ -177,7 +177,7 @@ def analyze(out=None, modes=3, payload: str = "consistent", params: LinkParams =
     the largest n, with a zoom panel on the first flexible mode), drawn by
     :mod:`flexctl.plots`.
     """
-    from . import plots
+    from ..studies import plots
 
     payload = check_choice("payload", payload, PAYLOADS)
     shapes = check_choice("shapes", shapes, SHAPES)
@@ -187,7 +187,7 @@ def analyze(out=None, modes=3, payload: str = "consistent", params: LinkParams =
     if isinstance(formats, str) or not all(isinstance(f, str) for f in formats):
         raise TypeError(f"formats must be a sequence of figure formats ('png', 'svg'), got "
                         f"{show(formats)}.")
-    from .reporting import FIG_FORMATS
+    from ..vocabulary import FIG_FORMATS
     for f in formats:
         check_choice("formats", f, FIG_FORMATS)
     if progress is not None and not callable(progress):

@@ -15,15 +15,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import check_choice, check_int, check_nonnegative, check_positive, check_real, show
-from .guards import warn_reference
-from .metrics import step_metrics
-from .model import FlexibleLink, paper_link
-from .params import TABLE1
-from .progress import bar
-from .readout import DRIFT_RULE, drift, num, overshoot_text, plural
-from .reporting import prepare_out, save_figure
-from .vocabulary import (
+from .._validate import check_choice, check_int, check_nonnegative, check_positive, check_real, show
+from ..guards import warn_reference
+from ..plant.model import FlexibleLink, paper_link
+from ..plant.params import TABLE1
+from ..progress import bar
+from ..readout import DRIFT_RULE, drift, num, overshoot_text, plural
+from ..sim.metrics import step_metrics
+from ..studies.reporting import prepare_out, save_figure
+from ..vocabulary import (
     CLAIM_HYBRIDS,
     COMPARE_CONTROLLERS,
     ENGINES,
@@ -78,13 +78,14 @@ def plant_links(plant: str = "both", params=None, n_modes: int = 1) -> dict[str,
 
 
 def _build_loop(link, family, law, actuation, dt, preset):
-    from .hybrid import hybrid_loop, pi_smc
+    from ..controllers.hybrid import pi_smc
+    from ..loops import hybrid_loop
 
     if family == "hybrid":
         return hybrid_loop(link, smc=pi_smc(link, law=law, actuation=actuation), actuation=actuation)
     if family == "pd":
         return hybrid_loop(link, smc=None)
-    from .fuzzy_loops import fuzzy_loop
+    from ..loops import fuzzy_loop
 
     hub, vib = preset.blocks(dt)
     return fuzzy_loop(link, hub, vib, dt=dt)
@@ -128,7 +129,7 @@ class CompareResult:
     by_reading: list = field(default_factory=list)
 
     def __repr__(self) -> str:     # short: counts, no responses
-        from .readout import repr_compare
+        from ..readout import repr_compare
 
         return repr_compare(self)
 
@@ -138,7 +139,7 @@ class CompareResult:
         The files ``metrics.csv``, ``claims.csv`` and ``claims_by_reading.csv`` are written from
         these frames (:func:`flexctl.frames.write_frame`): ``pandas.read_csv`` reads them back equal.
         """
-        from .frames import compare_frame
+        from ..studies.frames import compare_frame
 
         return compare_frame(self, table)
 
@@ -415,7 +416,7 @@ def _sig(resp, name, scale=1.0):
 
 def _figures(responses, plants, controllers, reference, band, lengths=None):
     """Figs. 4–7 per plant, drawn by :func:`flexctl.plots.compare_figures` (one palette)."""
-    from .plots import compare_figures
+    from ..studies.plots import compare_figures
 
     return compare_figures(responses, plants, controllers, reference, band, lengths)
 
@@ -437,7 +438,7 @@ def _batch_groups(ctrls):
 
 def _run_group(job):
     """One simulate_batch call of :func:`compare` (module level: it runs in a worker process)."""
-    from .batch import simulate_batch
+    from ..sim.batch import simulate_batch
 
     key, laws, kw = job
     t0 = time.perf_counter()
@@ -568,8 +569,8 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         ``verdict`` holds the short verdict (which claims hold under which
         reading); ``claims`` one row per claim, reading and plant.
     """
-    from ._guards import grid_points
-    from .simulation import OUTPUT_STEP, simulate
+    from .._guards import grid_points
+    from ..sim.simulation import OUTPUT_STEP, simulate
 
     tf = check_positive("tf", tf)
     dt = check_positive("dt", dt)
@@ -579,7 +580,7 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     grid_points(tf, dt, step_name="dt")
     band = check_positive("band", band)
     reference = check_real("reference", reference)
-    from .simulation import MAX_STATE
+    from ..sim.simulation import MAX_STATE
     if not 0.0 < abs(reference) < MAX_STATE:
         raise ValueError(f"reference must satisfy 0 < |reference| < {MAX_STATE:g} rad (states beyond count "
                          f"as divergence), got {show(reference)}.")
@@ -604,7 +605,7 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     for c in ctrls:
         check_choice("controller", c, tuple(CONTROLLERS))
     links = plant_links(plant, params, n_modes)
-    from .fuzzy_loops import PAPER_FUZZY, FuzzyPreset
+    from ..controllers.presets import PAPER_FUZZY, FuzzyPreset
 
     preset = PAPER_FUZZY if fuzzy_preset is None else fuzzy_preset
     if not isinstance(preset, FuzzyPreset):
@@ -645,7 +646,7 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     if outdir is not None:
         for name, fig in result.figures.items():
             result.files += save_figure(fig, outdir, name, fig_formats)
-        from .frames import write_frame
+        from ..studies.frames import write_frame
 
         result.files += write_frame(result.to_frame("metrics"), outdir, "metrics", formats)
         result.files += write_frame(result.to_frame("claims"), outdir, "claims", formats)

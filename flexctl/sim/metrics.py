@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-from ._validate import (
+from .._validate import (
     check_choice,
     check_finite_array,
     check_nonnegative,
@@ -25,7 +26,7 @@ from ._validate import (
     is_complex,
     show,
 )
-from .vocabulary import residual_window
+from ..vocabulary import residual_window
 
 __all__ = ["StepMetrics", "step_metrics", "step_metrics_arrays", "SETTLE_ABOUT", "METRIC_FIELDS",
            "SETTLING_BANDS"]
@@ -103,7 +104,7 @@ class StepMetrics:
 
     def __repr__(self) -> str:
         """Short: settling (2 %, 5 %), overshoot, error, IAE, torque, residual (all fields: as_dict)."""
-        from .readout import repr_step_metrics
+        from ..readout import repr_step_metrics
 
         return repr_step_metrics(self)
 
@@ -445,3 +446,69 @@ def step_metrics(response, reference=1.0, band=0.02, *, residual_after=None,
                             settle_about=settle_about, tau=None if tau is None else tau[None, :],
                             w_tip=None if w is None else w[None, :])
     return StepMetrics(**{k: (v if isinstance(v, str) else float(v[0])) for k, v in m.items()})
+
+
+class Alternation(NamedTuple):
+    """Sample-to-sample alternation of the torque (the (−1)^n mode of the D recursion)."""
+
+    sign_changes: int   #: sign changes of Δτ with |Δτ| > tol on both sides
+    amplitude: float    #: amplitude of the (−1)^n component of τ, N m
+
+
+def torque_alternation(response, after=1.0, tol=1e-6) -> Alternation:
+    r"""Measure a (−1)^n component of τ in a sampled response.
+
+    Parameters
+    ----------
+    response : control.TimeResponseData
+        With an output ``tau`` [N m] on a uniform grid.
+    after : float, optional
+        Only samples at t ≥ ``after`` (s) count (skip the start-up).
+    tol : float, optional
+        Increments |Δτ| ≤ tol (N m) are treated as zero when counting sign
+        changes (rounding noise changes sign at random).
+
+    Returns
+    -------
+    Alternation
+        ``sign_changes``: how often Δτ changes sign (both increments above
+        ``tol``); ``amplitude``: :math:`|\overline{(-1)^n d_n}|` with
+        :math:`d_n = (\tau_n - (\tau_{n-1} + \tau_{n+1})/2)/2`, the mean
+        over the window -- exactly a for a component :math:`a(-1)^n`, while
+        a smooth τ (d_n ≈ −τ'' T²/4, slowly varying) nearly averages out.
+
+    Examples
+    --------
+    >>> import numpy as np, control as ct
+    >>> from flexctl.fuzzy_loops import torque_alternation
+    >>> t = np.arange(0, 2, 1e-3)
+    >>> tau = np.exp(-t) + 1e-3 * (-1.0) ** np.arange(t.size)
+    >>> resp = ct.TimeResponseData(t, tau[None, :], output_labels=["tau"], issiso=False)
+    >>> alt = torque_alternation(resp)
+    >>> alt.sign_changes, round(alt.amplitude, 6)
+    (998, 0.001)
+    """
+    check_response("response", response)
+    labels = list(response.output_labels)
+    if "tau" not in labels:
+        raise ValueError(f"response has no output 'tau'; its outputs are {labels}.")
+    after = check_real("after", after)
+    tol = check_nonnegative("tol", tol)
+    y = np.asarray(response.y, dtype=float)
+    t = np.asarray(response.time, dtype=float).reshape(-1)
+    if y.size != len(labels) * t.size:
+        raise ValueError(f"response must hold one trace (outputs x time), got outputs of shape "
+                         f"{y.shape} for {t.size} times.")
+    tau = y.reshape(len(labels), -1)[labels.index("tau")]
+    if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(t))):
+        raise ValueError("response holds non-finite times or torques tau.")
+    m = t >= after
+    tau = tau[m]
+    if tau.size < 3:
+        raise ValueError(f"response must have at least 3 samples after t = {after} s.")
+    d = np.diff(tau)
+    big = np.abs(d) > tol
+    changes = int(np.sum((d[1:] * d[:-1] < 0) & big[1:] & big[:-1]))
+    dn = (tau[1:-1] - 0.5 * (tau[:-2] + tau[2:])) / 2.0
+    sign = np.where(np.arange(dn.size) % 2 == 0, 1.0, -1.0)
+    return Alternation(changes, float(abs(np.mean(sign * dn))))

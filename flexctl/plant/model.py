@@ -26,9 +26,9 @@ import control as ct
 import numpy as np
 import scipy.linalg
 
-from ._guards import check_finite_result
-from ._ops import dot, mv
-from ._validate import (
+from .._guards import check_finite_result
+from .._ops import dot, mv
+from .._validate import (
     check_bool,
     check_choice,
     check_finite_array,
@@ -37,11 +37,11 @@ from ._validate import (
     is_complex,
     show,
 )
-from .beam import MAX_MODES, ModeShapes
-from .params import TABLE1, LinkParams
-from .vocabulary import ACTUATIONS, PAYLOADS, SHAPES
+from ..plant.beam import ModeShapes
+from ..plant.params import TABLE1, LinkParams
+from ..vocabulary import ACTUATIONS, MAX_MODES, PAYLOADS, SHAPES
 
-__all__ = ["FlexibleLink", "paper_link", "SHAPES", "PAYLOADS", "ACTUATIONS", "PARAM_PREFIX",
+__all__ = ["FlexibleLink", "paper_link", "check_link", "SHAPES", "PAYLOADS", "ACTUATIONS", "PARAM_PREFIX",
            "LinkArrays", "modal_force_labels",
            "link_state_derivative", "link_output", "rigid_inertia", "hub_coriolis",
            "stack_link_arrays"]
@@ -724,6 +724,25 @@ def check_model(link: FlexibleLink) -> None:
     if not (np.all(np.isfinite(w2)) and np.all(w2 > 0)):
         _model_error(link, f"the natural frequencies are not finite and positive (omega^2 = {w2})",
                      mass=False)
+
+
+#: What the controllers, loops and studies use of a link: the duck-typed interface
+#: :func:`check_link` asks for (subclasses and ``paper_link()`` pass).
+LINK_INTERFACE = ("n_modes", "mass_matrix", "rigid_inertia", "hub_coriolis", "linear", "nonlinear",
+                  "state_labels", "output_labels", "phi_tip")
+
+
+def check_link(link, name: str = "link", *, sequence: bool = False):
+    """``link`` if it has the interface of a :class:`FlexibleLink`, else a TypeError naming ``name``.
+
+    The one link check of the package (controllers, loops, batch, studies).
+    ``sequence=True`` says in the message that a sequence of links is accepted too.
+    """
+    for attr in LINK_INTERFACE:
+        if not hasattr(link, attr):
+            what = "a flexctl.FlexibleLink (or a sequence of them)" if sequence else "a flexctl.FlexibleLink"
+            raise TypeError(f"{name} must be {what} (missing {attr!r}), got {type(link).__name__}.")
+    return link
 
 
 def paper_link(name: str = "link") -> FlexibleLink:

@@ -1,77 +1,24 @@
-"""Hybrid controller: augmented (inverse-dynamics) PD + PI sliding mode.
-
-The paper's hybrid controller (section 3) splits the hub torque into a slow
-rigid part and a fast flexible part, τ = u_r + u_f:
-
-- :func:`augmented_pd` — u_r from the rigid inverse dynamics, eq. 22–23;
-- :func:`pi_smc` — u_f from a PI sliding mode on the modal coordinates,
-  eq. 25–32 (laws :data:`SMC_LAWS`: the paper's literal ``"paper"``, its
-  ``"paper-saturated"`` reading, ``"no-integral"``, flexctl's own
-  ``"zero-offset"`` modification, and the ideal ``"sign"`` law);
-- :func:`hybrid_loop` — the closed loop with the link, wired with
-  ``control.interconnect``, with u_f applied by the hub motor
-  (``actuation="hub"``, τ = u_r + u_f, physical) or as a generalized force on
-  the modal equation (``actuation="modal"``, the paper's simulation, not
-  physically realizable);
-- :func:`predicted_offset` — the literal law's final hub error in closed form.
-
-Controller constants live in closures, not in python-control ``params``
-(the params namespace is flat across an interconnect; the link owns the
-``link_*`` keys). Changing ``link_*`` params at simulation time therefore
-changes the plant but not the model the controllers were built from — a
-deliberate model-mismatch knob.
-
-Solver metadata: each system made here carries the attribute
-:data:`SOLVER_ATTR` (``"flexctl_solver"``), ``"adaptive"`` for the smooth
-laws and ``"fixed-step"`` for the discontinuous ``"sign"`` law;
-:func:`hybrid_loop` copies the most demanding one onto the loop and
-:func:`flexctl.simulation.simulate` reads it.
-"""
+"""TODO docstring (hybrid)."""
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import control as ct
 import numpy as np
 
-from ._guards import spectral_radius
-from ._ops import clip, sign, where
-from ._sentinel import DEFAULT
-from ._validate import (
+from .._ops import clip, sign, where
+from .._sentinel import DEFAULT
+from .._validate import (
     check_bool,
     check_choice,
     check_name,
     check_positive,
     check_real,
-    check_response,
     show,
 )
-from ._wiring import ERROR_SUM, error_junction
-from .model import modal_force_labels
-from .vocabulary import ACTUATIONS, LAW_DESCRIPTIONS, LAW_LEAKS, LAW_STATES, PLANTS, SMC_LAWS
-
-__all__ = [
-    "augmented_pd",
-    "pi_smc",
-    "augmented_pd_torque",
-    "smc_surface",
-    "pi_smc_torque",
-    "pi_smc_rate",
-    "hybrid_loop",
-    "coupling_signs",
-    "predicted_offset",
-    "OffsetPrediction",
-    "SMC_LAWS",
-    "LAW_DESCRIPTIONS",
-    "ACTUATIONS",
-    "PLANTS",
-    "SOLVER_ATTR",
-    "STEP_ATTR",
-    "DEFAULT_WASHOUT",
-    "DEFAULT_RESET_TIME",
-]
+from ..plant.model import check_link, modal_force_labels
+from ..vocabulary import ACTUATIONS, LAW_LEAKS, LAW_STATES, SMC_LAWS
 
 #: Attribute naming the integration a system needs: "adaptive" or "fixed-step".
 SOLVER_ATTR = "flexctl_solver"
@@ -85,14 +32,6 @@ DEFAULT_RESET_TIME = 1e-3
 _DEFAULT = DEFAULT  # sentinel: "build the paper's default block" (repr: DEFAULT)
 
 
-def _check_link(link):
-    # Duck-typed so that subclasses and paper_link() pass; the names used here
-    # are the whole interface the controllers need.
-    for attr in ("n_modes", "mass_matrix", "rigid_inertia", "hub_coriolis"):
-        if not hasattr(link, attr):
-            raise TypeError(
-                f"link must be a flexctl.FlexibleLink (missing {attr!r}), got {type(link).__name__}.")
-    return link
 
 
 def _mode_labels(n):
@@ -276,7 +215,7 @@ def augmented_pd(link, kp=5.0, kd=5.0, *, omega=None, zeta=None, nonlinear=True,
     >>> pd.output_labels
     ['u_r']
     """
-    _check_link(link)
+    check_link(link)
     check_name("name", name)
     kp_, kd_ = check_real("kp", kp), check_real("kd", kd)
     if omega is not None or zeta is not None:
@@ -348,7 +287,7 @@ def coupling_signs(link) -> np.ndarray:
     >>> coupling_signs(FlexibleLink(TABLE1, 1))
     array([-1])
     """
-    _check_link(link)
+    check_link(link)
     b = np.linalg.inv(link.mass_matrix())[1:, 0]
     scale = np.max(np.abs(b)) if b.size else 0.0
     if not np.all(np.abs(b) > 1e-12 * max(scale, 1e-300)):
@@ -510,7 +449,7 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
     >>> smc.state_labels, smc.output_labels
     (['integral_1'], ['u_f', 'sigma_1'])
     """
-    _check_link(link)
+    check_link(link)
     check_name("name", name)
     lam = check_positive("lam", lam)
     phi = check_positive("phi", phi)
@@ -580,349 +519,3 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
     sys.reset_time = reset_time if n_states else None
     sys.actuation = actuation
     return sys
-
-
-class OffsetPrediction(NamedTuple):
-    """The literal law's predicted final state (:func:`predicted_offset`)."""
-
-    theta_error: float        #: predicted final hub error e∞ = θ_d − θ∞, rad
-    integral: np.ndarray      #: predicted final integrals I∞ (one per mode), s
-    Q: np.ndarray             #: the conserved quantity at the last layer entry (NaN: none, leaky/no integral)
-    entry_time: float         #: time of the last entry into the layer, s
-
-
-def predicted_offset(response, link, *, kp=5.0, lam=10.0, phi=0.1, ki=10.0, ks=4.0,
-                     law="paper", reference=None) -> OffsetPrediction:
-    """Final hub error of the hybrid loop with hub actuation, in closed form.
-
-    Parameters
-    ----------
-    response : control.TimeResponseData
-        A hybrid-loop step response (``simulate(hybrid_loop(link, smc=pi_smc(link,
-        law=law)))``, or a :class:`flexctl.BatchResult` response) that ends
-        inside the boundary layer. The integral is read from its states
-        (``…integral_i``) when present, else recovered from ``u_f`` and
-        ``sigma_1`` (one mode, ρ unclipped).
-    link : FlexibleLink
-        The model of the loop (its M, D, K).
-    kp, lam, phi, ki, ks : float, optional
-        K_P [1/s²] of the augmented PD and λ [1/s], Φ, K_I [1/s], K_s [N·m]
-        of the sliding mode (the paper's defaults).
-    law : {"paper", "paper-saturated", "zero-offset", "no-integral"}, optional
-        ``"zero-offset"`` and ``"no-integral"`` have the single equilibrium
-        e = 0 (returned with I∞ = 0).
-    reference : float, optional
-        Step height (to state the entry time only); default the response's input.
-
-    Returns
-    -------
-    OffsetPrediction
-
-    Raises
-    ------
-    ValueError
-        For ``"sign"`` (no unique equilibrium), a response that ends outside
-        the layer, or a response without the signals needed.
-
-    Notes
-    -----
-    On the linear plant with torque at the hub the modal equations are
-    M_δθ θ̈ + M_δδ δ̈ + D δ̇ + K δ = 0. Inside the layer İ = σ = (λδ + δ̇)/Φ, so
-
-    .. math:: Q = M_{\\delta\\theta}\\dot\\theta + M_{\\delta\\delta}\\dot\\delta
-              + (D - K/\\lambda)\\,\\delta + (K\\Phi/\\lambda)\\,I
-
-    has Q̇ = −Kδ − (K/λ)δ̇ + (K/λ)(λδ + δ̇) = 0: it keeps its value from the
-    last layer entry on. At rest (θ̇ = δ = δ̇ = 0) I∞ = (λ/Φ) K⁻¹ Q, so
-    ρ∞ = K_I I∞ (clipped to ±1 for ``"paper-saturated"``), u_f∞ = −K_s Σ s_i ρ_i
-    and the hub rests where the PD balances it, u_r = M_r K_P e∞ = −u_f∞:
-
-    .. math:: e_\\infty = K_s \\sum_i s_i\\,\\rho_i(K_I I_{\\infty,i}) / (M_r K_P)
-
-    (M_r = M_θθ(0)). With ρ clipped the offset is at most K_s/(M_r K_P) per mode.
-    On the nonlinear plant the centrifugal term θ̇²Gδ makes Q drift slightly
-    while the hub moves; the tests measure both.
-    """
-    check_response("response", response)
-    law = check_choice("law", law, ("paper", "paper-saturated", "zero-offset", "no-integral"))
-    kp, lam, phi = check_positive("kp", kp), check_positive("lam", lam), check_positive("phi", phi)
-    ki, ks = check_positive("ki", ki), check_positive("ks", ks)
-    _check_link(link)
-    n = link.n_modes
-    t = np.asarray(response.time, dtype=float)
-    labels = list(response.output_labels)
-
-    def out(name):
-        if name not in labels:
-            raise ValueError(f"response has no output {name!r} (needed by predicted_offset); its "
-                             f"outputs are {labels}.")
-        return np.asarray(response.outputs[labels.index(name)], dtype=float)
-
-    d_l, dd_l = _mode_labels(n)
-    sig = np.array([out(f"sigma_{i + 1}") for i in range(n)])
-    inside = np.all(np.abs(sig) < 1.0, axis=0)
-    if not inside[-1]:
-        raise ValueError("The response ends outside the boundary layer (|sigma| >= 1 at the "
-                         "final time): no final offset can be predicted from it.")
-    outside = np.nonzero(~inside)[0]
-    k0 = int(outside[-1] + 1) if outside.size else 0
-    signs = coupling_signs(link).astype(float)
-    if law in ("zero-offset", "no-integral"):
-        return OffsetPrediction(0.0, np.zeros(n), np.full(n, np.nan), float(t[k0]))
-    states = list(getattr(response, "state_labels", None) or [])
-    idx = [next((j for j, s in enumerate(states) if s.endswith(f"integral_{i + 1}")), None)
-           for i in range(n)]
-    if all(j is not None for j in idx):
-        X = np.asarray(response.states, dtype=float)
-        I0 = np.array([X[j, k0] for j in idx])
-    elif n == 1:
-        # inside the layer u_f = -K_s s (sigma + K_I I) (unclipped)
-        I0 = np.array([(-out("u_f")[k0] / (ks * signs[0]) - sig[0, k0]) / ki])
-    else:
-        raise ValueError("response has no integral states; with several modes they are needed "
-                         "(simulate the python-control loop).")
-    M, K, D = link.mass_matrix(), link.stiffness_matrix()[1:, 1:], link.damping_matrix()[1:, 1:]
-    thd = out("theta_dot")[k0]
-    d = np.array([out(s)[k0] for s in d_l])
-    dd = np.array([out(s)[k0] for s in dd_l])
-    Q = M[1:, 0] * thd + M[1:, 1:] @ dd + (D - K / lam) @ d + (K * phi / lam) @ I0
-    I_inf = (lam / phi) * np.linalg.solve(K, Q)
-    rho = ki * I_inf
-    if law == "paper-saturated":
-        rho = np.clip(rho, -1.0, 1.0)
-    e_inf = ks * float(signs @ rho) / (float(M[0, 0]) * kp)
-    return OffsetPrediction(e_inf, I_inf, Q, float(t[k0]))
-
-
-# --------------------------------------------------------------------------
-# Closed loop
-# --------------------------------------------------------------------------
-def _check_block(role, sys, output, available,
-                 dt_reason="to be wired with the continuous link"):
-    """Validate a continuous controller block for a hybrid loop (shared with the sampled loop)."""
-    factory = "augmented_pd" if role == "pd" else "pi_smc"
-    if not isinstance(sys, ct.InputOutputSystem):
-        raise TypeError(f"{role} must be a control IO system (e.g. from flexctl.hybrid."
-                        f"{factory}), got {type(sys).__name__}.")
-    if output not in sys.output_labels:
-        raise ValueError(f"{role} must have an output named {output!r}; its outputs are "
-                         f"{sys.output_labels}.")
-    if sys.dt not in (0, None):
-        raise ValueError(f"{role} must be a continuous-time system (dt = 0) {dt_reason}; "
-                         f"got dt = {sys.dt!r}.")
-    missing = [s for s in sys.input_labels if s not in available]
-    if missing:
-        raise ValueError(f"{role} has inputs {missing} that the loop does not provide; "
-                         f"available signals are {sorted(available)}.")
-
-
-def wire_hybrid(link_sys, pd, smc, ref_all, name, actuation="hub", **kwargs):
-    """Interconnect ``link`` + ``pd`` + ``smc`` with τ = u_r + u_f (the hybrid loop's wiring).
-
-    Shared by :func:`hybrid_loop` and :func:`flexctl.fuzzy_loops.sampled_hybrid_loop` (which
-    passes sampled blocks and ``dt``); ``kwargs`` go to ``control.interconnect``. Inputs: the
-    reference signals of ``ref_all`` that a block reads; outputs: the link's, then ``tau``,
-    ``u_r``, ``u_f``, ``theta_error`` and the blocks' extra outputs (e.g. ``sigma_i``).
-    With ``actuation="modal"`` the hub gets τ = u_r alone and each ``link.f_delta_i`` the
-    smc's ``f_delta_i`` (not physically realizable).
-    """
-    refs = [s for s in ref_all if s in pd.input_labels or s in smc.input_labels]
-    # Every loop output is a block output (python-control then prints the loop: print(loop),
-    # connection_table()): tau is the sum u_r + u_f of the blocks' outputs, as the link's input
-    # is, and theta_error comes from a summing junction (flexctl._wiring). A junction *feeding*
-    # link.tau would add one output-propagation pass per right-hand side (1.7x the run time).
-    dt = kwargs.get("dt", 0)
-    if actuation == "modal":
-        forces = [s for s in link_sys.input_labels if s != "tau"]
-        tau_terms = [f"{pd.name}.u_r"]
-        connections = [["link.tau", *tau_terms]] + [
-            [f"link.{s}", f"{smc.name}.{s}"] for s in forces]
-    else:
-        tau_terms = [f"{pd.name}.u_r", f"{smc.name}.u_f"]
-        connections = [["link.tau", *tau_terms]]
-    connections.append([f"{ERROR_SUM}.theta", "link.theta"])
-    for block in (pd, smc):
-        for s in block.input_labels:
-            if s not in ref_all:
-                connections.append([f"{block.name}.{s}", f"link.{s}"])
-    inplist = [[f"{b.name}.{s}" for b in (pd, smc) if s in b.input_labels]
-               + ([f"{ERROR_SUM}.theta_ref"] if s == "theta_ref" else []) for s in refs]
-    outputs = list(link_sys.output_labels) + ["tau", "u_r", "u_f", "theta_error"]
-    outlist = [f"link.{s}" for s in link_sys.output_labels] + [
-        tau_terms, f"{pd.name}.u_r", f"{smc.name}.u_f", f"{ERROR_SUM}.theta_error"]
-    for block, main in ((pd, "u_r"), (smc, "u_f")):
-        for s in block.output_labels:
-            if s != main and s not in outputs:
-                outputs.append(s)
-                outlist.append(f"{block.name}.{s}")
-    linear = all(isinstance(b, ct.StateSpace) for b in (link_sys, pd, smc))
-    err = error_junction(dt, linear=linear)
-    return ct.interconnect([link_sys, pd, smc, err], connections=connections,
-                           inplist=inplist, inputs=refs, outlist=outlist, outputs=outputs, name=name,
-                           **kwargs)
-
-
-def fixed_step_bound(link, pd=None) -> float:
-    """Largest RK4 step (s) resolving the link's fastest eigenvalue with |λ|·h ≤ 0.5.
-
-    |λ|max is the largest of the undamped ω_max (the former rule), the
-    eigenvalues of the link's linear model (its damping included: a large
-    damping gives a fast real eigenvalue −d/m that ω_max misses) and, when
-    ``pd`` carries its gains (``pd.kp``, ``pd.kd``, made by
-    :func:`augmented_pd`), those of the link closed by the PD at rest,
-    τ = M_θθ(0) (K_P(θ_d − θ) − K_D θ̇). The sliding mode is left out: the
-    fixed-step path is for the discontinuous sign law, which has no
-    linearization.
-    """
-    rate = float(np.max(link.frequencies()))
-    sys = link.linear()
-    A, B = np.asarray(sys.A, dtype=float), np.asarray(sys.B, dtype=float)[:, 0]
-    rate = max(rate, spectral_radius(A))
-    kp, kd = getattr(pd, "kp", None), getattr(pd, "kd", None)
-    if isinstance(kp, float) and isinstance(kd, float):
-        nq = link.n_modes + 1
-        m00 = float(link.rigid_inertia(None))
-        K = np.zeros(2 * nq)
-        K[0], K[nq] = -m00 * kp, -m00 * kd
-        with np.errstate(all="ignore"):
-            rate = max(rate, spectral_radius(A + np.outer(B, K)))
-    return 0.5 / rate if rate > 0 else np.inf
-
-
-#: Reference inputs a rigid controller may read.
-REFERENCE_SIGNALS = ("theta_ref", "theta_ref_dot", "theta_ref_ddot")
-
-
-def resolve_hybrid_blocks(link, link_sys, pd, smc, plant, *, dt=0,
-                          dt_reason="to be wired with the continuous link", actuation="hub"):
-    """Default, validate and name-check the pd / smc blocks of a hybrid loop.
-
-    Shared by :func:`hybrid_loop` and :func:`flexctl.fuzzy_loops.sampled_hybrid_loop`.
-    ``smc=None`` becomes a zero static gain ``no_smc`` (timebase ``dt``), so an all-linear loop
-    stays linear. Returns ``(pd, smc, law, ref_all)``.
-    """
-    if pd is _DEFAULT:
-        pd = augmented_pd(link, nonlinear=(plant == "nonlinear"))
-    if smc is _DEFAULT:
-        smc = pi_smc(link, actuation=actuation)
-    ref_all = list(REFERENCE_SIGNALS)
-    available = set(link_sys.output_labels) | set(ref_all)
-    _check_block("pd", pd, "u_r", available, dt_reason)
-    if "theta_ref" not in pd.input_labels:
-        raise ValueError(f"pd must have an input named 'theta_ref'; its inputs are "
-                         f"{pd.input_labels}.")
-    if smc is None:
-        smc = ct.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[0.0]], dt,
-                    inputs=["theta"], outputs=["u_f"], name="no_smc")
-        law = None
-    else:
-        _check_block("smc", smc, "u_f", available, dt_reason)
-        law = getattr(smc, "law", None)
-        if actuation == "modal":
-            missing = [s for s in link_sys.input_labels if s != "tau" and s not in smc.output_labels]
-            if missing:
-                raise ValueError(f"actuation='modal' needs an smc with outputs {missing} (the modal "
-                                 "forces), e.g. pi_smc(link, actuation='modal'); its outputs are "
-                                 f"{smc.output_labels}.")
-    if len({link_sys.name, pd.name, smc.name}) < 3:
-        raise ValueError(f"pd and smc need distinct names other than 'link'; got pd.name = "
-                         f"{pd.name!r}, smc.name = {smc.name!r}.")
-    return pd, smc, law, ref_all
-
-
-def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid", *,
-                actuation="hub"):
-    """Closed loop of the link with the hybrid controller τ = u_r + u_f.
-
-    Parameters
-    ----------
-    link : FlexibleLink
-        The link (any number of modes, or :func:`flexctl.paper_link`).
-    pd : control IO system, optional
-        Rigid controller with output ``u_r``; default
-        ``augmented_pd(link, nonlinear=(plant == "nonlinear"))`` (K_P = K_D = 5).
-    smc : control IO system or None, optional
-        Flexible controller with output ``u_f``; default ``pi_smc(link)``
-        (the paper's gains, ``"zero-offset"`` law). ``None`` gives the PD-only
-        loop (u_f ≡ 0), the baseline.
-    plant : {"nonlinear", "linear"}, optional
-        ``link.nonlinear()`` or ``link.linear()``.
-    name : str, optional
-        Name of the loop.
-    actuation : {"hub", "modal"}, optional
-        ``"hub"`` (default, physical): one hub motor applies τ = u_r + u_f
-        (eq. 11, B = [1, 0]ᵀ). ``"modal"``: the hub gets τ = u_r and u_f acts
-        as a generalized force on the modal equation (U = [u_r, u_f], the
-        reading under which the paper's hybrid figures are reproduced) —
-        **not physically realizable with one hub motor**. The default smc is
-        then ``pi_smc(link, actuation="modal")``; the output ``tau`` is the hub
-        torque u_r and ``u_f`` the modal force.
-
-    Returns
-    -------
-    control.InterconnectedSystem or control.StateSpace
-        Input ``theta_ref`` [rad] (plus ``theta_ref_dot``, ``theta_ref_ddot``
-        when ``pd`` takes them). Outputs: the link's outputs (``theta``,
-        ``theta_dot``, ``w_tip``, ``w_tip_dot``, ``y_tip``, ``y_tip_dot``,
-        ``root_curvature``, ``delta_i``, ``delta_i_dot``), then ``tau``,
-        ``u_r``, ``u_f`` [N·m], ``theta_error`` = θ_d − θ [rad] and the
-        controller's ``sigma_i`` if it has them. Attribute
-        ``flexctl_solver`` (:data:`SOLVER_ATTR`) is ``"fixed-step"`` if a
-        block needs it (the ``"sign"`` law), else ``"adaptive"``; attribute
-        ``law`` is the sliding-mode law (None for PD-only or a foreign smc).
-        With linear blocks (e.g. ``plant="linear"``, ``smc=None`` and a
-        ``StateSpace`` pd) the loop is a ``StateSpace``: poles, zeros, Bode.
-
-    Raises
-    ------
-    ValueError
-        Unknown ``plant``, or blocks without the needed output, with inputs
-        the loop does not provide, or not in continuous time.
-
-    Examples
-    --------
-    >>> from flexctl import TABLE1, FlexibleLink
-    >>> from flexctl.hybrid import hybrid_loop
-    >>> loop = hybrid_loop(FlexibleLink(TABLE1, 1))
-    >>> loop.input_labels, loop.flexctl_solver
-    (['theta_ref'], 'adaptive')
-    """
-    _check_link(link)
-    plant = check_choice("plant", plant, PLANTS)
-    check_name("name", name)
-    actuation = check_choice("actuation", actuation, ACTUATIONS)
-    link_sys = (link.nonlinear(name="link", actuation=actuation) if plant == "nonlinear"
-                else link.linear(name="link", actuation=actuation))
-    pd, smc, law, ref_all = resolve_hybrid_blocks(link, link_sys, pd, smc, plant,
-                                                  actuation=actuation)
-
-    #  theta_ref (+ _dot, _ddot)
-    #  ----------+--------------------------------------------> (+) --> theta_error
-    #            |                                               ^ -theta
-    #            v                                               |
-    #      +-------------------+ u_r                            |
-    #  +-->| pd                |-----+                          |
-    #  |   | M_r(d) u_r'' + C  |     |                          |
-    #  |   +-------------------+     v   tau    +---------+     |
-    #  |                            (+) ------->|  link   |-----+----> theta, theta_dot,
-    #  |   +-------------------+     ^          | (plant) |  |        w_tip, y_tip, ...,
-    #  +-->| smc               |-----+          +---------+  |        tau, u_r, u_f
-    #  |   | -Ks sum s_i rho_i | u_f                         |
-    #  |   +-------------------+                             |
-    #  +-----------------------------------------------------+
-    #       theta, theta_dot, delta_i, delta_i_dot (each block reads what it needs)
-    #
-    # Explicit connections (a list of sources sums them: tau = u_r + u_f) keep
-    # the loop at three blocks: fewer blocks mean fewer passes of
-    # python-control's output propagation per right-hand-side evaluation.
-    loop = wire_hybrid(link_sys, pd, smc, ref_all, name, actuation)
-    needs_fixed = any(getattr(s, SOLVER_ATTR, "adaptive") == "fixed-step" for s in (pd, smc))
-    setattr(loop, SOLVER_ATTR, "fixed-step" if needs_fixed else "adaptive")
-    # Fixed-step bound: the fastest mode (damping and PD gains included) resolved with |λ|·h ≤ 0.5.
-    setattr(loop, STEP_ATTR, fixed_step_bound(link, pd))
-    loop.law = law
-    loop.plant = plant
-    loop.actuation = actuation
-    return loop
-
-

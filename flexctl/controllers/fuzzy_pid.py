@@ -21,10 +21,10 @@ from typing import NamedTuple
 import control as ct
 import numpy as np
 
-from ._guards import check_finite_result
-from ._ops import clip, where
-from ._validate import check_name, check_positive, check_real, show
-from .fuzzy import check_universe, fuzzy_block
+from .._guards import check_finite_result
+from .._ops import clip, where
+from .._validate import check_name, check_positive, check_real, show
+from ..controllers.fuzzy import check_universe, fuzzy_block
 
 __all__ = ["fuzzy_pid", "fuzzy_pid_step", "equivalent_pid", "PIDGains", "FUZZY_PID_STATES"]
 

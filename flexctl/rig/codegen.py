@@ -43,8 +43,9 @@ from typing import NamedTuple
 import control as ct
 import numpy as np
 
-from ._validate import check_choice, check_positive, check_real
-from .fuzzy_loops import FuzzyBlockGains, _controller_substeps
+from .._validate import check_choice, check_positive, check_real
+from ..controllers.presets import FuzzyBlockGains
+from ..loops import _controller_substeps
 
 __all__ = [
     "export_c",

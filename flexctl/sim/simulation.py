@@ -44,11 +44,11 @@ from collections.abc import Mapping
 import control as ct
 import numpy as np
 
-from ._guards import MAX_SAMPLES, MAX_STEPS, grid_points, spectral_radius
-from ._validate import check_choice, check_finite_array, check_int, check_positive, check_real, show
-from .guards import check_loop_params, warn_reference
-from .hybrid import SOLVER_ATTR, STEP_ATTR
-from .sampling import central_jacobian, rk4_step
+from .._guards import MAX_SAMPLES, MAX_STEPS, grid_points, spectral_radius
+from .._validate import check_choice, check_finite_array, check_int, check_positive, check_real, show
+from ..controllers.hybrid import SOLVER_ATTR, STEP_ATTR
+from ..guards import check_loop_params, warn_reference
+from ..sim.sampling import central_jacobian, rk4_step
 
 __all__ = [
     "simulate",

@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .vocabulary import COMPARE_CONTROLLERS, FIG_FORMATS, PARAMETER_LABELS, SWEEP_CONTROLLERS
+from ..vocabulary import COMPARE_CONTROLLERS, FIG_FORMATS, PARAMETER_LABELS, SWEEP_CONTROLLERS
 
 __all__ = ["PALETTE", "style", "label", "controller_key", "DPI", "INITIAL_WINDOW",
            "tracking", "vibration", "torque", "errors", "compare_figures", "pzmap", "bode",
@@ -161,7 +161,7 @@ def _finish(fig, axes, title, legend_ax=None):
 
 def _settling_marks(ax, resp, ctrl, reference):
     """Mark a controller's 2 % (circle) and 5 % (triangle) settling times on its θ curve."""
-    from .metrics import step_metrics
+    from ..sim.metrics import step_metrics
 
     m = step_metrics(resp, reference)
     t = np.asarray(resp.time)

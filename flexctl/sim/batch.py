@@ -61,16 +61,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._guards import MAX_BATCH_STEPS, check_step_count, grid_points
-from ._ops import dot
-from ._validate import check_choice, check_int, check_positive, show
-from .fuzzy_controller import FUZZY_PID_STATES, fuzzy_pid_step
-from .fuzzy_loops import PAPER_FUZZY, FuzzyPreset, vibration_sign
-from .guards import warn_reference
-from .hybrid import (
-    ACTUATIONS,
-    PLANTS,
-    SMC_LAWS,
+from .._guards import MAX_BATCH_STEPS, check_step_count, grid_points
+from .._ops import dot
+from .._validate import check_choice, check_int, check_positive, show
+from ..controllers.fuzzy_pid import FUZZY_PID_STATES, fuzzy_pid_step
+from ..controllers.hybrid import (
     augmented_pd,
     augmented_pd_torque,
     coupling_signs,
@@ -79,11 +74,13 @@ from .hybrid import (
     pi_smc_torque,
     smc_surface,
 )
-from .metrics import METRIC_FIELDS, step_metrics_arrays
-from .model import (
+from ..controllers.presets import PAPER_FUZZY, FuzzyPreset, vibration_sign
+from ..guards import warn_reference
+from ..plant.model import (
     _FIELDS,
     PARAM_PREFIX,
     FlexibleLink,
+    check_link,
     hub_coriolis,
     link_output,
     link_state_derivative,
@@ -91,11 +88,21 @@ from .model import (
     rigid_inertia,
     stack_link_arrays,
 )
-from .params import TABLE1
-from .progress import bar
-from .sampling import rk4_step, rk4_substeps, zoh_matrices, zoh_step
-from .simulation import FIXED_STEP, MAX_STATE, OUTPUT_STEP, _grid
-from .vocabulary import CONTROLLER_MODELS, LAW_LEAKS, LOOPS, PI_LAWS, residual_window
+from ..plant.params import TABLE1
+from ..progress import bar
+from ..sim.metrics import METRIC_FIELDS, step_metrics_arrays
+from ..sim.sampling import rk4_step, rk4_substeps, zoh_matrices, zoh_step
+from ..sim.simulation import FIXED_STEP, MAX_STATE, OUTPUT_STEP, _grid
+from ..vocabulary import (
+    ACTUATIONS,
+    CONTROLLER_MODELS,
+    LAW_LEAKS,
+    LOOPS,
+    PI_LAWS,
+    PLANTS,
+    SMC_LAWS,
+    residual_window,
+)
 
 __all__ = ["simulate_batch", "BatchResult", "batch_params", "LOOPS", "CONTROLLER_MODELS",
            "METRIC_SIGNALS", "MEMORY_BUDGET"]
@@ -186,7 +193,7 @@ class BatchResult:
     info: dict = field(default_factory=dict)
 
     def __repr__(self) -> str:     # short: no arrays
-        from .readout import repr_batch
+        from ..readout import repr_batch
 
         return repr_batch(self)
 
@@ -303,11 +310,6 @@ def _batch_size(sizes: dict):
     return next(iter(known.values())) if known else 1
 
 
-def _check_link(link):
-    if not isinstance(link, FlexibleLink):
-        raise TypeError(f"link must be a flexctl.FlexibleLink (or a sequence of them), got "
-                        f"{type(link).__name__}.")
-    return link
 
 
 _DEFAULT_LINK = []
@@ -503,7 +505,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     elif isinstance(link, FlexibleLink):
         templates = [link]
     elif isinstance(link, Sequence) and not isinstance(link, str):
-        templates = [_check_link(lk) for lk in link]
+        templates = [check_link(lk, sequence=True) for lk in link]
         if not templates:
             raise ValueError("link must be a FlexibleLink or a non-empty sequence of them.")
     else:

@@ -44,8 +44,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._guards import grid_points
-from ._validate import (
+from .._guards import grid_points
+from .._validate import (
     check_bool,
     check_choice,
     check_int,
@@ -55,13 +55,12 @@ from ._validate import (
     check_real,
     show,
 )
-from .batch import METRIC_SIGNALS, batch_params, simulate_batch
-from .guards import warn_reference
-from .hybrid import PLANTS
-from .metrics import METRIC_FIELDS
-from .model import PARAM_PREFIX, FlexibleLink, paper_link
-from .params import TABLE1, LinkParams
-from .vocabulary import SAMPLERS, SWEEP_ALL, SWEEP_CONTROLLERS, residual_window
+from ..guards import warn_reference
+from ..plant.model import PARAM_PREFIX, FlexibleLink, paper_link
+from ..plant.params import TABLE1, LinkParams
+from ..sim.batch import METRIC_SIGNALS, batch_params, simulate_batch
+from ..sim.metrics import METRIC_FIELDS
+from ..vocabulary import PLANTS, SAMPLERS, SWEEP_ALL, SWEEP_CONTROLLERS, residual_window
 
 __all__ = ["sweep", "resume_sweep", "SweepResult", "SweepInterrupted", "SWEEP_CONTROLLERS",
            "SCALE_SUFFIX", "parse_range", "CSV_NAME", "MANIFEST_NAME", "FIGURE_NAME", "MAX_POINTS"]
@@ -117,19 +116,19 @@ class SweepResult:
     info: dict = field(default_factory=dict)
 
     def __repr__(self) -> str:     # short: no arrays
-        from .readout import repr_sweep
+        from ..readout import repr_sweep
 
         return repr_sweep(self)
 
     def to_frame(self):
         """The table as a ``pandas.DataFrame``, one row per run (``sweep_metrics.csv`` is written from it)."""
-        from .frames import sweep_frame
+        from ..studies.frames import sweep_frame
 
         return sweep_frame(self)
 
     def to_xarray(self):
         """The table as an ``xarray.Dataset`` with one dimension per swept key (xarray is optional)."""
-        from .frames import sweep_xarray
+        from ..studies.frames import sweep_xarray
 
         return sweep_xarray(self)
 
@@ -428,7 +427,7 @@ def _append(path: Path, data: bytes, size: int):
 
 
 def _csv_text(rows, columns, header=True):
-    from .reporting import table_text
+    from ..studies.reporting import table_text
 
     text = table_text(rows, "csv", columns)
     return text if header else text.split("\n", 1)[1]
@@ -703,7 +702,7 @@ class _Progress:
     """Progress of a sweep: a tqdm bar on stderr (:mod:`flexctl.progress`) or a user callback."""
 
     def __init__(self, total_runs, total_chunks, progress):
-        from .progress import bar
+        from ..progress import bar
 
         self.runs, self.chunks = total_runs, total_chunks
         self.done_runs = self.done_chunks = 0
@@ -857,7 +856,7 @@ def _execute(study, link, *, files, executor, workers, progress, figure, resumed
     if figure:
         result.figure = _figure(result, axes, study["monte_carlo"] is not None)
         if files is not None:
-            from .reporting import save_figure
+            from ..studies.reporting import save_figure
             result.files += save_figure(result.figure, files.dir, "sweep",
                                         tuple(study.get("fig_formats", ("png",))))
     result.wall_time = time.perf_counter() - t_start
@@ -1012,7 +1011,7 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, sampler="random"
     study["grid"] = {k: [float(x) for x in a] for k, a in axes.items()}
     files = None
     if out is not None:
-        from .reporting import prepare_out
+        from ..studies.reporting import prepare_out
         files = _Files(prepare_out(out))
     return _execute(study, link, files=files, executor=executor, workers=workers, progress=progress,
                     figure=figure, resumed=False, overwrite=overwrite)
@@ -1065,6 +1064,6 @@ def resume_sweep(out, *, executor=None, workers=None, progress=True, figure=True
 
 def _figure(result, axes, random):
     """Settling time and residual vibration against the swept keys (:func:`flexctl.plots.sweep_map`)."""
-    from .plots import sweep_map
+    from ..studies.plots import sweep_map
 
     return sweep_map(result, axes, random)

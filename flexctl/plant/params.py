@@ -6,8 +6,8 @@ import dataclasses
 import tomllib
 from dataclasses import dataclass, fields
 
-from ._validate import check_nonnegative, check_path, check_positive, show
-from .guards import check_plausible
+from .._validate import check_nonnegative, check_path, check_positive, show
+from ..guards import check_plausible
 
 __all__ = ["LinkParams", "TABLE1", "TABLE1_CENTROIDAL_JP", "DE_LUCA_SICILIANO_1989",
            "DE_LUCA_SICILIANO_1989_IMPERIAL", "from_imperial", "load_params", "SCALE_RANGE",

@@ -40,11 +40,12 @@ import numpy as np
 import scipy.optimize
 import scipy.signal
 
-from ._validate import check_choice, check_int, check_positive, check_real
-from .beam import MAX_MODES, exact_frequencies
-from .model import PAYLOADS, SHAPES, FlexibleLink, link_state_derivative, stack_link_arrays
-from .params import LinkParams
-from .sampling import rk4_step, rk4_substeps, zoh_matrices, zoh_step
+from .._validate import check_choice, check_int, check_positive, check_real
+from ..plant.beam import exact_frequencies
+from ..plant.model import FlexibleLink, link_state_derivative, stack_link_arrays
+from ..plant.params import LinkParams
+from ..sim.sampling import rk4_step, rk4_substeps, zoh_matrices, zoh_step
+from ..vocabulary import MAX_MODES, PAYLOADS, SHAPES
 
 __all__ = [
     "free_vibration",

@@ -32,9 +32,9 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from ._validate import check_finite_array, check_int, check_nonnegative, check_positive
-from .params import SCALE_RANGE, LinkParams, check_payload
-from .vocabulary import MAX_MODES
+from .._validate import check_finite_array, check_int, check_nonnegative, check_positive
+from ..plant.params import SCALE_RANGE, LinkParams, check_payload
+from ..vocabulary import MAX_MODES
 
 __all__ = ["exact_frequencies", "exact_betas", "ModeShapes", "MAX_MODES"]
 

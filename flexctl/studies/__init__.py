@@ -1,0 +1,4 @@
+"""Studies built on simulation: :mod:`.comparison` (``flexctl compare``), :mod:`.sweeps`,
+:mod:`.tuning` (fuzzy and LQR tuning), figures (:mod:`.plots`), tables (:mod:`.frames`,
+:mod:`.reporting`). Computation and figures are apart: figures take results.
+"""
