@@ -62,17 +62,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._guards import MAX_BATCH_STEPS, check_step_count, grid_points
-from .._ops import dot
 from .._validate import check_choice, check_int, check_positive, show
-from ..controllers.fuzzy_pid import FUZZY_PID_STATES, fuzzy_pid_step
 from ..controllers.hybrid import (
     augmented_pd,
-    augmented_pd_torque,
     coupling_signs,
     pi_smc,
-    pi_smc_rate,
-    pi_smc_torque,
-    smc_surface,
 )
 from ..controllers.presets import PAPER_FUZZY, FuzzyPreset, vibration_sign
 from ..guards import warn_reference
@@ -81,17 +75,13 @@ from ..plant.model import (
     PARAM_PREFIX,
     FlexibleLink,
     check_link,
-    hub_coriolis,
-    link_output,
-    link_state_derivative,
     modal_force_labels,
-    rigid_inertia,
     stack_link_arrays,
 )
 from ..plant.params import TABLE1
 from ..progress import bar
 from ..sim.metrics import METRIC_FIELDS, step_metrics_arrays
-from ..sim.sampling import rk4_step, rk4_substeps, zoh_matrices, zoh_step
+from ..sim.sampling import rk4_substeps, zoh_matrices
 from ..sim.simulation import FIXED_STEP, MAX_STATE, OUTPUT_STEP, _grid
 from ..vocabulary import (
     ACTUATIONS,
@@ -103,6 +93,9 @@ from ..vocabulary import (
     SMC_LAWS,
     residual_window,
 )
+from .engine_continuous import run_continuous
+from .engine_fuzzy import run_fuzzy
+from .engines import EngineInput
 
 __all__ = ["simulate_batch", "BatchResult", "batch_params", "LOOPS", "CONTROLLER_MODELS",
            "METRIC_SIGNALS", "MEMORY_BUDGET"]
@@ -659,25 +652,26 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
             p = {k: _per_run(v, rows) for k, v in table.items()}
             pa = stack_link_arrays(plant_arrays, midx[rows])
             ca = stack_link_arrays(ctrl_arrays, cidx[rows])
-        ctx = {"n": n, "pa": pa, "ca": ca, "p": p, "nonlinear": plant == "nonlinear",
-               "record": record, "T": T, "max_state": max_state, "nb": nb}
+        common = dict(n=n, nb=nb, plant=pa, ctrl=ca, p=p, nonlinear=plant == "nonlinear",
+                      record=tuple(record), T=T, max_state=max_state)
         if loop == "fuzzy":
-            ctx["vsign"] = _stack_scalars(vsigns, cidx, rows)
+            z = None
             if zoh is not None:
-                ctx["zoh"] = zoh[midx[b0]] if nb == 1 else _stack_zoh(zoh, midx[rows])
-            ctx["n_sub"] = n_sub
-            rec, bad = _run_fuzzy(ctx, dt)
+                z = zoh[midx[b0]] if nb == 1 else _stack_zoh(zoh, midx[rows])
+            ctx = EngineInput(**common, vsign=_stack_scalars(vsigns, cidx, rows), zoh=z, n_sub=n_sub)
+            rec, bad = run_fuzzy(ctx, dt)
         else:
             sg = np.asarray(csigns)[cidx[rows]]           # (nb, n)
-            ctx["signs"] = [float(sg[0, i]) if np.all(sg[:, i] == sg[0, i]) else sg[:, i].copy()
-                            for i in range(n)]
-            ctx["law"] = "sign" if law == "sign" else ("none" if loop == "pd" else "pi")
-            ctx["modal"] = actuation == "modal"
+            pi_terms = {}
             if leak_all is not None:
                 for key, v in (("leak", leak_all), ("ki", ki_all), ("sat", sat_all)):
                     v = v[rows]
-                    ctx[key] = v[0].item() if np.all(v == v[0]) else v
-            rec, bad = _run_continuous(ctx, m_sub)
+                    pi_terms[key] = v[0].item() if np.all(v == v[0]) else v
+            ctx = EngineInput(**common, law="sign" if law == "sign" else ("none" if loop == "pd" else "pi"),
+                              modal=actuation == "modal",
+                              signs=tuple(float(sg[0, i]) if np.all(sg[:, i] == sg[0, i]) else sg[:, i].copy()
+                                          for i in range(n)), **pi_terms)
+            rec, bad = run_continuous(ctx, m_sub)
         diverged[rows] = bad
         for s in keep:
             series[s][rows] = rec[s]
@@ -798,206 +792,3 @@ def _stack_zoh(zoh, index):
     Ad = np.stack([z[0] for z in zoh], axis=-1)[..., index]
     Bd = np.stack([z[1] for z in zoh], axis=-1)[..., index]
     return Ad, Bd
-
-
-# --------------------------------------------------------------------------
-# Engines: only the wiring of hybrid_loop / fuzzy_loop
-# --------------------------------------------------------------------------
-def _check_unit_rows(C, labels_idx):
-    for label, (row, col) in labels_idx.items():
-        r = C[row]
-        unit = np.zeros(r.shape[0])
-        unit[col] = 1.0
-        r2 = r if r.ndim == 1 else r.reshape(r.shape[0], -1).T
-        if not np.all(np.atleast_2d(r2) == unit):
-            raise AssertionError(f"link output {label!r} is not the state component it names.")
-
-
-def _rows(v):
-    """(T, B) → contiguous (B, T), transposed in blocks of 64 columns (cache-friendly)."""
-    out = np.empty(v.shape[::-1])
-    for j in range(0, v.shape[1], 64):
-        out[j:j + 64] = v[:, j:j + 64].T
-    return out
-
-
-def _freeze_diverged(X, bad, max_state, nb):
-    """Mark runs whose state left the bounds in ``bad`` (in place) and zero their state.
-
-    Returns True when a run diverged at this step (the caller then resets its other states).
-    """
-    b = _diverged(X, max_state)
-    if not b.any():
-        return False
-    bad |= b
-    if nb > 1:
-        X[:, bad] = 0.0
-    else:
-        X.fill(0.0)
-    return True
-
-
-def _diverged(X, max_state):
-    with np.errstate(invalid="ignore"):
-        return ~np.all(np.abs(X) <= max_state, axis=0)
-
-
-def _run_continuous(ctx, m_sub):
-    """Fixed-step RK4 of the continuous hybrid / PD-only loop (wiring of hybrid_loop)."""
-    n, pa, ca, p = ctx["n"], ctx["pa"], ctx["ca"], ctx["p"]
-    nb, T, nonlinear, law = ctx["nb"], ctx["T"], ctx["nonlinear"], ctx["law"]
-    nq = n + 1
-    N = 2 * nq
-    labels = [f"delta_{i + 1}" for i in range(n)]
-    out_labels = ["theta", "theta_dot", "w_tip", "w_tip_dot", "y_tip", "y_tip_dot",
-                  "root_curvature", *labels, *[f"{s}_dot" for s in labels]]
-    # The controllers read the link outputs theta, theta_dot, delta_i, delta_i_dot, which
-    # are rows of C equal to unit vectors: they are the state components below.
-    _check_unit_rows(pa.C, {"theta": (0, 0), "theta_dot": (1, nq),
-                            **{s: (7 + i, 1 + i) for i, s in enumerate(labels)},
-                            **{f"{s}_dot": (7 + n + i, nq + 1 + i) for i, s in enumerate(labels)}})
-    ref, kp, kd = p["reference"], p["kp"], p["kd"]
-    has_smc = law != "none"
-    has_int = law == "pi"
-    modal = ctx["modal"]
-    if has_smc:
-        lam, phi, ks = p["lam"], p["phi"], p["ks"]
-        signs = [1.0] * n if modal else ctx["signs"]
-    if has_int:
-        leak, eps, ki, sat = ctx["leak"], p["reset_time"], ctx["ki"], ctx["sat"]
-        smc_law = "paper"        # the PI structure; ki, sat and leak carry the law
-    else:
-        ki, sat, smc_law = 0.0, False, "sign"
-    ns = n if has_int else 0
-
-    def evaluate(X):
-        x = X[:N]
-        th, thd = x[0], x[nq]
-        d, dd = x[1:nq], x[nq + 1:]
-        # augmented PD (hybrid_loop's default: nonlinear terms with the nonlinear plant)
-        if nonlinear:
-            u_r = augmented_pd_torque(ref, th, thd, kp, kd, rigid_inertia(ca.m00, ca.G, d),
-                                      hub_coriolis(ca.G, d, dd, thd))
-        else:
-            u_r = augmented_pd_torque(ref, th, thd, kp, kd, ca.m00)
-        sig, rates, forces = [], [], []
-        u_f = 0.0
-        if has_smc:
-            for i in range(n):
-                s = smc_surface(d[i], dd[i], lam, phi)
-                sig.append(s)
-                term = pi_smc_torque(s, X[N + i] if has_int else 0.0, ki, ks, signs[i], smc_law,
-                                     saturate=sat)
-                forces.append(term)
-                u_f = u_f + term
-                if has_int:
-                    rates.append(pi_smc_rate(s, X[N + i], leak, eps))
-        if modal:
-            tau = u_r + 0.0 * u_f            # the hub gets u_r alone (shape of the batch)
-            f = np.empty((n,) + np.shape(tau))
-            for i in range(n):
-                f[i] = forces[i]
-        else:
-            tau, f = u_r + u_f, None
-        dX = np.empty((N + ns,) + np.shape(tau))
-        dX[:N] = link_state_derivative(x, tau, pa, nonlinear, f)
-        for i in range(ns):
-            dX[N + i] = rates[i]
-        return dX, (u_r, u_f, tau, sig, forces)
-
-    def rhs(t, X):
-        return evaluate(X)[0]
-
-    record = ctx["record"]
-    nT = T.size
-    rec = {s: np.empty((nT, nb)) for s in record}     # time-major: contiguous writes
-    link_rec = [s for s in record if s in out_labels]
-    X = np.zeros((N + ns,) + ((nb,) if nb > 1 else ()))
-    bad = np.zeros(nb, dtype=bool)
-    h = (T[1] - T[0]) / m_sub
-    with np.errstate(all="ignore"):
-        for k in range(nT):
-            dX, (u_r, u_f, tau, sig, forces) = evaluate(X)
-            if link_rec:
-                y = link_output(X[:N], pa)
-                for s in link_rec:
-                    rec[s][k] = y[out_labels.index(s)]
-            extra = {"tau": tau, "u_r": u_r, "u_f": u_f, "theta_error": ref - X[0]}
-            for i, s in enumerate(sig):
-                extra[f"sigma_{i + 1}"] = s
-            if modal:
-                for i, fi in enumerate(forces):
-                    extra[f"f_delta_{i + 1}"] = fi
-            for s in record:
-                if s in extra:
-                    rec[s][k] = extra[s]
-            if k == nT - 1:
-                break
-            t = T[k]
-            for j in range(m_sub):
-                X = rk4_step(rhs, t + j * h, X, h, k1=dX if j == 0 else None)
-            _freeze_diverged(X, bad, ctx["max_state"], nb)
-    return {s: _rows(v) for s, v in rec.items()}, bad
-
-
-def _run_fuzzy(ctx, dt):
-    """The sampled fuzzy (PI+D)^2 loop (wiring of fuzzy_loop / fast_response)."""
-    n, pa, p = ctx["n"], ctx["pa"], ctx["p"]
-    nb, T, nonlinear = ctx["nb"], ctx["T"], ctx["nonlinear"]
-    nq = n + 1
-    N = 2 * nq
-    labels = [f"delta_{i + 1}" for i in range(n)]
-    out_labels = ["theta", "theta_dot", "w_tip", "w_tip_dot", "y_tip", "y_tip_dot",
-                  "root_curvature", *labels, *[f"{s}_dot" for s in labels]]
-    _check_unit_rows(pa.C, {"theta": (0, 0)})
-    C_w = pa.C[out_labels.index("w_tip")]          # w_tip = φ(L)·δ: a row of C
-    ref = p["reference"]
-    s_vib = ctx["vsign"]
-    g = {b: tuple(p[f"{b}_{f}"] for f in ("kp", "ki", "kd", "kupi", "kud", "L", "L_d"))
-         for b in ("hub", "vib")}
-    umax = {b: p[f"{b}_u_max"] for b in ("hub", "vib")}
-    zero = np.zeros(nb) if nb > 1 else 0.0
-    st_h = (zero,) * (len(FUZZY_PID_STATES) - 1) + (0.0,)
-    st_v = st_h
-    record = ctx["record"]
-    nT = T.size
-    rec = {s: np.empty((nT, nb)) for s in record}     # time-major: contiguous writes
-    link_rec = [s for s in record if s in out_labels]
-    x = np.zeros((N,) + ((nb,) if nb > 1 else ()))
-    bad = np.zeros(nb, dtype=bool)
-    n_sub = ctx["n_sub"]
-    if n_sub is not None:
-        h = dt / n_sub
-    else:
-        Ad, Bd = ctx["zoh"]
-    with np.errstate(all="ignore"):
-        for k in range(nT):
-            th = x[0]
-            w = dot(C_w, x)
-            st_h, u_r = fuzzy_pid_step(st_h, ref, th, *g["hub"], dt, umax["hub"])
-            st_v, u_v = fuzzy_pid_step(st_v, 0.0, w, *g["vib"], dt, umax["vib"])
-            u_f = s_vib * u_v
-            tau = u_r + u_f
-            if link_rec:
-                y = link_output(x, pa)
-                for s in link_rec:
-                    rec[s][k] = y[out_labels.index(s)]
-            extra = {"tau": tau, "u_r": u_r, "u_f": u_f, "theta_error": ref - th}
-            for s in record:
-                if s in extra:
-                    rec[s][k] = extra[s]
-            if k == nT - 1:
-                break
-            t = T[k]
-            if n_sub is None:
-                x = zoh_step(Ad, Bd, x, np.asarray(tau)[None])
-            else:
-                def f(ti, xi, tau=tau):
-                    return link_state_derivative(xi, tau, pa, nonlinear)
-
-                for i in range(n_sub):
-                    x = rk4_step(f, t + i * h, x, h)
-            if _freeze_diverged(x, bad, ctx["max_state"], nb):
-                st_h = tuple(np.where(bad, 0.0, v) if isinstance(v, np.ndarray) else v for v in st_h)
-                st_v = tuple(np.where(bad, 0.0, v) if isinstance(v, np.ndarray) else v for v in st_v)
-    return {s: _rows(v) for s, v in rec.items()}, bad

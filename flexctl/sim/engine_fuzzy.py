@@ -1,0 +1,72 @@
+"""The batch engine of the sampled fuzzy (PI+D)² loop: the wiring of :func:`flexctl.fuzzy_loop`."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._ops import dot
+from ..controllers.fuzzy_pid import FUZZY_PID_STATES, fuzzy_pid_step
+from ..plant.model import link_output, link_state_derivative
+from .engines import EngineInput, check_unit_rows, freeze_diverged, link_output_labels, rows
+from .sampling import rk4_step, zoh_step
+
+
+def run_fuzzy(ctx: EngineInput, dt: float):
+    """The sampled fuzzy (PI+D)^2 loop (wiring of fuzzy_loop / fast_response)."""
+    n, pa, p = ctx.n, ctx.plant, ctx.p
+    nb, T, nonlinear = ctx.nb, ctx.T, ctx.nonlinear
+    nq = n + 1
+    N = 2 * nq
+    out_labels = link_output_labels(n)
+    check_unit_rows(pa.C, {"theta": (0, 0)})
+    C_w = pa.C[out_labels.index("w_tip")]          # w_tip = φ(L)·δ: a row of C
+    ref = p["reference"]
+    s_vib = ctx.vsign
+    g = {b: tuple(p[f"{b}_{f}"] for f in ("kp", "ki", "kd", "kupi", "kud", "L", "L_d"))
+         for b in ("hub", "vib")}
+    umax = {b: p[f"{b}_u_max"] for b in ("hub", "vib")}
+    zero = np.zeros(nb) if nb > 1 else 0.0
+    st_h = (zero,) * (len(FUZZY_PID_STATES) - 1) + (0.0,)
+    st_v = st_h
+    record = ctx.record
+    nT = T.size
+    rec = {s: np.empty((nT, nb)) for s in record}     # time-major: contiguous writes
+    link_rec = [s for s in record if s in out_labels]
+    x = np.zeros((N,) + ((nb,) if nb > 1 else ()))
+    bad = np.zeros(nb, dtype=bool)
+    n_sub = ctx.n_sub
+    if n_sub is not None:
+        h = dt / n_sub
+    else:
+        Ad, Bd = ctx.zoh
+    with np.errstate(all="ignore"):
+        for k in range(nT):
+            th = x[0]
+            w = dot(C_w, x)
+            st_h, u_r = fuzzy_pid_step(st_h, ref, th, *g["hub"], dt, umax["hub"])
+            st_v, u_v = fuzzy_pid_step(st_v, 0.0, w, *g["vib"], dt, umax["vib"])
+            u_f = s_vib * u_v
+            tau = u_r + u_f
+            if link_rec:
+                y = link_output(x, pa)
+                for s in link_rec:
+                    rec[s][k] = y[out_labels.index(s)]
+            extra = {"tau": tau, "u_r": u_r, "u_f": u_f, "theta_error": ref - th}
+            for s in record:
+                if s in extra:
+                    rec[s][k] = extra[s]
+            if k == nT - 1:
+                break
+            t = T[k]
+            if n_sub is None:
+                x = zoh_step(Ad, Bd, x, np.asarray(tau)[None])
+            else:
+                def f(ti, xi, tau=tau):
+                    return link_state_derivative(xi, tau, pa, nonlinear)
+
+                for i in range(n_sub):
+                    x = rk4_step(f, t + i * h, x, h)
+            if freeze_diverged(x, bad, ctx.max_state, nb):
+                st_h = tuple(np.where(bad, 0.0, v) if isinstance(v, np.ndarray) else v for v in st_h)
+                st_v = tuple(np.where(bad, 0.0, v) if isinstance(v, np.ndarray) else v for v in st_v)
+    return {s: rows(v) for s, v in rec.items()}, bad
