@@ -95,7 +95,7 @@ from ..vocabulary import (
 )
 from .engine_continuous import run_continuous
 from .engine_fuzzy import run_fuzzy
-from .engines import EngineInput
+from .engines import EngineInput, SeriesRecorder
 
 __all__ = ["simulate_batch", "BatchResult", "batch_params", "LOOPS", "CONTROLLER_MODELS",
            "METRIC_SIGNALS", "MEMORY_BUDGET"]
@@ -652,14 +652,13 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
             p = {k: _per_run(v, rows) for k, v in table.items()}
             pa = stack_link_arrays(plant_arrays, midx[rows])
             ca = stack_link_arrays(ctrl_arrays, cidx[rows])
-        common = dict(n=n, nb=nb, plant=pa, ctrl=ca, p=p, nonlinear=plant == "nonlinear",
-                      record=tuple(record), T=T, max_state=max_state)
+        common = dict(n=n, nb=nb, plant=pa, ctrl=ca, p=p, nonlinear=plant == "nonlinear", T=T, max_state=max_state)
         if loop == "fuzzy":
             z = None
             if zoh is not None:
                 z = zoh[midx[b0]] if nb == 1 else _stack_zoh(zoh, midx[rows])
             ctx = EngineInput(**common, vsign=_stack_scalars(vsigns, cidx, rows), zoh=z, n_sub=n_sub)
-            rec, bad = run_fuzzy(ctx, dt)
+            rec, bad = run_fuzzy(ctx, dt, SeriesRecorder(record, T.size, nb))
         else:
             sg = np.asarray(csigns)[cidx[rows]]           # (nb, n)
             pi_terms = {}
@@ -671,7 +670,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                               modal=actuation == "modal",
                               signs=tuple(float(sg[0, i]) if np.all(sg[:, i] == sg[0, i]) else sg[:, i].copy()
                                           for i in range(n)), **pi_terms)
-            rec, bad = run_continuous(ctx, m_sub)
+            rec, bad = run_continuous(ctx, m_sub, SeriesRecorder(record, T.size, nb))
         diverged[rows] = bad
         for s in keep:
             series[s][rows] = rec[s]

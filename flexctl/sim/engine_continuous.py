@@ -7,11 +7,11 @@ import numpy as np
 
 from ..controllers.hybrid import augmented_pd_torque, pi_smc_rate, pi_smc_torque, smc_surface
 from ..plant.model import hub_coriolis, link_output, link_state_derivative, rigid_inertia
-from .engines import EngineInput, check_unit_rows, freeze_diverged, link_output_labels, rows
+from .engines import EngineInput, SeriesRecorder, check_unit_rows, freeze_diverged, link_output_labels
 from .sampling import rk4_step
 
 
-def run_continuous(ctx: EngineInput, m_sub: int):
+def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder):
     """Fixed-step RK4 of the continuous hybrid / PD-only loop (wiring of hybrid_loop)."""
     n, pa, ca, p = ctx.n, ctx.plant, ctx.ctrl, ctx.p
     nb, T, nonlinear, law = ctx.nb, ctx.T, ctx.nonlinear, ctx.law
@@ -76,9 +76,8 @@ def run_continuous(ctx: EngineInput, m_sub: int):
     def rhs(t, X):
         return evaluate(X)[0]
 
-    record = ctx.record
+    record = out.names
     nT = T.size
-    rec = {s: np.empty((nT, nb)) for s in record}     # time-major: contiguous writes
     link_rec = [s for s in record if s in out_labels]
     X = np.zeros((N + ns,) + ((nb,) if nb > 1 else ()))
     bad = np.zeros(nb, dtype=bool)
@@ -89,7 +88,7 @@ def run_continuous(ctx: EngineInput, m_sub: int):
             if link_rec:
                 y = link_output(X[:N], pa)
                 for s in link_rec:
-                    rec[s][k] = y[out_labels.index(s)]
+                    out.write(k, s, y[out_labels.index(s)])
             extra = {"tau": tau, "u_r": u_r, "u_f": u_f, "theta_error": ref - X[0]}
             for i, s in enumerate(sig):
                 extra[f"sigma_{i + 1}"] = s
@@ -98,13 +97,13 @@ def run_continuous(ctx: EngineInput, m_sub: int):
                     extra[f"f_delta_{i + 1}"] = fi
             for s in record:
                 if s in extra:
-                    rec[s][k] = extra[s]
+                    out.write(k, s, extra[s])
             if k == nT - 1:
                 break
             t = T[k]
             for j in range(m_sub):
                 X = rk4_step(rhs, t + j * h, X, h, k1=dX if j == 0 else None)
             freeze_diverged(X, bad, ctx.max_state, nb)
-    return {s: rows(v) for s, v in rec.items()}, bad
+    return out.result(), bad
 
 

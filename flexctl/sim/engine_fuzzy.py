@@ -7,11 +7,11 @@ import numpy as np
 from .._ops import dot
 from ..controllers.fuzzy_pid import FUZZY_PID_STATES, fuzzy_pid_step
 from ..plant.model import link_output, link_state_derivative
-from .engines import EngineInput, check_unit_rows, freeze_diverged, link_output_labels, rows
+from .engines import EngineInput, SeriesRecorder, check_unit_rows, freeze_diverged, link_output_labels
 from .sampling import rk4_step, zoh_step
 
 
-def run_fuzzy(ctx: EngineInput, dt: float):
+def run_fuzzy(ctx: EngineInput, dt: float, out: SeriesRecorder):
     """The sampled fuzzy (PI+D)^2 loop (wiring of fuzzy_loop / fast_response)."""
     n, pa, p = ctx.n, ctx.plant, ctx.p
     nb, T, nonlinear = ctx.nb, ctx.T, ctx.nonlinear
@@ -28,9 +28,8 @@ def run_fuzzy(ctx: EngineInput, dt: float):
     zero = np.zeros(nb) if nb > 1 else 0.0
     st_h = (zero,) * (len(FUZZY_PID_STATES) - 1) + (0.0,)
     st_v = st_h
-    record = ctx.record
+    record = out.names
     nT = T.size
-    rec = {s: np.empty((nT, nb)) for s in record}     # time-major: contiguous writes
     link_rec = [s for s in record if s in out_labels]
     x = np.zeros((N,) + ((nb,) if nb > 1 else ()))
     bad = np.zeros(nb, dtype=bool)
@@ -50,11 +49,11 @@ def run_fuzzy(ctx: EngineInput, dt: float):
             if link_rec:
                 y = link_output(x, pa)
                 for s in link_rec:
-                    rec[s][k] = y[out_labels.index(s)]
+                    out.write(k, s, y[out_labels.index(s)])
             extra = {"tau": tau, "u_r": u_r, "u_f": u_f, "theta_error": ref - th}
             for s in record:
                 if s in extra:
-                    rec[s][k] = extra[s]
+                    out.write(k, s, extra[s])
             if k == nT - 1:
                 break
             t = T[k]
@@ -69,4 +68,4 @@ def run_fuzzy(ctx: EngineInput, dt: float):
             if freeze_diverged(x, bad, ctx.max_state, nb):
                 st_h = tuple(np.where(bad, 0.0, v) if isinstance(v, np.ndarray) else v for v in st_h)
                 st_v = tuple(np.where(bad, 0.0, v) if isinstance(v, np.ndarray) else v for v in st_v)
-    return {s: rows(v) for s, v in rec.items()}, bad
+    return out.result(), bad

@@ -33,8 +33,6 @@ class EngineInput:
         Parameter name → value(s) of the chunk (``reference``, gains, ...).
     nonlinear : bool
         Nonlinear link (and the PD's nonlinear terms) or the linearized one.
-    record : tuple of str
-        Outputs to record on the grid ``T``.
     T : ndarray
         Output (or sample) times, s.
     max_state : float
@@ -61,7 +59,6 @@ class EngineInput:
     ctrl: LinkArrays
     p: dict
     nonlinear: bool
-    record: tuple
     T: np.ndarray
     max_state: float
     law: str = "none"
@@ -73,6 +70,27 @@ class EngineInput:
     vsign: object = 1.0
     zoh: object = None
     n_sub: object = None
+
+
+class SeriesRecorder:
+    """Where an engine writes the recorded signals: time-major arrays (nT, nb), one per name.
+
+    The engines call :meth:`write` at each output time ``k`` for the names in :attr:`names`
+    and the front end reads :meth:`result`. Another recorder with the same three members
+    (e.g. one that accumulates the metrics instead of storing series) can take its place.
+    """
+
+    def __init__(self, names, nT: int, nb: int):
+        self.names = tuple(names)
+        self.data = {s: np.empty((nT, nb)) for s in self.names}    # time-major: contiguous writes
+
+    def write(self, k: int, name: str, value) -> None:
+        """Store ``value`` (float or (nb,)) of signal ``name`` at output index ``k``."""
+        self.data[name][k] = value
+
+    def result(self) -> dict:
+        """Signal name → ndarray (nb, nT)."""
+        return {s: rows(v) for s, v in self.data.items()}
 
 
 def link_output_labels(n):
