@@ -652,7 +652,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
             p = {k: _per_run(v, rows) for k, v in table.items()}
             pa = stack_link_arrays(plant_arrays, midx[rows])
             ca = stack_link_arrays(ctrl_arrays, cidx[rows])
-        common = dict(n=n, nb=nb, plant=pa, ctrl=ca, p=p, nonlinear=plant == "nonlinear", T=T, max_state=max_state)
+        common = dict(n=n, nb=nb, plant=pa, ctrl=ca, p=p, nonlinear=plant == "nonlinear", T=T,
+                      max_state=max_state)
         if loop == "fuzzy":
             z = None
             if zoh is not None:
