@@ -142,7 +142,7 @@ def agreement(link, resp):
 def fuzzy_eval():
     import numpy as np
 
-    from flexctl.fuzzy import fuzzy_block, fuzzy_increment, skfuzzy_increment
+    from flexctl.controllers.fuzzy import fuzzy_block, fuzzy_increment, skfuzzy_increment
 
     rng = np.random.default_rng(1)
     x, z = rng.uniform(-2, 2, 1_000_000), rng.uniform(-2, 2, 1_000_000)

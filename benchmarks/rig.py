@@ -30,10 +30,10 @@ import numpy as np  # noqa: E402
 
 import flexctl  # noqa: E402
 from flexctl import TABLE1  # noqa: E402
-from flexctl.codegen import CController, export_c, find_c_compiler, run_closed_loop  # noqa: E402
-from flexctl.fuzzy_loops import fuzzy_loop, sampled_hybrid_loop  # noqa: E402
-from flexctl.hybrid import pi_smc  # noqa: E402
-from flexctl.identify import RigRecord, fit_link  # noqa: E402
+from flexctl.controllers.hybrid import pi_smc  # noqa: E402
+from flexctl.loops import fuzzy_loop, sampled_hybrid_loop  # noqa: E402
+from flexctl.rig.codegen import CController, export_c, find_c_compiler, run_closed_loop  # noqa: E402
+from flexctl.rig.identify import RigRecord, fit_link  # noqa: E402
 
 ENCODER_STEP = 2 * math.pi / (4 * 4096)     # rad
 T1 = TABLE1
@@ -58,7 +58,7 @@ def record_of(truth, n_modes, controller, tf, noise, seed):
     if controller == "fuzzy":
         loop = fuzzy_loop(plant, *flexctl.PAPER_FUZZY.blocks())
     else:
-        from flexctl.hybrid import augmented_pd
+        from flexctl.controllers.hybrid import augmented_pd
         smc = pi_smc(model) if controller == "hybrid" else None
         loop = sampled_hybrid_loop(plant, pd=augmented_pd(model), smc=smc)
     run = run_closed_loop(loop, tf=tf)

@@ -40,7 +40,7 @@ from flexctl import (
     LinkParams,
     SimulationError,
 )
-from flexctl.fuzzy_loops import FuzzyBlockGains, FuzzyDesign
+from flexctl.controllers.presets import FuzzyBlockGains, FuzzyDesign
 
 FLEXCTL_DIR = os.path.dirname(flexctl.__file__)
 TF = 0.05          # simulated time of the simulation entry points, s (cheap runs)
@@ -513,8 +513,8 @@ entry("FuzzyDesign", lambda **kw: FuzzyDesign(**kw),
       [Arg("omega_r", "pos", 3.0), Arg("integral_time", "pos", 2.0), Arg("L_ratio", "pos", 1 / 3),
        Arg("vib_kp", "pos", 70.0), Arg("vib_kd", "pos", 18.0), Arg("L_vib", "pos", 1000.0)],
       check=lambda r, kw: _finite_walk(r, allow_nan=("vib_integral_time",)))   # inf: no integral
-entry("design_preset", lambda **kw: flexctl.fuzzy_loops.design_preset(**kw),
-      [Arg("design", "object", flexctl.fuzzy_loops.PAPER_FUZZY_DESIGN), Arg("link", "link", _o("link")),
+entry("design_preset", lambda **kw: flexctl.controllers.presets.design_preset(**kw),
+      [Arg("design", "object", flexctl.controllers.presets.PAPER_FUZZY_DESIGN), Arg("link", "link", _o("link")),
        Arg("dt", "pos", 1e-3), Arg("kp", "pos", 4000.0), Arg("kd_hub", "pos", 800.0),
        Arg("kd_vib", "pos", 600.0), Arg("L_d", "pos", 1e6)],
       check=lambda r, kw: _finite_walk(r, allow_nan=("vib_integral_time",)))
@@ -531,7 +531,7 @@ entry("vibration_sign", lambda link: flexctl.vibration_sign(link), [Arg("link", 
 entry("torque_alternation", lambda **kw: flexctl.torque_alternation(**kw),
       [Arg("response", "response", _o("fuzzy_response")), Arg("after", "real", 0.5),
        Arg("tol", "nonneg", 1e-6)])
-entry("vibration_design", lambda **kw: flexctl.fuzzy_loops.vibration_design(**kw),
+entry("vibration_design", lambda **kw: flexctl.studies.tuning.vibration_design(**kw),
       [Arg("link", "link", _o("link")), Arg("omega_r", "pos", 3.0),
        Arg("kpf_grid", "array", [0.0, 50.0, 100.0]), Arg("kdf_grid", "array", [0.0, 10.0, 20.0])])
 entry("tune_fuzzy", lambda **kw: flexctl.tune_fuzzy(**kw),
@@ -633,7 +633,7 @@ entry("simulate_batch(fuzzy)", lambda **kw: flexctl.simulate_batch("fuzzy", **kw
        Arg("tf", "time", TF), Arg("dt", "pos", 1e-3), Arg("preset", "object", None)],
       check=lambda r, kw: check_batch(r), sim=True)
 entry("BatchResult.response", lambda i: obj("batch").response(i), [Arg("i", "int", 1)])
-entry("batch_params", lambda **kw: flexctl.batch.batch_params(**kw),
+entry("batch_params", lambda **kw: flexctl.sim.batch.batch_params(**kw),
       [Arg("loop", "choice", "hybrid"), Arg("law", "choice", "zero-offset")])
 
 
@@ -652,9 +652,9 @@ entry("sweep", lambda **kw: flexctl.sweep(workers=0, progress=False, figure=Fals
        Arg("dt", "pos", 1e-3), Arg("plant", "choice", "nonlinear"), Arg("reference", "real", None),
        Arg("band", "pos", 0.02), Arg("chunk", "int", 1000)],
       check=lambda r, kw: check_sweep(r), sim=True)
-entry("parse_range", lambda text: flexctl.sweeps.parse_range(text, "--payload"),
+entry("parse_range", lambda text: flexctl.studies.sweeps.parse_range(text, "--payload"),
       [Arg("text", "object", "0:1:3", aliases=("--payload",))])
-entry("parse_range(name)", lambda name: flexctl.sweeps.parse_range("0:1:3", name),
+entry("parse_range(name)", lambda name: flexctl.studies.sweeps.parse_range("0:1:3", name),
       [Arg("name", "name", "--payload")])
 entry("compare", lambda **kw: flexctl.compare(figures=False, workers=0, **kw),
       [Arg("plant", "choice", "consistent"), Arg("tf", "time", 0.2), Arg("dt", "pos", 1e-3),
@@ -712,7 +712,7 @@ entry("shaped_step", lambda **kw: flexctl.shaped_step(**kw),
 entry("shaped_response", lambda **kw: flexctl.shaped_response(**kw),
       [Arg("loop", "system", _o("pd_linear")), Arg("shaper", "object", _o("shaper")),
        Arg("tf", "time", TF), Arg("reference", "real", 1.0), Arg("dt", "pos", None)], sim=True)
-entry("mode_parameters", lambda **kw: flexctl.shaping.mode_parameters(**kw),
+entry("mode_parameters", lambda **kw: flexctl.controllers.shaping.mode_parameters(**kw),
       [Arg("system", "system", _o("link")), Arg("max_zeta", "pos", 0.7)])
 # --- lqr
 entry("lqr_weights", lambda **kw: flexctl.lqr_weights(**kw),

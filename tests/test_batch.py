@@ -28,11 +28,11 @@ from flexctl import (
     step_metrics_arrays,
 )
 from flexctl._ops import clip, maximum, sign, where
-from flexctl.batch import batch_params
-from flexctl.fuzzy import fuzzy_block, fuzzy_increment
-from flexctl.fuzzy_controller import fuzzy_pid_step
-from flexctl.hybrid import augmented_pd_torque, pi_smc_rate, pi_smc_torque, smc_surface
-from flexctl.model import link_state_derivative, stack_link_arrays
+from flexctl.controllers.fuzzy import fuzzy_block, fuzzy_increment
+from flexctl.controllers.fuzzy_pid import fuzzy_pid_step
+from flexctl.controllers.hybrid import augmented_pd_torque, pi_smc_rate, pi_smc_torque, smc_surface
+from flexctl.plant.model import link_state_derivative, stack_link_arrays
+from flexctl.sim.batch import batch_params
 
 TF = 5.0
 
@@ -333,7 +333,7 @@ def test_batch_params_lists():
 
 # ============================================================ compare on both engines
 def test_compare_engines_agree_and_return_the_same_responses():
-    from flexctl.comparison import CONTROLLERS, compare
+    from flexctl.studies.comparison import CONTROLLERS, compare
 
     tf = 2.0
     kw = dict(plant="both", tf=tf, figures=False)

@@ -22,7 +22,7 @@ import scipy.linalg
 from scipy.optimize import brentq
 
 from flexctl import MAX_MODES, TABLE1, LinkParams, ModeShapes, exact_betas, exact_frequencies
-from flexctl.params import TABLE1_CENTROIDAL_JP
+from flexctl.plant.params import TABLE1_CENTROIDAL_JP
 
 #: A hub this heavy is the clamped root to rounding (ρL³/J_h ≈ 1e-13).
 CLAMPED = 1e12

@@ -16,7 +16,9 @@ import pytest
 
 import flexctl
 from flexctl import TABLE1
-from flexctl.codegen import (
+from flexctl.controllers.hybrid import augmented_pd, pi_smc
+from flexctl.loops import fuzzy_loop, hybrid_loop, sampled_hybrid_loop
+from flexctl.rig.codegen import (
     C_LAWS,
     CFLAGS,
     CController,
@@ -26,8 +28,6 @@ from flexctl.codegen import (
     find_c_compiler,
     run_closed_loop,
 )
-from flexctl.fuzzy_loops import fuzzy_loop, sampled_hybrid_loop
-from flexctl.hybrid import augmented_pd, hybrid_loop, pi_smc
 
 CC = find_c_compiler()
 needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler (cc, gcc, clang or $CC) on this machine")

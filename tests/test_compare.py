@@ -9,14 +9,14 @@ import pytest
 from conftest import assert_cli_fails_with_one_line
 
 from flexctl.cli import main
-from flexctl.comparison import (
+from flexctl.sim.metrics import step_metrics
+from flexctl.studies.comparison import (
     CONTROLLERS,
     OWN_HYBRID_CLAIMS,
     check_claims,
     claims_by_reading,
     compare,
 )
-from flexctl.metrics import step_metrics
 
 TF = 1.5
 

@@ -152,7 +152,7 @@ def test_lab4_explorer_draws_the_batch_engine_run_for_its_controls(monkeypatch):
 def test_lab5_explorer_draws_the_batch_engine_run_for_its_design_numbers(monkeypatch):
     from dataclasses import replace
 
-    from flexctl.fuzzy_loops import PAPER_FUZZY_DESIGN, design_preset
+    from flexctl.controllers.presets import PAPER_FUZZY_DESIGN, design_preset
 
     ns, _ = _explorer("05_fuzzy", monkeypatch)
     _set(ns["controls"], omega_r=3.0, vib_kp=150.0, vib_kd=30.0, payload=0.08)
@@ -172,8 +172,10 @@ def test_lab5_explorer_draws_the_batch_engine_run_for_its_design_numbers(monkeyp
 def test_lab7_explorer_draws_the_shaped_pd_and_the_batch_engine_hybrid(monkeypatch):
     import control as ct
 
-    from flexctl.hybrid import augmented_pd, hybrid_loop
-    from flexctl.shaping import design_shaper, shaped_response
+    from flexctl.controllers.hybrid import augmented_pd
+    from flexctl.controllers.shaping import design_shaper
+    from flexctl.loops import hybrid_loop
+    from flexctl.sim.shaped import shaped_response
 
     ns, _ = _explorer("07_beyond", monkeypatch)
     _set(ns["controls"], shaper="ZV", kp=6.0, kd=4.5, payload=0.1)

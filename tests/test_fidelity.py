@@ -15,16 +15,12 @@ import numpy as np
 import pytest
 
 from flexctl import TABLE1, FlexibleLink, paper_link, simulate, simulate_batch
-from flexctl.fuzzy_loops import hybrid_peak_torque
-from flexctl.hybrid import (
-    LAW_DESCRIPTIONS,
-    SMC_LAWS,
-    hybrid_loop,
-    pi_smc,
-    pi_smc_torque,
-    predicted_offset,
-)
-from flexctl.metrics import step_metrics
+from flexctl.analysis.offset import predicted_offset
+from flexctl.controllers.hybrid import pi_smc, pi_smc_torque
+from flexctl.loops import hybrid_loop
+from flexctl.sim.metrics import step_metrics
+from flexctl.studies.tuning import hybrid_peak_torque
+from flexctl.vocabulary import LAW_DESCRIPTIONS, SMC_LAWS
 
 KP = KD = 5.0
 

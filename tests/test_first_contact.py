@@ -288,7 +288,7 @@ def test_every_help_has_examples(command):
 
 
 def test_sweep_help_lists_every_parameter_it_accepts():
-    from flexctl.batch import batch_params
+    from flexctl.sim.batch import batch_params
     from flexctl.vocabulary import SWEEP_CONTROLLERS
 
     text = _subparsers()["sweep"].format_help()

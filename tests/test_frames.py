@@ -10,10 +10,10 @@ import pytest
 import scipy.linalg
 
 import flexctl
-from flexctl.frames import COMPARE_TABLES
-from flexctl.metrics import _trapz
-from flexctl.sampling import zoh_matrices
-from flexctl.sweeps import _design
+from flexctl.sim.metrics import _trapz
+from flexctl.sim.sampling import zoh_matrices
+from flexctl.studies.frames import COMPARE_TABLES
+from flexctl.studies.sweeps import _design
 
 
 @pytest.fixture(scope="module")

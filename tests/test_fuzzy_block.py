@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flexctl.fuzzy import (
+from flexctl.controllers.fuzzy import (
     _fuzzy_increment_scalar,
     fuzzy_increment,
     fuzzy_rule_base,

@@ -4,7 +4,7 @@ import control as ct
 import numpy as np
 import pytest
 
-from flexctl.fuzzy_controller import FUZZY_PID_STATES, equivalent_pid, fuzzy_pid
+from flexctl.controllers.fuzzy_pid import FUZZY_PID_STATES, equivalent_pid, fuzzy_pid
 
 
 def F_ref(x, z, L):

@@ -15,23 +15,17 @@ import numpy as np
 import pytest
 
 from flexctl import TABLE1, FlexibleLink, fuzzy_pid, paper_link
-from flexctl.fuzzy_loops import (
+from flexctl.controllers.presets import (
     PAPER_FUZZY,
     PAPER_FUZZY_DESIGN,
     FuzzyBlockGains,
     design_preset,
-    fast_response,
-    fuzzy_loop,
-    hybrid_peak_torque,
-    sampled_hybrid_loop,
-    torque_alternation,
-    tune_fuzzy,
-    vibration_design,
     vibration_sign,
 )
-from flexctl.hybrid import hybrid_loop
-from flexctl.metrics import step_metrics
-from flexctl.simulation import simulate
+from flexctl.loops import fuzzy_loop, hybrid_loop, sampled_hybrid_loop
+from flexctl.sim.metrics import step_metrics, torque_alternation
+from flexctl.sim.simulation import simulate
+from flexctl.studies.tuning import fast_response, hybrid_peak_torque, tune_fuzzy, vibration_design
 
 DT = 1e-3
 TF = 10.0
@@ -413,8 +407,8 @@ def test_sampled_hybrid_bad_input(table1):
         sampled_hybrid_loop(table1, dt=0.0)
     with pytest.raises(ValueError, match="plant must be one of"):
         sampled_hybrid_loop(table1, plant="rigid")
-    from flexctl.hybrid import augmented_pd
-    from flexctl.sampling import sampled
+    from flexctl.controllers.hybrid import augmented_pd
+    from flexctl.sim.sampling import sampled
     with pytest.raises(ValueError, match="continuous-time"):
         sampled_hybrid_loop(table1, pd=sampled(augmented_pd(table1), DT, name="pd"))
 

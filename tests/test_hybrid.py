@@ -21,18 +21,18 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from flexctl.hybrid import (
+from flexctl.controllers.hybrid import (
     DEFAULT_RESET_TIME,
     DEFAULT_WASHOUT,
-    SMC_LAWS,
     augmented_pd,
     coupling_signs,
-    hybrid_loop,
     pi_smc,
 )
-from flexctl.model import FlexibleLink, paper_link
-from flexctl.params import TABLE1
-from flexctl.simulation import simulate
+from flexctl.loops import hybrid_loop
+from flexctl.plant.model import FlexibleLink, paper_link
+from flexctl.plant.params import TABLE1
+from flexctl.sim.simulation import simulate
+from flexctl.vocabulary import SMC_LAWS
 
 LINKS = {"table1": lambda: FlexibleLink(TABLE1, 1), "paper": paper_link}
 

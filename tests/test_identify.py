@@ -13,7 +13,7 @@ import scipy.linalg
 
 import flexctl
 from flexctl import TABLE1, identify
-from flexctl.identify import RigRecord, fit_link, free_vibration, invert_frequency
+from flexctl.rig.identify import RigRecord, fit_link, free_vibration, invert_frequency
 
 #: A 4096-line encoder read in quadrature, rad.
 ENCODER_STEP = 2 * math.pi / (4 * 4096)
@@ -299,7 +299,7 @@ def test_fit_link_bad_input_names_the_problem(fit_a):
         fit_link(rec, TABLE1, free=("EI",), bounds={"rho": (0.1, 1.0)})
     with pytest.raises(ValueError, match="sigma names 'y_tip'"):
         fit_link(rec, TABLE1, free=("EI",), sigma={"y_tip": 1e-3})
-    with pytest.raises(TypeError, match="record must be a flexctl.identify.RigRecord"):
+    with pytest.raises(TypeError, match="record must be a flexctl.rig.identify.RigRecord"):
         fit_link({"tau": [0.0]}, TABLE1)
     with pytest.raises(TypeError, match="initial must be a LinkParams"):
         fit_link(rec, {"EI": 1.0})
@@ -320,7 +320,7 @@ def test_from_response_and_with_noise():
 
 
 def test_public_names():
-    assert flexctl.identify is identify
+    assert flexctl.rig.identify is identify
     for name in ("free_vibration", "fit_link", "RigRecord", "invert_frequency"):
         assert getattr(flexctl, name) is getattr(identify, name)
         assert name in flexctl.__all__
@@ -362,9 +362,9 @@ def _three_links():
 def test_fit_link_on_three_synthetic_links(case):
     # The links of benchmarks/rig.py: a digital controller designed on Table 1 runs a 1 rad step
     # on the true link (sampled, 1 ms), measured by the encoder and a noisy tip sensor.
-    from flexctl.codegen import run_closed_loop
-    from flexctl.fuzzy_loops import fuzzy_loop, sampled_hybrid_loop
-    from flexctl.hybrid import augmented_pd, pi_smc
+    from flexctl.controllers.hybrid import augmented_pd, pi_smc
+    from flexctl.loops import fuzzy_loop, sampled_hybrid_loop
+    from flexctl.rig.codegen import run_closed_loop
 
     truth, n, experiment, tf, noise = _three_links()[case]
     model, plant = flexctl.FlexibleLink(TABLE1, n), flexctl.FlexibleLink(truth, n)

@@ -8,8 +8,9 @@ import pytest
 import scipy.linalg
 
 from flexctl import TABLE1, FlexibleLink, simulate, step_metrics
-from flexctl.hybrid import hybrid_loop
-from flexctl.lqr import lqr_controller, lqr_gain, lqr_loop, lqr_weights, match_peak_torque
+from flexctl.controllers.lqr import lqr_controller, lqr_gain, lqr_weights
+from flexctl.loops import hybrid_loop, lqr_loop
+from flexctl.studies.tuning import match_peak_torque
 
 
 @pytest.fixture(scope="module")

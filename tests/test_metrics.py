@@ -16,11 +16,12 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from flexctl.hybrid import augmented_pd, hybrid_loop
-from flexctl.metrics import StepMetrics, step_metrics
-from flexctl.model import FlexibleLink
-from flexctl.params import TABLE1
-from flexctl.simulation import simulate
+from flexctl.controllers.hybrid import augmented_pd
+from flexctl.loops import hybrid_loop
+from flexctl.plant.model import FlexibleLink
+from flexctl.plant.params import TABLE1
+from flexctl.sim.metrics import StepMetrics, step_metrics
+from flexctl.sim.simulation import simulate
 
 
 def _resp(t, **signals):

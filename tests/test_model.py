@@ -28,7 +28,7 @@ from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
 
 from flexctl import MAX_MODES, TABLE1, FlexibleLink, exact_frequencies, paper_link
-from flexctl.params import TABLE1_CENTROIDAL_JP
+from flexctl.plant.params import TABLE1_CENTROIDAL_JP
 
 PRINTED_M = np.array([[1.5623, 0.1837], [0.1837, 0.3910]])
 PRINTED_D = np.array([[0.0, 0.0], [0.0, 0.1]])

@@ -15,7 +15,7 @@ import pytest
 from test_beam import clamped_tip_mass_roots, fe_frequencies
 
 from flexctl import TABLE1, FlexibleLink, LinkParams, exact_frequencies, load_params
-from flexctl.params import (
+from flexctl.plant.params import (
     DE_LUCA_SICILIANO_1989,
     DE_LUCA_SICILIANO_1989_IMPERIAL,
     TABLE1_CENTROIDAL_JP,

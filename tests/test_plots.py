@@ -11,7 +11,7 @@ from PIL import Image
 
 import flexctl
 from flexctl import plots
-from flexctl.plots import PALETTE, controller_key, label, style
+from flexctl.studies.plots import PALETTE, controller_key, label, style
 from flexctl.vocabulary import COMPARE_CONTROLLERS, PARAMETER_LABELS, SWEEP_CONTROLLERS
 
 TF = 1.5
@@ -224,7 +224,7 @@ def test_one_dimensional_sweep_draws_palette_curves():
 
 
 def test_parameter_labels_cover_every_sweep_parameter():
-    from flexctl.batch import batch_params
+    from flexctl.sim.batch import batch_params
 
     accepted = {k for loop, law in SWEEP_CONTROLLERS.values() for k in batch_params(loop, law)}
     assert set(PARAMETER_LABELS) == accepted

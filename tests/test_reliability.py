@@ -38,7 +38,7 @@ from flexctl import (
     sweep,
 )
 from flexctl.cli import main
-from flexctl.sweeps import CSV_NAME, MANIFEST_NAME, SweepInterrupted
+from flexctl.studies.sweeps import CSV_NAME, MANIFEST_NAME, SweepInterrupted
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
@@ -246,7 +246,7 @@ def test_series_files_have_an_index(tmp_path):
 
 
 def test_a_full_disk_keeps_whole_chunks_and_names_the_file(tmp_path, monkeypatch):
-    import flexctl.sweeps as sw
+    import flexctl.studies.sweeps as sw
 
     grid = {"kp": [3.0, 4.0, 5.0, 6.0]}
     ref = sweep(grid, "pd", tf=0.3, chunk=1, workers=0, out=tmp_path / "ref", progress=False, figure=False)
@@ -343,7 +343,7 @@ def test_ctrl_c_on_compare_is_one_line_and_exit_130(tmp_path):
 
 
 def test_the_model_check_names_the_parameter_to_blame():
-    from flexctl.model import check_model
+    from flexctl.plant.model import check_model
 
     link = FlexibleLink(TABLE1.replace(payload_mass=1e6 * TABLE1.rho * TABLE1.length), 1)
     check_model(link)                                 # a heavy payload is valid physics

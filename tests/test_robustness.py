@@ -45,11 +45,11 @@ TIMEOUT = 60.0          # s, per example: beyond it the case is a hang
 
 @pytest.fixture(autouse=True)
 def _low_caps(monkeypatch):
-    import flexctl.batch
-    import flexctl.simulation
+    import flexctl.sim.batch
+    import flexctl.sim.simulation
 
-    monkeypatch.setattr(flexctl.simulation, "MAX_STEPS", 5_000)
-    monkeypatch.setattr(flexctl.batch, "MAX_BATCH_STEPS", 20_000)
+    monkeypatch.setattr(flexctl.sim.simulation, "MAX_STEPS", 5_000)
+    monkeypatch.setattr(flexctl.sim.batch, "MAX_BATCH_STEPS", 20_000)
 
 
 def _floats():

@@ -7,19 +7,20 @@ import numpy as np
 import pytest
 
 from flexctl import TABLE1, FlexibleLink, step_metrics
-from flexctl.hybrid import augmented_pd, hybrid_loop
-from flexctl.shaping import (
+from flexctl.controllers.hybrid import augmented_pd
+from flexctl.controllers.shaping import (
     Shaper,
     convolve,
     design_shaper,
     mode_parameters,
     residual_vibration,
     shape_reference,
-    shaped_response,
     shaped_step,
     zv_shaper,
     zvd_shaper,
 )
+from flexctl.loops import hybrid_loop
+from flexctl.sim.shaped import shaped_response
 
 ZETAS = [0.0, 0.02, 0.045, 0.2, 0.6]
 
@@ -273,11 +274,11 @@ def test_shaped_response_on_nonlinear_and_discrete_loops():
     assert r.outputs.shape[1] == 201
     u = r.inputs[0] if r.inputs.ndim == 2 else r.inputs
     np.testing.assert_allclose(u, shaped_step(s, r.time))
-    from flexctl.fuzzy_loops import sampled_hybrid_loop
+    from flexctl.loops import sampled_hybrid_loop
     dl = sampled_hybrid_loop(link, dt=0.01, plant="linear")
     r = shaped_response(dl, s, tf=0.5)
     assert r.solver["solver"] == "discrete" and r.time[1] == pytest.approx(0.01)
-    from flexctl.hybrid import pi_smc
+    from flexctl.controllers.hybrid import pi_smc
     with pytest.raises(ValueError, match="fixed-step"):
         shaped_response(hybrid_loop(link, smc=pi_smc(link, law="sign")), s, tf=0.5)
 

@@ -12,10 +12,11 @@ import control as ct
 import numpy as np
 import pytest
 
-from flexctl.hybrid import SOLVER_ATTR, hybrid_loop, pi_smc
-from flexctl.model import FlexibleLink
-from flexctl.params import TABLE1
-from flexctl.simulation import FIXED_STEP, OUTPUT_STEP, SimulationError, simulate
+from flexctl.controllers.hybrid import SOLVER_ATTR, pi_smc
+from flexctl.loops import hybrid_loop
+from flexctl.plant.model import FlexibleLink
+from flexctl.plant.params import TABLE1
+from flexctl.sim.simulation import FIXED_STEP, OUTPUT_STEP, SimulationError, simulate
 
 
 def _lag(a=2.0, name="lag"):

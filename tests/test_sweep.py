@@ -15,7 +15,7 @@ from conftest import assert_cli_fails_with_one_line
 
 from flexctl import TABLE1, FlexibleLink, simulate_batch, sweep
 from flexctl.cli import main
-from flexctl.sweeps import parse_range
+from flexctl.studies.sweeps import parse_range
 
 TF = 1.0
 GRID = {"link_payload_mass": [0.0, 0.25, 0.5], "link_EI_scale": [0.8, 1.2]}

@@ -36,7 +36,7 @@ from flexctl import (
     siso,
     transmission_zeros,
 )
-from flexctl.params import TABLE1_CENTROIDAL_JP
+from flexctl.plant.params import TABLE1_CENTROIDAL_JP
 
 NO_TIP_INERTIA = TABLE1.replace(payload_inertia=0.0)  # == TABLE1 since issue 10
 TIP_INERTIA = TABLE1_CENTROIDAL_JP  # Table 1 with J_p = 0.067 of its own (the old reading)
