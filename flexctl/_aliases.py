@@ -25,7 +25,6 @@ MOVED: dict[str, str | tuple[str, ...]] = {
     "fuzzy": "controllers.fuzzy",
     "fuzzy_controller": "controllers.fuzzy_pid",
     "simulation": "sim.simulation",
-    "sampling": "sim.sampling",
     "metrics": "sim.metrics",
     "batch": "sim.batch",
     "zeros": "analysis.zeros",

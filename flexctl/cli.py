@@ -100,9 +100,9 @@ def cmd_analyze(args) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
-    from .analysis.pole_zero import analyze
     from .plant.params import TABLE1, load_params
     from .readout import plural
+    from .studies.analyze import analyze
     from .studies.reporting import table_text
 
     t0 = time.perf_counter()

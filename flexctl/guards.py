@@ -164,13 +164,14 @@ def default_max_steps(loop, tf: float) -> int:
     """Step budget of an adaptive run: ⌈t_f (200 + 20 ω_max)⌉ + 5000 accepted steps.
 
     ω_max (rad/s) is the fastest open-loop mode of the loop's link, read from its
-    ``flexctl_max_step`` attribute (0.5/ω_max, set by the loop factories); 0 without it. A
+    spec's ``max_step`` (``loop.spec``, a :class:`flexctl.loops.LoopSpec`: 0.5/ω_max); 0 without it. A
     well-posed flexctl loop takes about 1–1.6 steps per 1/ω_max (RK45, rtol 1e-6: 105–381 steps
     for 10 s with one mode, 7,856 with five), so the budget leaves a margin of 20 or more; a
     collapsing step size (a chattering law, a stiff blow-up) exhausts it within seconds of wall
     time.
     """
-    h = getattr(loop, "flexctl_max_step", None)
+    h = getattr(getattr(loop, "spec", None), "max_step", None)     # a LoopSpec (duck-typed: base layer)
+    h = h if h and math.isfinite(h) else None
     w = 0.5 / float(h) if h else 0.0
     return int(math.ceil(tf * (200.0 + 20.0 * w))) + 5000
 

@@ -1,8 +1,26 @@
-"""TODO docstring (fuzzy_loops, hybrid, lqr)."""
+"""Every closed loop of flexctl, wired with ``control.interconnect``, and the spec each carries.
+
+- :func:`hybrid_loop` — link + augmented PD + PI sliding mode, τ = u_r + u_f (or u_f as a
+  modal force, ``actuation="modal"``); ``smc=None`` gives the PD-only baseline;
+- :func:`sampled_hybrid_loop` — the same controller sampled at T (a discrete-time loop);
+- :func:`fuzzy_loop` — the sampled fuzzy (PI+D)² loop, τ = u_r + s·u_vib;
+- :func:`lqr_loop` — full-state LQR on the linearized link.
+
+Each loop carries ``loop.spec``, a :class:`LoopSpec`: what it is (``kind``), its link, plant
+reading and actuation, the blocks' typed specs (:class:`~flexctl.controllers.hybrid.PdSpec`,
+:class:`~flexctl.controllers.hybrid.SmcSpec`, the fuzzy preset), the solver it needs and the RK4
+step bound. :func:`flexctl.simulate`, :func:`flexctl.simulate_batch` and :func:`flexctl.export_c`
+read it; nothing else is attached to python-control objects except the documented mirrors
+``loop.law``, ``loop.plant`` (and ``loop.vib_sign`` of the fuzzy loop).
+
+The outputs of every loop are the link's, then :data:`CONTROL_OUTPUTS` (``tau``, ``u_r``, ``u_f``,
+``theta_error``), then the blocks' extra outputs (``f_delta_i``, ``sigma_i``): :func:`loop_outputs`.
+"""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
@@ -14,12 +32,111 @@ from ._validate import (
     check_positive,
 )
 from ._wiring import ERROR_SUM, error_junction
-from .controllers.hybrid import _DEFAULT, SOLVER_ATTR, STEP_ATTR, augmented_pd, pi_smc
+from .controllers.hybrid import _DEFAULT, PdSpec, SmcSpec, augmented_pd, pi_smc
 from .controllers.lqr import LQR_PLANTS, _check_q_r, lqr_controller, lqr_gain
 from .controllers.presets import PAPER_FUZZY, FuzzyBlockGains, vibration_sign
-from .plant.model import check_link
-from .sim.sampling import rk4_substeps, sampled
+from .plant.model import check_link, modal_force_labels
+from .sampling import rk4_substeps, sampled
 from .vocabulary import ACTUATIONS, PLANTS
+
+#: Outputs every loop adds after the link's: hub torque, its two parts, hub error.
+CONTROL_OUTPUTS = ("tau", "u_r", "u_f", "theta_error")
+#: What a :class:`LoopSpec` can describe.
+LOOP_KINDS = ("hybrid", "pd", "sampled-hybrid", "fuzzy", "lqr")
+
+
+def loop_outputs(link, kind: str = "hybrid", actuation: str = "hub") -> list[str]:
+    """The output names of a loop on ``link``, in order (the one table of loop outputs).
+
+    The link's outputs (:meth:`flexctl.FlexibleLink.output_labels`), then
+    :data:`CONTROL_OUTPUTS`, then for the hybrid loops with a sliding mode the modal forces
+    ``f_delta_i`` (``actuation="modal"``) and the surfaces ``sigma_i``.
+    """
+    kind = check_choice("kind", kind, LOOP_KINDS)
+    n = link.n_modes
+    out = list(link.output_labels) + list(CONTROL_OUTPUTS)
+    if kind in ("hybrid", "sampled-hybrid"):
+        out += (modal_force_labels(n) if actuation == "modal" else []) + [f"sigma_{i + 1}" for i in range(n)]
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class LoopSpec:
+    """What a loop of :mod:`flexctl.loops` is, typed (``loop.spec``).
+
+    Attributes
+    ----------
+    kind : str
+        One of :data:`LOOP_KINDS`.
+    link : FlexibleLink
+        The model the loop was built on (its controllers' model).
+    plant : {"nonlinear", "linear"}
+        The link model in the loop.
+    actuation : {"hub", "modal"}
+        How u_f reaches the link.
+    pd : PdSpec or None
+        The augmented PD's spec (hybrid loops; None for a foreign block).
+    smc : SmcSpec or None
+        The sliding mode's spec (None: PD only or a foreign block).
+    preset : FuzzyPreset or None
+        The fuzzy loop's scalings.
+    dt : float or None
+        Sample period of a sampled loop, s.
+    solver : {"adaptive", "fixed-step"}
+        The integration the loop needs (``"fixed-step"``: a discontinuous block).
+    max_step : float
+        RK4 step bound 0.5/max|λ| of the loop, s (:func:`fixed_step_bound`).
+    blocks : tuple
+        The controller IO systems: ``(pd, smc)`` (continuous, for the sampled hybrid loop:
+        ``smc`` None for PD only) or ``(link_d, hub, vib)`` (fuzzy).
+    substeps : dict
+        RK4 substeps of the sampled controller blocks (sampled hybrid loop).
+    vib_sign : float or None
+        s of τ = u_r + s·u_vib (fuzzy loop).
+    """
+
+    kind: str
+    link: object
+    plant: str = "nonlinear"
+    actuation: str = "hub"
+    pd: PdSpec | None = None
+    smc: SmcSpec | None = None
+    preset: object = None
+    dt: float | None = None
+    solver: str = "adaptive"
+    max_step: float = math.inf
+    blocks: tuple = ()
+    substeps: dict = field(default_factory=dict)
+    vib_sign: float | None = None
+
+    def __post_init__(self):
+        check_choice("kind", self.kind, LOOP_KINDS)
+        check_choice("plant", self.plant, PLANTS)
+        check_choice("actuation", self.actuation, ACTUATIONS)
+
+    @property
+    def law(self) -> str | None:
+        """The sliding-mode law (None without a flexctl sliding mode)."""
+        return None if self.smc is None else self.smc.law
+
+
+def spec_of(sys) -> LoopSpec | None:
+    """The :class:`LoopSpec` of a loop made here (None for any other system)."""
+    spec = getattr(sys, "spec", None)
+    return spec if isinstance(spec, LoopSpec) else None
+
+
+def _attach(loop, spec: LoopSpec):
+    """Give ``loop`` its spec and the documented mirrors (``law``, ``plant``)."""
+    loop.spec = spec
+    loop.law = spec.law
+    loop.plant = spec.plant
+    return loop
+
+
+def _block_spec(sys, cls):
+    spec = getattr(sys, "spec", None)
+    return spec if isinstance(spec, cls) else None
 
 
 # --------------------------------------------------------------------------
@@ -96,7 +213,7 @@ def fixed_step_bound(link, pd=None) -> float:
     |λ|max is the largest of the undamped ω_max (the former rule), the
     eigenvalues of the link's linear model (its damping included: a large
     damping gives a fast real eigenvalue −d/m that ω_max misses) and, when
-    ``pd`` carries its gains (``pd.kp``, ``pd.kd``, made by
+    ``pd`` carries its gains (``pd.spec``, a :class:`~flexctl.controllers.hybrid.PdSpec` made by
     :func:`augmented_pd`), those of the link closed by the PD at rest,
     τ = M_θθ(0) (K_P(θ_d − θ) − K_D θ̇). The sliding mode is left out: the
     fixed-step path is for the discontinuous sign law, which has no
@@ -106,8 +223,9 @@ def fixed_step_bound(link, pd=None) -> float:
     sys = link.linear()
     A, B = np.asarray(sys.A, dtype=float), np.asarray(sys.B, dtype=float)[:, 0]
     rate = max(rate, spectral_radius(A))
-    kp, kd = getattr(pd, "kp", None), getattr(pd, "kd", None)
-    if isinstance(kp, float) and isinstance(kd, float):
+    spec = _block_spec(pd, PdSpec)
+    if spec is not None:
+        kp, kd = spec.kp, spec.kd
         nq = link.n_modes + 1
         m00 = float(link.rigid_inertia(None))
         K = np.zeros(2 * nq)
@@ -145,7 +263,8 @@ def resolve_hybrid_blocks(link, link_sys, pd, smc, plant, *, dt=0,
         law = None
     else:
         _check_block("smc", smc, "u_f", available, dt_reason)
-        law = getattr(smc, "law", None)
+        spec = _block_spec(smc, SmcSpec)
+        law = None if spec is None else spec.law
         if actuation == "modal":
             missing = [s for s in link_sys.input_labels if s != "tau" and s not in smc.output_labels]
             if missing:
@@ -195,7 +314,7 @@ def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid
         ``root_curvature``, ``delta_i``, ``delta_i_dot``), then ``tau``,
         ``u_r``, ``u_f`` [N·m], ``theta_error`` = θ_d − θ [rad] and the
         controller's ``sigma_i`` if it has them. Attribute
-        ``flexctl_solver`` (:data:`SOLVER_ATTR`) is ``"fixed-step"`` if a
+        ``spec.solver`` (:class:`LoopSpec`) is ``"fixed-step"`` if a
         block needs it (the ``"sign"`` law), else ``"adaptive"``; attribute
         ``law`` is the sliding-mode law (None for PD-only or a foreign smc).
         With linear blocks (e.g. ``plant="linear"``, ``smc=None`` and a
@@ -212,7 +331,7 @@ def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid
     >>> from flexctl import TABLE1, FlexibleLink
     >>> from flexctl.hybrid import hybrid_loop
     >>> loop = hybrid_loop(FlexibleLink(TABLE1, 1))
-    >>> loop.input_labels, loop.flexctl_solver
+    >>> loop.input_labels, loop.spec.solver
     (['theta_ref'], 'adaptive')
     """
     check_link(link)
@@ -244,14 +363,12 @@ def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid
     # the loop at three blocks: fewer blocks mean fewer passes of
     # python-control's output propagation per right-hand-side evaluation.
     loop = wire_hybrid(link_sys, pd, smc, ref_all, name, actuation)
-    needs_fixed = any(getattr(s, SOLVER_ATTR, "adaptive") == "fixed-step" for s in (pd, smc))
-    setattr(loop, SOLVER_ATTR, "fixed-step" if needs_fixed else "adaptive")
+    pd_spec, smc_spec = _block_spec(pd, PdSpec), _block_spec(smc, SmcSpec)
     # Fixed-step bound: the fastest mode (damping and PD gains included) resolved with |λ|·h ≤ 0.5.
-    setattr(loop, STEP_ATTR, fixed_step_bound(link, pd))
-    loop.law = law
-    loop.plant = plant
-    loop.actuation = actuation
-    return loop
+    return _attach(loop, LoopSpec(
+        kind="pd" if smc.name == "no_smc" else "hybrid", link=link, plant=plant, actuation=actuation,
+        pd=pd_spec, smc=smc_spec, solver=smc_spec.solver if smc_spec else "adaptive",
+        max_step=fixed_step_bound(link, pd), blocks=(pd, None if smc.name == "no_smc" else smc)))
 
 
 def _sampled_link(link, plant, dt):
@@ -415,10 +532,8 @@ def fuzzy_loop(link, hub=_DEFAULT, vib=_DEFAULT, dt=1e-3, plant="nonlinear", *, 
                            inputs=["theta_ref"], outlist=outlist, outputs=outputs,
                            ignore_inputs=ignore, dt=dt, name=name)
     loop.vib_sign = s
-    loop.plant = plant
-    loop.preset = preset
-    loop.fuzzy_blocks = (link_d, hub, vib)
-    return loop
+    return _attach(loop, LoopSpec(kind="fuzzy", link=link, plant=plant, preset=preset, dt=dt,
+                                  blocks=(link_d, hub, vib), vib_sign=float(s)))
 
 
 def _controller_substeps(block, dt):
@@ -426,7 +541,8 @@ def _controller_substeps(block, dt):
     if block.nstates == 0:
         return 1
     n = rk4_substeps(block, dt)
-    reset = getattr(block, "reset_time", None)
+    spec = _block_spec(block, SmcSpec)
+    reset = spec.reset_time if spec is not None and spec.has_integral else None
     if reset:
         # |λ| h <= 0.5 on the reset decay dI/dt = -I/reset: RK4 then matches
         # exp(-h/reset) to 4e-4 relative per substep.
@@ -524,11 +640,10 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
     #       |    +-----------------------+                                      |
     #       +--------------- theta, theta_dot, delta_i, delta_i_dot (at nT) ----+
     loop = wire_hybrid(link_d, pd_d, smc_d, ref_all, name, dt=dt)
-    loop.law = law
-    loop.plant = plant
-    loop.substeps = substeps
-    loop.hybrid_blocks = (pd, smc if has_smc else None)   # continuous blocks (for export_c)
-    return loop
+    return _attach(loop, LoopSpec(
+        kind="sampled-hybrid", link=link, plant=plant, pd=_block_spec(pd, PdSpec),
+        smc=_block_spec(smc, SmcSpec) if has_smc else None, dt=dt,
+        blocks=(pd, smc if has_smc else None), substeps=substeps))   # continuous blocks (export_c)
 
 
 def lqr_loop(link, Q=None, R: float = 1.0, *, K=None, plant: str = "nonlinear",
@@ -556,7 +671,7 @@ def lqr_loop(link, Q=None, R: float = 1.0, *, K=None, plant: str = "nonlinear",
         Input ``theta_ref`` [rad]; outputs as :func:`flexctl.hybrid_loop`:
         the link's outputs, then ``tau``, ``u_r``, ``u_f`` [N·m] and
         ``theta_error`` = θ_d − θ [rad]. Attributes ``K``, ``Q``, ``R``
-        (None when K was given), ``plant``, ``flexctl_solver`` = "adaptive".
+        (None when K was given), ``plant``, ``spec`` (a :class:`LoopSpec`, ``kind="lqr"``).
 
     Examples
     --------
@@ -567,7 +682,6 @@ def lqr_loop(link, Q=None, R: float = 1.0, *, K=None, plant: str = "nonlinear",
     (True, ['theta_ref'])
     """
     from ._wiring import ERROR_SUM, error_junction
-    from .controllers.hybrid import SOLVER_ATTR, STEP_ATTR
 
     check_link(link)
     plant = check_choice("plant", plant, LQR_PLANTS)
@@ -603,9 +717,8 @@ def lqr_loop(link, Q=None, R: float = 1.0, *, K=None, plant: str = "nonlinear",
     loop = ct.interconnect([link_sys, ctrl, err], connections=connections,
                            inplist=[["lqr_ctrl.theta_ref", f"{ERROR_SUM}.theta_ref"]],
                            inputs=["theta_ref"], outlist=outlist, outputs=outputs, name=name)
-    # fastest open-loop mode, for simulate's step budget (as hybrid_loop sets it)
-    setattr(loop, STEP_ATTR, 0.5 / float(np.max(link.frequencies())))
     loop.K = np.asarray(K, dtype=float).reshape(1, -1)
-    loop.Q, loop.R, loop.plant = Q, R, plant
-    setattr(loop, SOLVER_ATTR, "adaptive")
-    return loop
+    loop.Q, loop.R = Q, R
+    # fastest open-loop mode, for simulate's step budget (as hybrid_loop's bound)
+    return _attach(loop, LoopSpec(kind="lqr", link=link, plant=plant,
+                                  max_step=0.5 / float(np.max(link.frequencies())), blocks=(ctrl,)))

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 __all__ = [
     "SHAPES", "PAYLOADS", "ACTUATIONS", "PLANTS", "MAX_MODES",
-    "SMC_LAWS", "PI_LAWS", "LAW_DESCRIPTIONS", "LAW_STATES", "LAW_LEAKS",
+    "SMC_LAWS", "PI_LAWS", "LAW_DESCRIPTIONS", "LAW_STATES", "LAW_LEAKS", "LAW_SATURATES", "LAW_NO_INTEGRAL",
     "LOOPS", "CONTROLLER_MODELS", "SWEEP_CONTROLLERS", "SWEEP_ALL",
     "COMPARE_CONTROLLERS", "CLAIM_HYBRIDS", "PLANT_CHOICES", "ENGINES", "FORMATS", "FIG_FORMATS",
     "SAMPLERS", "PARAMETER_LABELS", "residual_window",
@@ -49,6 +49,10 @@ LAW_DESCRIPTIONS = {
 LAW_STATES = ("paper", "paper-saturated", "zero-offset")
 #: Laws whose integral leaks with 1/T_w (the others: no leak).
 LAW_LEAKS = ("zero-offset",)
+#: Laws that clip ρ = σ + K_I I to [−1, 1].
+LAW_SATURATES = ("paper-saturated",)
+#: Laws whose K_I is 0 (the saturated P law sat σ).
+LAW_NO_INTEGRAL = ("no-integral",)
 
 #: Loop structures of :func:`flexctl.simulate_batch`.
 LOOPS = ("hybrid", "pd", "fuzzy")

@@ -149,7 +149,7 @@ def obj(name):
     if name == "response":
         return flexctl.simulate(obj("hybrid"), tf=1.0)
     if name == "fuzzy_response":
-        return flexctl.fast_response(obj("fuzzy"), tf=1.0)
+        return flexctl.simulate_batch("fuzzy", tf=1.0, outputs="all").response(0)
     if name == "shaper":
         return flexctl.zv_shaper(10.0, 0.01)
     if name == "lin":
@@ -514,7 +514,8 @@ entry("FuzzyDesign", lambda **kw: FuzzyDesign(**kw),
        Arg("vib_kp", "pos", 70.0), Arg("vib_kd", "pos", 18.0), Arg("L_vib", "pos", 1000.0)],
       check=lambda r, kw: _finite_walk(r, allow_nan=("vib_integral_time",)))   # inf: no integral
 entry("design_preset", lambda **kw: flexctl.controllers.presets.design_preset(**kw),
-      [Arg("design", "object", flexctl.controllers.presets.PAPER_FUZZY_DESIGN), Arg("link", "link", _o("link")),
+      [Arg("design", "object", flexctl.controllers.presets.PAPER_FUZZY_DESIGN),
+       Arg("link", "link", _o("link")),
        Arg("dt", "pos", 1e-3), Arg("kp", "pos", 4000.0), Arg("kd_hub", "pos", 800.0),
        Arg("kd_vib", "pos", 600.0), Arg("L_d", "pos", 1e6)],
       check=lambda r, kw: _finite_walk(r, allow_nan=("vib_integral_time",)))
@@ -525,8 +526,6 @@ entry("fuzzy_loop", lambda **kw: flexctl.fuzzy_loop(**kw),
 entry("sampled_hybrid_loop", lambda **kw: flexctl.sampled_hybrid_loop(**kw),
       [Arg("link", "link", _o("link")), Arg("dt", "pos", 1e-3), Arg("plant", "choice", "linear"),
        Arg("name", "name", "sh"), Arg("pd", "system", _o("pd")), Arg("smc", "system", _o("smc"))])
-entry("fast_response", lambda **kw: flexctl.fast_response(**kw),
-      [Arg("loop", "system", _o("fuzzy")), Arg("tf", "time", TF), Arg("reference", "real", 1.0)], sim=True)
 entry("vibration_sign", lambda link: flexctl.vibration_sign(link), [Arg("link", "link", _o("link"))])
 entry("torque_alternation", lambda **kw: flexctl.torque_alternation(**kw),
       [Arg("response", "response", _o("fuzzy_response")), Arg("after", "real", 0.5),

@@ -8,9 +8,10 @@ import pytest
 from conftest import assert_cli_fails_with_one_line
 
 from flexctl import TABLE1, FlexibleLink, paper_link
-from flexctl.analysis import analyze, channel_tf, parse_modes, pole_zero_table
+from flexctl.analysis import channel_tf, parse_modes, pole_zero_table
 from flexctl.cli import main
 from flexctl.plant.params import TABLE1_CENTROIDAL_JP
+from flexctl.studies.analyze import analyze
 
 
 @pytest.fixture(scope="module")

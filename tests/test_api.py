@@ -13,7 +13,7 @@ API_BEFORE = {
     "PAYLOADS", "MAX_MODES", "ModeShapes", "exact_frequencies", "exact_betas",
     "transmission_zeros", "is_minimum_phase", "siso", "fuzzy_increment", "fuzzy_rule_base",
     "skfuzzy_increment", "lukasiewicz_or", "fuzzy_pid", "equivalent_pid", "PIDGains", "fuzzy_loop",
-    "sampled_hybrid_loop", "fast_response", "PAPER_FUZZY", "FuzzyPreset", "tune_fuzzy",
+    "sampled_hybrid_loop", "PAPER_FUZZY", "FuzzyPreset", "tune_fuzzy",
     "vibration_sign", "torque_alternation", "augmented_pd", "pi_smc", "hybrid_loop",
     "coupling_signs", "SMC_LAWS", "simulate", "SimulationError", "step_metrics", "StepMetrics",
     "simulate_batch", "BatchResult", "step_metrics_arrays", "sweep", "SweepResult", "compare",

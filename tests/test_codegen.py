@@ -186,7 +186,7 @@ def test_spec_from_loops_and_errors():
     sampled = sampled_hybrid_loop(LINK, smc=pi_smc(LINK, law="paper"), dt=2e-3)
     spec = controller_spec(sampled)
     assert spec.dt == 2e-3 and spec.law == "paper" and spec.leak == 0.0
-    assert spec.substeps == sampled.substeps["smc"]
+    assert spec.substeps == sampled.spec.substeps["smc"]
     # a continuous hybrid_loop exported at dt is the sampled loop at dt
     cont = controller_spec(hybrid_loop(LINK, smc=pi_smc(LINK, law="paper")), dt=2e-3)
     assert cont == spec

@@ -86,7 +86,7 @@ def test_hub_actuation_does_not_reproduce_it(law):
 def test_modal_loop_is_labelled_not_realizable():
     link = paper_link()
     loop = hybrid_loop(link, actuation="modal")
-    assert loop.actuation == "modal"
+    assert loop.spec.actuation == "modal"
     assert "f_delta_1" in loop.output_labels
     assert "not physically realizable" in hybrid_loop.__doc__
     assert "not physically realizable" in pi_smc.__doc__.replace("\n        ", " ")

@@ -200,7 +200,7 @@ def test_runaway_simulations_end_within_30_s_with_a_clear_error(case, expect):
 def test_step_budget_rule():
     loop = flexctl.hybrid_loop(LINK)
     # ⌈tf (200 + 20 ω_max)⌉ + 5000 with ω_max = 13.97 rad/s (the 1-mode link)
-    assert default_max_steps(loop, 2.0) == int(np.ceil(2.0 * (200 + 20 * 0.5 / loop.flexctl_max_step))) + 5000
+    assert default_max_steps(loop, 2.0) == int(np.ceil(2.0 * (200 + 20 * 0.5 / loop.spec.max_step))) + 5000
     resp = flexctl.simulate(loop, tf=10.0)      # a well-posed run stays far inside it
     assert resp.solver_steps < default_max_steps(loop, 10.0) / 20
 

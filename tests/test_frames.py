@@ -10,8 +10,8 @@ import pytest
 import scipy.linalg
 
 import flexctl
+from flexctl.sampling import zoh_matrices
 from flexctl.sim.metrics import _trapz
-from flexctl.sim.sampling import zoh_matrices
 from flexctl.studies.frames import COMPARE_TABLES
 from flexctl.studies.sweeps import _design
 

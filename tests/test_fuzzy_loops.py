@@ -14,7 +14,7 @@ import control as ct
 import numpy as np
 import pytest
 
-from flexctl import TABLE1, FlexibleLink, fuzzy_pid, paper_link
+from flexctl import TABLE1, FlexibleLink, FuzzyPreset, fuzzy_pid, paper_link, simulate_batch
 from flexctl.controllers.presets import (
     PAPER_FUZZY,
     PAPER_FUZZY_DESIGN,
@@ -25,7 +25,7 @@ from flexctl.controllers.presets import (
 from flexctl.loops import fuzzy_loop, hybrid_loop, sampled_hybrid_loop
 from flexctl.sim.metrics import step_metrics, torque_alternation
 from flexctl.sim.simulation import simulate
-from flexctl.studies.tuning import fast_response, hybrid_peak_torque, tune_fuzzy, vibration_design
+from flexctl.studies.tuning import hybrid_peak_torque, tune_fuzzy, vibration_design
 
 DT = 1e-3
 TF = 10.0
@@ -43,6 +43,18 @@ def F_ref(x, z, L):
 
 def out(resp, name):
     return np.asarray(resp.outputs)[list(resp.output_labels).index(name)]
+
+
+def fuzzy_batch(link, hub=None, vib="paper", plant="nonlinear", tf=None):
+    """One fuzzy-loop step response through simulate_batch("fuzzy") (equal to the interconnect:
+    tests/test_batch.py), as ``fuzzy_loop(link, hub, vib, plant=plant)`` would give it;
+    ``vib=None``: no vibration block (its output scalings K_uPI = K_uD = 0, so u_vib = 0)."""
+    hub = PAPER_FUZZY.hub if hub is None else hub
+    preset = FuzzyPreset(hub=hub, vib=PAPER_FUZZY.vib if vib in ("paper", None) else vib)
+    params = {"vib_kupi": 0.0, "vib_kud": 0.0} if vib is None else {}
+    res = simulate_batch("fuzzy", params, link=link, plant=plant, tf=TF if tf is None else tf, dt=DT,
+                         preset=preset, outputs="all")
+    return res.response(0)
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +87,7 @@ def hybrid_pair(table1):
 
 @pytest.fixture(scope="module")
 def hub_only_table1(table1):
-    return fast_response(fuzzy_loop(table1, vib=None), TF)
+    return fuzzy_batch(table1, vib=None)
 
 
 # --------------------------------------------------------------------------
@@ -161,7 +173,7 @@ def test_fuzzy_loop_signal_names_equal_hybrid_loop(table1, paper):
                      "delta_1", "delta_1_dot", "theta_error"):
             assert name in loop.output_labels
         assert loop.dt == DT and loop.vib_sign == -1 and loop.plant == "nonlinear"
-        assert loop.preset is PAPER_FUZZY
+        assert loop.spec.preset is PAPER_FUZZY
     for n in (2, 3):
         link = FlexibleLink(TABLE1, n)
         assert fuzzy_loop(link).output_labels == hybrid_loop(link, smc=None).output_labels
@@ -183,14 +195,6 @@ def test_first_torque_is_the_clipped_proportional_jump(fuzzy_table1):
     assert expected == pytest.approx(h.kupi * (h.L + h.ki) / 2)   # z clipped to L, x < z
     assert out(fuzzy_table1, "tau")[0] == pytest.approx(expected, rel=1e-12)
     assert expected == pytest.approx(6.2990, abs=1e-4)
-
-
-def test_fast_response_equals_the_interconnect(table1, fuzzy_table1):
-    fast = fast_response(fuzzy_loop(table1), TF)
-    assert fast.output_labels == fuzzy_table1.output_labels
-    assert np.array_equal(fast.time, fuzzy_table1.time)
-    assert np.max(np.abs(fast.outputs - fuzzy_table1.outputs)) <= 1e-12
-    assert np.max(np.abs(fast.states - fuzzy_table1.states)) <= 1e-12
 
 
 def test_sampled_hybrid_signal_names_and_sum(table1, hybrid_pair):
@@ -244,7 +248,7 @@ def test_sampled_hybrid_error_is_first_order_in_T(table1):
 def test_vibration_loop_damps_and_flipped_sign_does_not(table1, fuzzy_table1, hub_only_table1):
     with_vib = step_metrics(fuzzy_table1).residual_vibration          # 1.22e-4 m
     hub_only = step_metrics(hub_only_table1).residual_vibration       # 9.84e-4 m (8.1x)
-    flipped = step_metrics(fast_response(fuzzy_loop(table1, vib_sign=+1), 5.0))
+    flipped = step_metrics(simulate(fuzzy_loop(table1, vib_sign=+1), 5.0))
     assert with_vib < hub_only / 8, (with_vib, hub_only)
     assert flipped.residual_vibration > hub_only, (flipped.residual_vibration, hub_only)
     assert out(hub_only_table1, "u_f").max() == out(hub_only_table1, "u_f").min() == 0.0
@@ -261,7 +265,7 @@ def test_no_torque_alternation_with_linear_d_blocks(fuzzy_table1):
 def test_nonlinear_d_block_leaves_an_alternating_torque(table1):
     """L_d = 300 < the D input (~740): the z = -1 mode of the D recursion shows."""
     hub = replace(PAPER_FUZZY.hub, L_d=300.0)
-    r = fast_response(fuzzy_loop(table1, hub=hub, plant="linear"), 5.0)
+    r = fuzzy_batch(table1, hub=hub, plant="linear", tf=5.0)
     alt = torque_alternation(r)
     assert alt.sign_changes > 1000, alt
     assert alt.amplitude > 1e-3, alt
@@ -274,7 +278,7 @@ def test_without_integral_the_clipped_jump_is_never_recovered(table1, ratio, e_s
     hub = replace(PAPER_FUZZY.hub, ki=0.0, L=ratio * 4000.0 / DT)
     predicted = 1.0 - hub.kupi * hub.L / 2 / hub.equivalent().kp
     assert predicted == pytest.approx(e_ss, abs=1e-12)
-    m = step_metrics(fast_response(fuzzy_loop(table1, hub=hub, vib=None, plant="linear"), TF))
+    m = step_metrics(fuzzy_batch(table1, hub=hub, vib=None, plant="linear"))
     assert m.steady_state_error == pytest.approx(e_ss, abs=2e-3)   # 0.5004, 0.1007 measured
 
 
@@ -309,7 +313,7 @@ def test_fuzzy_step_metrics_equal_the_measured_values(which, request):
 
 
 def test_linear_plant_gives_nearly_the_same_step(table1, fuzzy_table1):
-    lin = step_metrics(fast_response(fuzzy_loop(table1, plant="linear"), TF))
+    lin = step_metrics(fuzzy_batch(table1, plant="linear"))
     non = step_metrics(fuzzy_table1)
     assert lin.settling_time == pytest.approx(non.settling_time, abs=5e-3)   # 3.8433 vs 3.8417
     assert lin.itae == pytest.approx(non.itae, rel=1e-3)
@@ -398,8 +402,6 @@ def test_bad_blocks(table1):
         fuzzy_loop(table1, vib=same)
     with pytest.raises(TypeError, match="FlexibleLink"):
         fuzzy_loop("link")
-    with pytest.raises(TypeError, match="fuzzy_loop"):
-        fast_response(hybrid_loop(table1))
 
 
 def test_sampled_hybrid_bad_input(table1):
@@ -408,7 +410,7 @@ def test_sampled_hybrid_bad_input(table1):
     with pytest.raises(ValueError, match="plant must be one of"):
         sampled_hybrid_loop(table1, plant="rigid")
     from flexctl.controllers.hybrid import augmented_pd
-    from flexctl.sim.sampling import sampled
+    from flexctl.sampling import sampled
     with pytest.raises(ValueError, match="continuous-time"):
         sampled_hybrid_loop(table1, pd=sampled(augmented_pd(table1), DT, name="pd"))
 

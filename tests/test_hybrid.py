@@ -82,7 +82,7 @@ class TestAugmentedPD:
     def test_omega_zeta_gains(self):
         # eq. 21: ω = 2, ζ = 0.7 → K_P = 4, K_D = 2.8; ü_r = 4·0.8 − 2.8·0.3 = 2.36.
         pd = augmented_pd(FlexibleLink(TABLE1, 1), omega=2.0, zeta=0.7, nonlinear=False)
-        assert (pd.kp, pd.kd) == pytest.approx((4.0, 2.8))
+        assert (pd.spec.kp, pd.spec.kd) == pytest.approx((4.0, 2.8))
         assert pd.output(0.0, [], [1.0, 0.2, 0.3])[0] == pytest.approx(M_TT_TABLE1 * 2.36)
 
     @pytest.mark.parametrize("kw, name", [
@@ -267,9 +267,9 @@ class TestLoopWiring:
         for s in ("theta", "theta_dot", "w_tip", "y_tip", "tau", "u_r", "u_f", "delta_1",
                   "delta_1_dot", "theta_error", "sigma_1"):
             assert s in loop.output_labels
-        assert loop.flexctl_solver == "adaptive" and loop.law == "zero-offset"
+        assert loop.spec.solver == "adaptive" and loop.law == "zero-offset"
         assert hybrid_loop(FlexibleLink(TABLE1, 1), smc=pi_smc(FlexibleLink(TABLE1, 1),
-                           law="sign")).flexctl_solver == "fixed-step"
+                           law="sign")).spec.solver == "fixed-step"
 
     def test_static_outputs_sum_torques(self):
         link = FlexibleLink(TABLE1, 2)

@@ -74,7 +74,7 @@ def test_signals_match_hybrid_loop(link1):
     hyb = hybrid_loop(link1, smc=None)
     assert loop.input_labels == ["theta_ref"]
     assert loop.output_labels == hyb.output_labels
-    assert loop.flexctl_solver == "adaptive" and loop.plant == "nonlinear"
+    assert loop.spec.solver == "adaptive" and loop.plant == "nonlinear"
 
 
 def test_controller_by_hand(link3):

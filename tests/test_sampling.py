@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from flexctl.sim.sampling import rk4_substeps, sampled, zoh_matrices
+from flexctl.sampling import rk4_substeps, sampled, zoh_matrices
 
 
 def random_stable_ss(rng, n=4, m=2, p=3, name="plant"):

@@ -12,8 +12,8 @@ import control as ct
 import numpy as np
 import pytest
 
-from flexctl.controllers.hybrid import SOLVER_ATTR, pi_smc
-from flexctl.loops import hybrid_loop
+from flexctl.controllers.hybrid import pi_smc
+from flexctl.loops import LoopSpec, hybrid_loop
 from flexctl.plant.model import FlexibleLink
 from flexctl.plant.params import TABLE1
 from flexctl.sim.simulation import FIXED_STEP, OUTPUT_STEP, SimulationError, simulate
@@ -116,7 +116,8 @@ def test_fixed_step_fits_output_step():
 
 def test_loop_metadata_selects_solver():
     loop = _lag()
-    setattr(loop, SOLVER_ATTR, "fixed-step")
+    assert simulate(loop, tf=0.1).solver["solver"] == "adaptive"        # a foreign loop: no spec
+    loop.spec = LoopSpec(kind="hybrid", link=FlexibleLink(TABLE1, 1), solver="fixed-step")
     assert simulate(loop, tf=0.1).solver["solver"] == "fixed-step"
     assert simulate(loop, tf=0.1, solver="adaptive").solver["solver"] == "adaptive"
 

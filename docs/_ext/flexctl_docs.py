@@ -185,6 +185,9 @@ def generate(app, config=None) -> None:
     init_file = Path(flexctl.__file__)
     public = [n for n in flexctl.__all__ if not n.startswith("__")]
     _write(gen / "api.rst", _api_rst(api_groups(init_file, public)))
+    for stale in (gen / "api").glob("flexctl.*.rst"):      # stubs of names no longer public
+        if stale.stem[len("flexctl."):] not in public:
+            stale.unlink()
 
     labs = sorted((root / "notebooks").glob(LAB_GLOB))
     figures = sorted((root / "notebooks" / "figures").glob("*.png"))

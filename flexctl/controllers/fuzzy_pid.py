@@ -40,6 +40,24 @@ class PIDGains(NamedTuple):
     kd: float
 
 
+class FuzzyPidSpec(NamedTuple):
+    """The constants of a :func:`fuzzy_pid` block (``block.spec``), as given to it (checked).
+
+    kp, ki, kd, kupi, kud: the scalings; L, L_d: the PI and D universes; u_max: the output
+    limit, N·m (None: none); dt: the sample period, s.
+    """
+
+    kp: float
+    ki: float
+    kd: float
+    kupi: float
+    kud: float
+    L: float
+    L_d: float
+    u_max: float | None
+    dt: float
+
+
 def _check_gains(kp, ki, kd, kupi, kud, dt):
     gains = {name: check_real(name, value)
              for name, value in (("kp", kp), ("ki", ki), ("kd", kd), ("kupi", kupi), ("kud", kud))}
@@ -266,7 +284,7 @@ def fuzzy_pid(kp, ki, kd, kupi, kud, L, dt, *, L_d=None, u_max=None, name=None,
 
     sys = ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=outputs,
                    states=list(FUZZY_PID_STATES), dt=dt, name=name)
-    # the constants of the closures (read by flexctl.codegen.export_c)
-    sys.fuzzy_gains = {"kp": kp_, "ki": ki_, "kd": kd_, "kupi": kupi_, "kud": kud_, "L": L,
-                       "L_d": L_d, "u_max": u_max, "dt": dt}
+    # the constants of the closures (read by flexctl.export_c)
+    sys.spec = FuzzyPidSpec(kp=kp_, ki=ki_, kd=kd_, kupi=kupi_, kud=kud_, L=L, L_d=L_d, u_max=u_max,
+                            dt=dt)
     return sys

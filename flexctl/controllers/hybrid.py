@@ -1,8 +1,26 @@
-"""TODO docstring (hybrid)."""
+"""The hybrid controller's two blocks: augmented (inverse-dynamics) PD and PI sliding mode.
+
+The paper's hybrid controller (section 3) splits the hub torque into a slow rigid part and a
+fast flexible part, τ = u_r + u_f:
+
+- :func:`augmented_pd` — u_r from the rigid inverse dynamics, eq. 22–23 (law
+  :func:`augmented_pd_torque`, gains :class:`PdSpec`);
+- :func:`pi_smc` — u_f from a PI sliding mode on the modal coordinates, eq. 25–32 (laws
+  :func:`smc_surface`, :func:`pi_smc_torque`, :func:`pi_smc_rate`; gains and law
+  :class:`SmcSpec`; law names :data:`flexctl.vocabulary.SMC_LAWS`).
+
+Each block carries its typed, frozen spec as ``block.spec``; the loops
+(:func:`flexctl.hybrid_loop`), the batch engines (:func:`flexctl.simulate_batch`) and the C
+export (:func:`flexctl.export_c`) read it. Controller constants live in closures, not in
+python-control ``params`` (the params namespace is flat across an interconnect; the link owns
+the ``link_*`` keys): changing ``link_*`` params at simulation time changes the plant but not
+the model the controllers were built from — a deliberate model-mismatch knob.
+"""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
@@ -18,17 +36,18 @@ from .._validate import (
     show,
 )
 from ..plant.model import check_link, modal_force_labels
-from ..vocabulary import ACTUATIONS, LAW_LEAKS, LAW_STATES, SMC_LAWS
+from ..vocabulary import ACTUATIONS, LAW_LEAKS, LAW_NO_INTEGRAL, LAW_SATURATES, LAW_STATES, SMC_LAWS
 
-#: Attribute naming the integration a system needs: "adaptive" or "fixed-step".
-SOLVER_ATTR = "flexctl_solver"
-#: Attribute of a loop bounding the fixed integration step, s (ω_max·h ≤ 0.5).
-STEP_ATTR = "flexctl_max_step"
+__all__ = ["augmented_pd", "pi_smc", "augmented_pd_torque", "smc_surface", "pi_smc_torque",
+           "pi_smc_rate", "coupling_signs", "PdSpec", "SmcSpec", "DEFAULT_WASHOUT",
+           "DEFAULT_RESET_TIME"]
+
 #: Washout (leak) time constant of the ``"zero-offset"`` integral, s.
 DEFAULT_WASHOUT = 0.02
 #: Time constant of the integral reset outside the boundary layer, s.
 DEFAULT_RESET_TIME = 1e-3
 
+_PI_LAW_SET = frozenset(SMC_LAWS) - {"sign"}
 _DEFAULT = DEFAULT  # sentinel: "build the paper's default block" (repr: DEFAULT)
 
 
@@ -112,10 +131,12 @@ def pi_smc_torque(sigma, integral, ki, ks, coupling_sign, law, saturate=None):
     if law == "sign":
         rho = sign(sigma)
     else:
-        if law == "no-integral":
+        if law not in _PI_LAW_SET:
+            raise ValueError(f"law must be one of {SMC_LAWS}, got {law!r}.")
+        if law in LAW_NO_INTEGRAL:
             ki = 0.0
         rho = where(abs(sigma) > 1.0, sign(sigma), sigma + ki * integral)
-        sat = (law == "paper-saturated") if saturate is None else saturate
+        sat = (law in LAW_SATURATES) if saturate is None else saturate
         if sat is True:
             rho = clip(rho, -1.0, 1.0)
         elif sat is not False:
@@ -143,11 +164,123 @@ def pi_smc_rate(sigma, integral, leak, reset_time):
     return where(abs(sigma) < 1.0, sigma - leak * integral, -integral / reset_time)
 
 
+# --------------------------------------------------------------------------
+# Typed specs of the two blocks (read by the loops, the batch engines, export_c)
+# --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PdSpec:
+    """Gains and form of an :func:`augmented_pd` block (``pd.spec``).
+
+    Attributes
+    ----------
+    kp : float
+        K_P, 1/s² (> 0).
+    kd : float
+        K_D, 1/s (> 0).
+    nonlinear : bool
+        M_r(δ) and the Coriolis term included (for the nonlinear plant).
+    reference_derivatives : bool
+        Inputs θ̇_d, θ̈_d present.
+    link : FlexibleLink
+        The model of M_r and K_r (not compared).
+    """
+
+    kp: float = 5.0
+    kd: float = 5.0
+    nonlinear: bool = True
+    reference_derivatives: bool = False
+    link: object = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self):
+        check_positive("kp", self.kp)
+        check_positive("kd", self.kd)
+        check_bool("nonlinear", self.nonlinear)
+        check_bool("reference_derivatives", self.reference_derivatives)
+
+
+@dataclass(frozen=True)
+class SmcSpec:
+    """Law and gains of a :func:`pi_smc` block (``smc.spec``), and the rules that follow from the law.
+
+    Attributes
+    ----------
+    law : str
+        One of :data:`flexctl.vocabulary.SMC_LAWS`.
+    lam : float
+        λ of the surface S = λδ + δ̇, 1/s.
+    phi : float
+        Boundary-layer width Φ (σ = S/Φ), m/s.
+    ki : float
+        K_I of the PI branch, 1/s (as given; :attr:`effective_ki` is what the law uses).
+    ks : float
+        Switching gain K_s, N·m.
+    washout : float
+        T_w of the ``"zero-offset"`` integral, s (used by the laws in ``LAW_LEAKS``).
+    reset_time : float
+        ε of the integral's reset outside the layer, s.
+    actuation : {"hub", "modal"}
+        u_f by the hub motor or as a modal force.
+    coupling_sign : tuple of int
+        s_i = ±1 per mode (:func:`coupling_signs`; +1 for a modal force); ``()``: not resolved.
+    """
+
+    law: str = "zero-offset"
+    lam: float = 10.0
+    phi: float = 0.1
+    ki: float = 10.0
+    ks: float = 4.0
+    washout: float = DEFAULT_WASHOUT
+    reset_time: float = DEFAULT_RESET_TIME
+    actuation: str = "hub"
+    coupling_sign: tuple = ()
+
+    def __post_init__(self):
+        for k in ("lam", "phi", "ki", "ks", "washout", "reset_time"):
+            object.__setattr__(self, k, check_positive(k, getattr(self, k)))
+        check_choice("law", self.law, SMC_LAWS)
+        check_choice("actuation", self.actuation, ACTUATIONS)
+
+    @property
+    def has_integral(self) -> bool:
+        """The law has the integral states I_i (``LAW_STATES``)."""
+        return self.law in LAW_STATES
+
+    @property
+    def leak(self) -> float:
+        """1/T_w of İ = σ − I/T_w inside the layer, 1/s (0: the literal, leak-free integral)."""
+        return 1.0 / self.washout if self.law in LAW_LEAKS else 0.0
+
+    @property
+    def effective_ki(self) -> float:
+        """K_I as the law uses it (0 for ``"no-integral"``), 1/s."""
+        return 0.0 if self.law in LAW_NO_INTEGRAL else self.ki
+
+    @property
+    def saturate(self) -> bool:
+        """ρ clipped to [−1, 1] (``"paper-saturated"``)."""
+        return self.law in LAW_SATURATES
+
+    @property
+    def discontinuous(self) -> bool:
+        """The ideal sign law: u_f jumps at σ = 0 (needs a fixed-step integrator)."""
+        return self.law == "sign"
+
+    @property
+    def solver(self) -> str:
+        """``"fixed-step"`` for the sign law, else ``"adaptive"``."""
+        return "fixed-step" if self.discontinuous else "adaptive"
+
+    @property
+    def modal(self) -> bool:
+        """u_f applied as a generalized force on the modal equations."""
+        return self.actuation == "modal"
+
+
 
 # --------------------------------------------------------------------------
 # Augmented PD (eq. 22-23)
 # --------------------------------------------------------------------------
-def augmented_pd(link, kp=5.0, kd=5.0, *, omega=None, zeta=None, nonlinear=True,
+def augmented_pd(link, kp=PdSpec.kp, kd=PdSpec.kd, *, omega=None, zeta=None, nonlinear=True,
                  reference_derivatives=False, name="pd") -> ct.NonlinearIOSystem:
     """Augmented (inverse-dynamics) PD controller of the rigid motion, eq. 22–23.
 
@@ -222,7 +355,7 @@ def augmented_pd(link, kp=5.0, kd=5.0, *, omega=None, zeta=None, nonlinear=True,
         if omega is None or zeta is None:
             raise ValueError("omega and zeta must be given together (eq. 21: kp = omega**2, "
                              f"kd = 2*zeta*omega); got omega={show(omega)}, zeta={show(zeta)}.")
-        if (kp_, kd_) != (5.0, 5.0):
+        if (kp_, kd_) != (PdSpec.kp, PdSpec.kd):
             raise ValueError("Give either kp, kd or omega, zeta, not both; got "
                              f"kp={kp!r}, kd={kd!r}, omega={omega!r}, zeta={zeta!r}.")
         omega = check_positive("omega", omega)
@@ -259,9 +392,7 @@ def augmented_pd(link, kp=5.0, kd=5.0, *, omega=None, zeta=None, nonlinear=True,
 
     sys = ct.nlsys(None, outfcn, inputs=inputs, outputs=["u_r"], params={},
                    name=name)
-    sys.kp, sys.kd, sys.nonlinear = kp, kd, nonlinear
-    sys.link = link       # the model of M_r and K_r (read by flexctl.codegen.export_c)
-    setattr(sys, SOLVER_ATTR, "adaptive")
+    sys.spec = PdSpec(kp=kp, kd=kd, nonlinear=nonlinear, reference_derivatives=refd, link=link)
     return sys
 
 
@@ -295,9 +426,9 @@ def coupling_signs(link) -> np.ndarray:
     return np.sign(b).astype(int)
 
 
-def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
-           washout=DEFAULT_WASHOUT, reset_time=DEFAULT_RESET_TIME, coupling_sign=None,
-           actuation="hub", name="smc") -> ct.NonlinearIOSystem:
+def pi_smc(link, lam=SmcSpec.lam, phi=SmcSpec.phi, ki=SmcSpec.ki, ks=SmcSpec.ks, law=SmcSpec.law, *,
+           washout=SmcSpec.washout, reset_time=SmcSpec.reset_time, coupling_sign=None,
+           actuation=SmcSpec.actuation, name="smc") -> ct.NonlinearIOSystem:
     """PI sliding-mode controller of the flexible modes, eq. 25–32.
 
     Parameters
@@ -473,14 +604,16 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
                              f"got {show(coupling_sign)}.") from exc
         if not np.all(np.abs(signs) == 1.0):
             raise ValueError(f"coupling_sign must be +1 or -1 per mode, got {show(coupling_sign)}.")
-    leak = 1.0 / washout if law in LAW_LEAKS else 0.0
+    spec = SmcSpec(law=law, lam=lam, phi=phi, ki=ki, ks=ks, washout=washout, reset_time=reset_time,
+                   actuation=actuation, coupling_sign=tuple(int(v) for v in signs))
+    leak = spec.leak
     d_labels, dd_labels = _mode_labels(n)
     f_labels = modal_force_labels(n) if modal else []
     outputs = ["u_f", *f_labels, *[f"sigma_{i + 1}" for i in range(n)]]
     sign_list = signs.tolist()
     n_out = len(outputs)
     n_f = len(f_labels)
-    n_states = n if law in LAW_STATES else 0
+    n_states = n if spec.has_integral else 0
 
     # Plain-float loops over the modes: these run ~10 times per right-hand-side
     # evaluation of the loop, where numpy's per-call overhead on 1-element
@@ -508,14 +641,8 @@ def pi_smc(link, lam=10.0, phi=0.1, ki=10.0, ks=4.0, law="zero-offset", *,
     if n_states == 0:
         sys = ct.nlsys(None, outfcn, inputs=d_labels + dd_labels, outputs=outputs,
                        params={}, name=name)
-        setattr(sys, SOLVER_ATTR, "fixed-step" if law == "sign" else "adaptive")
     else:
         sys = ct.nlsys(updfcn, outfcn, inputs=d_labels + dd_labels, outputs=outputs,
                        states=[f"integral_{i + 1}" for i in range(n)], params={}, name=name)
-        setattr(sys, SOLVER_ATTR, "adaptive")
-    sys.law, sys.coupling_sign = law, signs.astype(int)
-    sys.lam, sys.phi, sys.ki, sys.ks = lam, phi, ki, ks
-    sys.washout = washout if law in LAW_LEAKS else None
-    sys.reset_time = reset_time if n_states else None
-    sys.actuation = actuation
+    sys.spec = spec
     return sys

@@ -300,6 +300,7 @@ class FlexibleLink:
         K[1:, 1:] = p.EI * dd
         D = np.zeros((n + 1, n + 1))
         D[1:, 1:] = p.damping * np.eye(n)
+        self._printed = False        # paper_link() sets it (the printed matrices)
         self._set_matrices(M, D, K, G, phi_L, dphi_L, s(0.0, 2)[:, 0])
 
     def _set_matrices(self, M, D, K, G, phi_L, dphi_L, ddphi_0):
@@ -340,6 +341,11 @@ class FlexibleLink:
         self._model_cache = {}
         self._param_keys = _PARAM_KEYS
         self._key = tuple(getattr(self.params, f) for f in _FIELDS)
+
+    @property
+    def is_printed(self) -> bool:
+        """True for :func:`paper_link` (the paper's printed matrices, which ``params`` cannot change)."""
+        return self._printed
 
     @property
     def state_labels(self) -> list[str]:
@@ -617,7 +623,7 @@ class FlexibleLink:
         ``control.input_output_response(..., params=...)`` rebuilds the model.
         """
         check_name("name", name, allow_none=True)
-        fixed = getattr(self, "_printed", False)
+        fixed = self._printed
         inputs = self.input_labels(actuation)
         modal = actuation == "modal"
 
@@ -635,7 +641,7 @@ class FlexibleLink:
                         name=name or self.name)
 
     def __repr__(self):
-        kind = "paper_link()" if getattr(self, "_printed", False) else (
+        kind = "paper_link()" if self._printed else (
             f"FlexibleLink({self.params!r}, n_modes={self.n_modes}, shapes={self.shapes!r}, "
             f"payload={self.payload!r})")
         return kind

@@ -44,8 +44,10 @@ import control as ct
 import numpy as np
 
 from .._validate import check_choice, check_positive, check_real
+from ..controllers.fuzzy_pid import FuzzyPidSpec
+from ..controllers.hybrid import PdSpec, SmcSpec
 from ..controllers.presets import FuzzyBlockGains
-from ..loops import _controller_substeps
+from ..loops import _controller_substeps, spec_of
 
 __all__ = [
     "export_c",
@@ -201,7 +203,7 @@ class FuzzySpec:
 
 
 def _describe_link(link) -> str:
-    if getattr(link, "_printed", False):
+    if link.is_printed:
         return "paper_link() (the paper's printed matrices)"
     p = link.params
     vals = ", ".join(f"{k}={v:.6g}" for k, v in p.as_dict().items())
@@ -210,54 +212,53 @@ def _describe_link(link) -> str:
 
 
 def _hybrid_from_blocks(pd, smc, dt, substeps=None, design=None) -> HybridSpec:
-    for attr in ("kp", "kd", "nonlinear", "link"):
-        if not hasattr(pd, attr):
-            raise TypeError("the rigid controller must be made by flexctl.hybrid.augmented_pd "
-                            f"(it has no attribute {attr!r}).")
-    link = pd.link
+    pds = getattr(pd, "spec", None)
+    if not isinstance(pds, PdSpec):
+        raise TypeError("the rigid controller must be made by flexctl.augmented_pd (it carries no "
+                        "PdSpec as .spec).")
+    link = pds.link
     refd = "theta_ref_dot" in pd.input_labels
     G = tuple(tuple(float(v) for v in row) for row in np.asarray(link.centrifugal_matrix()))
-    common = dict(dt=float(dt), n_modes=int(link.n_modes), kp=float(pd.kp), kd=float(pd.kd),
-                  nonlinear=bool(pd.nonlinear), reference_derivatives=refd,
+    common = dict(dt=float(dt), n_modes=int(link.n_modes), kp=float(pds.kp), kd=float(pds.kd),
+                  nonlinear=bool(pds.nonlinear), reference_derivatives=refd,
                   m00=float(link.rigid_inertia(None)), G=G)
-    what = (f"augmented_pd(kp={pd.kp:g}, kd={pd.kd:g}, nonlinear={bool(pd.nonlinear)}) on "
+    what = (f"augmented_pd(kp={pds.kp:g}, kd={pds.kd:g}, nonlinear={bool(pds.nonlinear)}) on "
             f"{_describe_link(link)}")
     if smc is None:
         return HybridSpec(law=None, design=design or f"PD only: {what}", **common)
-    for attr in ("law", "coupling_sign", "lam", "phi", "ki", "ks"):
-        if not hasattr(smc, attr):
-            raise TypeError("the flexible controller must be made by flexctl.hybrid.pi_smc "
-                            f"(it has no attribute {attr!r}).")
-    law = smc.law
+    ss = getattr(smc, "spec", None)
+    if not isinstance(ss, SmcSpec):
+        raise TypeError("the flexible controller must be made by flexctl.pi_smc (it carries no "
+                        "SmcSpec as .spec).")
+    law = ss.law
     if law not in C_LAWS:
         raise ValueError(f"law {law!r} has no C transcription; export_c knows {tuple(C_LAWS)}.")
     row = C_LAWS[law]
     n = int(link.n_modes)
-    signs = tuple(float(s) for s in np.broadcast_to(np.asarray(smc.coupling_sign, float), (n,)))
+    signs = tuple(float(s) for s in ss.coupling_sign)
     if len(smc.input_labels) != 2 * n:
         raise ValueError(f"smc reads {len(smc.input_labels)} signals, pd's link has {n} modes.")
-    washout = getattr(smc, "washout", None)
-    reset = getattr(smc, "reset_time", None)
-    leak = 1.0 / washout if (row.leak == "washout" and washout) else 0.0
+    leak = ss.leak if row.leak == "washout" else 0.0
     if substeps is None:
         substeps = _controller_substeps(smc, dt) if row.integral else 1
-    ki = 0.0 if law == "no-integral" else float(smc.ki)
-    gains = (f"pi_smc(lam={smc.lam:g}, phi={smc.phi:g}, ki={smc.ki:g}, ks={smc.ks:g}, law={law!r}"
-             + (f", washout={washout:g}" if leak else "") + (f", reset_time={reset:g}" if reset else "")
+    gains = (f"pi_smc(lam={ss.lam:g}, phi={ss.phi:g}, ki={ss.ki:g}, ks={ss.ks:g}, law={law!r}"
+             + (f", washout={ss.washout:g}" if leak else "")
+             + (f", reset_time={ss.reset_time:g}" if ss.has_integral else "")
              + f", coupling_sign={list(int(s) for s in signs)})")
-    return HybridSpec(law=law, lam=float(smc.lam), phi=float(smc.phi), ki=ki, ks=float(smc.ks),
-                      leak=float(leak), reset_time=float(reset or 0.0) if row.integral else 0.0,
+    return HybridSpec(law=law, lam=float(ss.lam), phi=float(ss.phi), ki=float(ss.effective_ki),
+                      ks=float(ss.ks), leak=float(leak),
+                      reset_time=float(ss.reset_time) if row.integral else 0.0,
                       coupling_sign=signs, substeps=int(substeps),
                       design=design or f"hybrid: {what} + {gains}", **common)
 
 
 def _gains_of_block(block, dt, role) -> FuzzyBlockGains:
-    g = getattr(block, "fuzzy_gains", None)
-    if g is None:
-        raise TypeError(f"{role} must be made by flexctl.fuzzy_controller.fuzzy_pid (it carries no "
-                        "'fuzzy_gains').")
-    return FuzzyBlockGains(kp=g["kp"], ki=g["ki"], kd=g["kd"], kupi=g["kupi"], kud=g["kud"],
-                           L=g["L"], L_d=g["L_d"], u_max=g["u_max"], dt=float(dt))
+    g = getattr(block, "spec", None)
+    if not isinstance(g, FuzzyPidSpec):
+        raise TypeError(f"{role} must be made by flexctl.fuzzy_pid (it carries no FuzzyPidSpec as "
+                        ".spec).")
+    return FuzzyBlockGains(kp=g.kp, ki=g.ki, kd=g.kd, kupi=g.kupi, kud=g.kud, L=g.L, L_d=g.L_d,
+                           u_max=g.u_max, dt=float(dt))
 
 
 def controller_spec(loop_or_spec, dt=None, *, design=None):
@@ -292,22 +293,22 @@ def controller_spec(loop_or_spec, dt=None, *, design=None):
     if discrete and dt is not None and not math.isclose(dt, float(loop.dt), rel_tol=1e-12):
         raise ValueError(f"dt = {dt!r} s differs from the loop's sample period {loop.dt!r} s; build "
                          "the loop at the period you want to export.")
-    if getattr(loop, "fuzzy_blocks", None) is not None:
-        _, hub, vib = loop.fuzzy_blocks
+    spec = spec_of(loop)
+    if spec is not None and spec.kind == "fuzzy":
+        _, hub, vib = spec.blocks
         T = float(loop.dt)
-        preset = getattr(loop, "preset", None)
+        preset = spec.preset
         note = (f"fuzzy (PI+D)^2: preset {preset.note}" if preset is not None and preset.note
                 else "fuzzy (PI+D)^2 with the blocks of the loop")
         return FuzzySpec(dt=T, hub=_gains_of_block(hub, T, "hub"),
                          vib=None if vib is None else _gains_of_block(vib, T, "vib"),
-                         vib_sign=float(loop.vib_sign), design=design or note)
-    blocks = getattr(loop, "hybrid_blocks", None)
-    if blocks is not None:
-        pd, smc = blocks
+                         vib_sign=float(spec.vib_sign), design=design or note)
+    if spec is not None and spec.kind == "sampled-hybrid":
+        pd, smc = spec.blocks
         T = float(loop.dt)
-        sub = None if smc is None else loop.substeps.get(smc.name)
+        sub = None if smc is None else spec.substeps.get(smc.name)
         return _hybrid_from_blocks(pd, smc, T, sub, design)
-    if not discrete and hasattr(loop, "law"):
+    if not discrete and spec is not None and spec.kind in ("hybrid", "pd"):
         if dt is None:
             raise ValueError("dt is required to export a continuous hybrid_loop: the C controller "
                              "is sampled (give the board's period, s).")
@@ -924,14 +925,15 @@ class _PythonSampled:
     """The loop's own sampled controller blocks, stepped as python-control's interconnect does."""
 
     def __init__(self, loop, plant_names):
-        self.kind = "fuzzy" if getattr(loop, "fuzzy_blocks", None) is not None else "hybrid"
+        spec = spec_of(loop)
+        self.kind = "fuzzy" if spec.kind == "fuzzy" else "hybrid"
         if self.kind == "fuzzy":
-            _, self.hub, self.vib = loop.fuzzy_blocks
-            self.s = float(loop.vib_sign)
+            _, self.hub, self.vib = spec.blocks
+            self.s = float(spec.vib_sign)
             self.blocks = [b for b in (self.hub, self.vib) if b is not None]
         else:
             names = {s.name: s for s in loop.syslist}
-            pd, smc = loop.hybrid_blocks
+            pd, smc = spec.blocks
             self.pd = names[pd.name]
             self.smc = names["no_smc"] if smc is None else names[smc.name]
             self.blocks = [self.pd, self.smc]
@@ -983,14 +985,13 @@ def run_closed_loop(loop, controller=None, tf=10.0, reference=1.0) -> ClosedLoop
         On ``arange(0, tf + dt/2, dt)``: the link's outputs and ``tau``, ``u_r``, ``u_f``,
         ``theta_error``.
     """
-    if not isinstance(loop, ct.InputOutputSystem) or (
-            getattr(loop, "fuzzy_blocks", None) is None and getattr(loop, "hybrid_blocks", None) is None):
+    spec = spec_of(loop)
+    if spec is None or spec.kind not in ("fuzzy", "sampled-hybrid"):
         raise TypeError("loop must be made by flexctl.sampled_hybrid_loop or flexctl.fuzzy_loop.")
     tf = check_positive("tf", tf)
     reference = check_real("reference", reference)
     dt = float(loop.dt)
-    link = next(s for s in loop.syslist if s.name == "link") if getattr(loop, "fuzzy_blocks", None) is None \
-        else loop.fuzzy_blocks[0]
+    link = spec.blocks[0] if spec.kind == "fuzzy" else next(s for s in loop.syslist if s.name == "link")
     labels = list(link.output_labels)
     n = sum(1 for s in labels if s.startswith("delta_") and not s.endswith("_dot"))
     if controller is None:

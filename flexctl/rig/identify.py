@@ -44,7 +44,7 @@ from .._validate import check_choice, check_int, check_positive, check_real
 from ..plant.beam import exact_frequencies
 from ..plant.model import FlexibleLink, link_state_derivative, stack_link_arrays
 from ..plant.params import LinkParams
-from ..sim.sampling import rk4_step, rk4_substeps, zoh_matrices, zoh_step
+from ..sampling import rk4_step, rk4_substeps, zoh_matrices, zoh_step
 from ..vocabulary import MAX_MODES, PAYLOADS, SHAPES
 
 __all__ = [

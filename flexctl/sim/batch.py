@@ -80,8 +80,8 @@ from ..plant.model import (
 )
 from ..plant.params import TABLE1
 from ..progress import bar
+from ..sampling import rk4_substeps, zoh_matrices
 from ..sim.metrics import METRIC_FIELDS, step_metrics_arrays
-from ..sim.sampling import rk4_substeps, zoh_matrices
 from ..sim.simulation import FIXED_STEP, MAX_STATE, OUTPUT_STEP, _grid
 from ..vocabulary import (
     ACTUATIONS,
@@ -255,7 +255,9 @@ def _check_range(name, arr):
     elif name.endswith("_u_max"):
         ok = arr > 0.0
         rng = "in (0, inf]"
-    elif name in ("hub_ki", "vib_ki") or (name in _PLANT and name not in _PLANT_POSITIVE):
+    elif name in ("hub_ki", "vib_ki", "vib_kupi", "vib_kud") or (
+            name in _PLANT and name not in _PLANT_POSITIVE):
+        # vib_kupi = vib_kud = 0: the vibration block's output is 0 (the hub-only loop)
         ok = np.isfinite(arr) & (arr >= 0.0)
         rng = "in [0, inf)"
     else:
@@ -319,7 +321,7 @@ def _model(template, overrides):
     """The plant for ``template`` with ``overrides`` (link_* → value): one FlexibleLink per set, cached."""
     if not overrides:
         return template
-    if getattr(template, "_printed", False):
+    if template.is_printed:
         raise ValueError(f"link is paper_link() (the printed matrices), which plant parameters "
                          f"cannot change; got {sorted(overrides)}.")
     try:

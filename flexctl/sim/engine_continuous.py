@@ -7,8 +7,8 @@ import numpy as np
 
 from ..controllers.hybrid import augmented_pd_torque, pi_smc_rate, pi_smc_torque, smc_surface
 from ..plant.model import hub_coriolis, link_output, link_state_derivative, rigid_inertia
+from ..sampling import rk4_step
 from .engines import EngineInput, SeriesRecorder, check_unit_rows, freeze_diverged, link_output_labels
-from .sampling import rk4_step
 
 
 def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder):

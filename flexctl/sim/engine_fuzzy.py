@@ -7,8 +7,8 @@ import numpy as np
 from .._ops import dot
 from ..controllers.fuzzy_pid import FUZZY_PID_STATES, fuzzy_pid_step
 from ..plant.model import link_output, link_state_derivative
+from ..sampling import rk4_step, zoh_step
 from .engines import EngineInput, SeriesRecorder, check_unit_rows, freeze_diverged, link_output_labels
-from .sampling import rk4_step, zoh_step
 
 
 def run_fuzzy(ctx: EngineInput, dt: float, out: SeriesRecorder):

@@ -58,7 +58,7 @@ def shaped_response(loop, shaper: Shaper, tf: float = 10.0, reference: float = 1
     difference-equation iteration for a discrete loop (with ``hold="zoh"``).
     """
     from .._guards import MAX_STEPS
-    from ..controllers.hybrid import SOLVER_ATTR
+    from ..loops import spec_of
     from ..sim.simulation import (
         ATOL,
         MAX_STATE,
@@ -108,7 +108,8 @@ def shaped_response(loop, shaper: Shaper, tf: float = 10.0, reference: float = 1
             raise ValueError(f"dt must not exceed tf = {tf:g} s, got {dt!r}.")
         T = _grid(tf, step)
         hold = "linear"
-        if getattr(loop, SOLVER_ATTR, "adaptive") == "fixed-step" and not isinstance(loop, ct.StateSpace):
+        spec = spec_of(loop)
+        if spec is not None and spec.solver == "fixed-step" and not isinstance(loop, ct.StateSpace):
             raise ValueError("This loop needs fixed-step integration (the 'sign' law); "
                              "shaped_response integrates adaptively only: use flexctl.simulate.")
     U = np.zeros((loop.ninputs, T.size))

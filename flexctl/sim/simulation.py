@@ -23,9 +23,9 @@ discrete (dt>0)   the difference equations x⁺ = f(t, x, u) of the loop,
                   every sample
 ================  =====================================================
 
-The continuous choice is read from the loop's ``flexctl_solver`` attribute
-(:data:`flexctl.hybrid.SOLVER_ATTR`, set by :func:`flexctl.hybrid.hybrid_loop`);
-a loop without it is integrated adaptively.
+The continuous choice is read from the loop's spec (``loop.spec.solver``, a
+:class:`flexctl.loops.LoopSpec` set by the loop factories); a loop without one is
+integrated adaptively.
 
 Bounded work (:mod:`flexctl._guards`): at most ``MAX_SAMPLES`` output samples,
 and at most ``max_steps`` (default ``MAX_STEPS`` = 50 000) integration steps;
@@ -46,9 +46,9 @@ import numpy as np
 
 from .._guards import MAX_SAMPLES, MAX_STEPS, grid_points, spectral_radius
 from .._validate import check_choice, check_finite_array, check_int, check_positive, check_real, show
-from ..controllers.hybrid import SOLVER_ATTR, STEP_ATTR
 from ..guards import check_loop_params, warn_reference
-from ..sim.sampling import central_jacobian, rk4_step
+from ..loops import spec_of
+from ..sampling import central_jacobian, rk4_step
 
 __all__ = [
     "simulate",
@@ -69,7 +69,7 @@ SOLVERS = ("adaptive", "fixed-step")
 #: Default output sample step of continuous simulations, s.
 OUTPUT_STEP = 5e-3
 #: Default RK4 step of fixed-step simulations, s (lowered to the loop's
-#: ``flexctl_max_step`` when it has one).
+#: ``spec.max_step`` when it has one).
 FIXED_STEP = 5e-3
 #: Default solve_ivp tolerances.
 RTOL, ATOL = 1e-6, 1e-8
@@ -333,17 +333,16 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
         For a discrete loop it must be None or ``loop.dt``.
     solver : {"adaptive", "fixed-step"}, optional
         Integration of a continuous nonlinear loop. Default: the loop's
-        ``flexctl_solver`` attribute, else ``"adaptive"``.
+        ``spec.solver`` (:class:`flexctl.loops.LoopSpec`), else ``"adaptive"``.
     method : {"RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA"}, optional
         ``scipy.integrate.solve_ivp`` method for ``"adaptive"``.
     rtol, atol : float, optional
         solve_ivp tolerances for ``"adaptive"`` (defaults 1e-6, 1e-8; rtol < 1).
     step : float, optional
         RK4 step for ``"fixed-step"``, s. Default: :data:`FIXED_STEP` = 5 ms,
-        or the loop's ``flexctl_max_step`` if smaller (set by
-        :func:`~flexctl.hybrid.hybrid_loop` to 0.5/ω_max of the link's
-        modes). Reduced so that an integer number of steps fits each
-        output step.
+        or the loop's ``spec.max_step`` if smaller (set by
+        :func:`~flexctl.hybrid_loop` to 0.5/max|λ| of the closed loop).
+        Reduced so that an integer number of steps fits each output step.
     step_time : float, optional
         Time of the step, s, in [0, tf).
     initial_state : array_like, optional
@@ -478,7 +477,8 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
         resp = ct.forced_response(loop, T, U, x0, return_states=True)
     else:
         if solver is None:
-            solver = getattr(loop, SOLVER_ATTR, "adaptive")
+            spec = spec_of(loop)
+            solver = "adaptive" if spec is None else spec.solver
         solver = check_choice("solver", solver, SOLVERS)
         if solver == "adaptive":
             method = check_choice("method", method, IVP_METHODS)
@@ -489,12 +489,13 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
         else:
             given = step is not None
             if step is None:
-                step = min(FIXED_STEP, getattr(loop, STEP_ATTR, FIXED_STEP))
+                spec = spec_of(loop)
+                step = min(FIXED_STEP, FIXED_STEP if spec is None else spec.max_step)
             step = check_positive("step", step)
             dt_out = T[1] - T[0]
             m = math.ceil(dt_out / step - 1e-9) if dt_out / step < 1e15 else math.inf
             if not (len(T) - 1) * m <= max_steps:
-                what = "step" if given else "step (the loop's flexctl_max_step)"
+                what = "step" if given else "step (the loop's spec.max_step)"
                 raise ValueError(f"{what} = {step:.3g} s over tf = {tf:g} s needs {(len(T) - 1) * m:.3g} "
                                  f"RK4 steps, more than max_steps = {max_steps:,}; lengthen step, "
                                  "shorten tf or raise max_steps.")

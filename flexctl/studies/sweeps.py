@@ -262,7 +262,7 @@ def _resolve(points, link, allowed, controller):
             field_ = base[len(PARAM_PREFIX):]
             if base not in allowed:
                 raise ValueError(f"grid key {k!r}: {base!r} is not a link parameter.")
-            if getattr(link, "_printed", False):
+            if link.is_printed:
                 raise ValueError(f"grid key {k!r}: paper_link() has fixed printed matrices.")
             params[base] = v * getattr(link.params, field_)
         elif k in allowed:
@@ -465,7 +465,7 @@ class _Deferred:
 
 
 def _link_spec(link):
-    if getattr(link, "_printed", False):
+    if link.is_printed:
         return {"printed": True, "name": link.name}
     return {"printed": False, "params": link.params.as_dict(), "n_modes": link.n_modes,
             "shapes": link.shapes, "payload": link.payload, "name": link.name}

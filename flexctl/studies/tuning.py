@@ -1,4 +1,8 @@
-"""TODO docstring (fuzzy_loops, lqr)."""
+"""Tuning studies: the fuzzy (PI+D)² search (:func:`tune_fuzzy`, its vibration design and the
+hybrid's peak torque that caps it) and the LQR torque match (:func:`match_peak_torque`).
+
+Candidates are simulated together with :func:`flexctl.simulate_batch` (one batch per stage).
+"""
 
 from __future__ import annotations
 
@@ -21,109 +25,15 @@ from .._validate import (
 from ..controllers.fuzzy_pid import FUZZY_PID_STATES
 from ..controllers.lqr import _check_q_r, lqr_gain
 from ..controllers.presets import FuzzyDesign, FuzzyPreset, _rigid_inertia, design_preset, vibration_sign
-from ..guards import warn_reference
-from ..loops import fuzzy_loop, lqr_loop
+from ..loops import lqr_loop
 from ..plant.model import check_link
 from ..progress import bar
-from ..sim.metrics import step_metrics
-from ..vocabulary import PLANTS
+from ..vocabulary import PLANTS, residual_window
 
 
 # --------------------------------------------------------------------------
 # Fast stepping of a fuzzy loop
 # --------------------------------------------------------------------------
-def fast_response(loop, tf=10.0, reference=1.0) -> ct.TimeResponseData:
-    """Step response of a :func:`fuzzy_loop` without python-control's interconnect overhead.
-
-    Parameters
-    ----------
-    loop : control.InterconnectedSystem
-        A loop made by :func:`fuzzy_loop` (it carries ``fuzzy_blocks``).
-    tf : float, optional
-        Final time, s (> 0).
-    reference : float, optional
-        Step height, rad, applied from t = 0.
-
-    Returns
-    -------
-    control.TimeResponseData
-        On ``arange(0, tf + dt/2, dt)``, with the loop's outputs (same
-        names and order) and input ``theta_ref``; the same samples as
-        ``flexctl.simulation.simulate(loop, tf, reference)`` (to rounding).
-
-    Notes
-    -----
-    Calls the very blocks of the loop -- ``updfcn``/``outfcn`` of the
-    sampled link and of the two fuzzy_pid systems -- in the loop's order
-    (measure at nT, blocks, τ = u_r + s u_vib, integrate the link over the
-    period), so there is one implementation of the dynamics; only the
-    wiring is written out here.  A 10 s, 1 ms run takes ~2.2 s on the
-    nonlinear Table 1 link and ~0.35 s on the linear one, against ~5.4 s
-    and ~3.1 s through the interconnect (python-control propagates the
-    interconnect's outputs through several passes per call).
-    """
-    blocks = getattr(loop, "fuzzy_blocks", None)
-    if blocks is None:
-        raise TypeError("loop must be made by flexctl.fuzzy_loops.fuzzy_loop (it has no "
-                        "'fuzzy_blocks').")
-    from ..sim.simulation import MAX_STATE, _check_bounds, _diverged, _worst
-
-    tf = check_positive("tf", tf)
-    reference = check_real("reference", reference)
-    if not abs(reference) < MAX_STATE:
-        raise ValueError(f"reference must satisfy |reference| < {MAX_STATE:g} rad (states beyond "
-                         f"count as divergence), got {show(reference)}.")
-    warn_reference(reference)
-    link_d, hub, vib = blocks
-    dt = float(loop.dt)
-    if tf < dt:
-        raise ValueError(f"tf must be at least the loop's sampling time dt = {dt:g} s, got {tf:g}.")
-    grid_points(tf, dt, step_name="dt (the loop's sampling time)")
-    s = float(loop.vib_sign)
-    t = np.arange(0.0, tf + dt / 2, dt)
-    n = t.size
-    lab = list(link_d.output_labels)
-    i_th, i_w = lab.index("theta"), lab.index("w_tip")
-    p_link = link_d.params
-    f_link, g_link = link_d.updfcn, link_d.outfcn
-    f_hub, g_hub = hub.updfcn, hub.outfcn
-    xl = np.zeros(link_d.nstates)
-    xh = np.zeros(hub.nstates)
-    xv = np.zeros(vib.nstates) if vib is not None else None
-    ny = len(lab)
-    Y = np.empty((ny + 4, n))
-    X = np.empty((loop.nstates, n))
-    zero = np.zeros(1)
-    for k in range(n):
-        tk = t[k]
-        _check_bounds(link_d, xl, tk, MAX_STATE)
-        y = np.asarray(g_link(tk, xl, zero, p_link), dtype=float)
-        uh = np.array([reference, y[i_th]])
-        ur = float(g_hub(tk, xh, uh, {})[0])
-        X[:xl.size, k] = xl
-        X[xl.size:xl.size + xh.size, k] = xh
-        new_h = f_hub(tk, xh, uh, {})
-        if vib is not None:
-            uv = np.array([0.0, y[i_w]])
-            uf = s * float(vib.outfcn(tk, xv, uv, {})[0])
-            X[xl.size + xh.size:, k] = xv
-            xv = np.asarray(vib.updfcn(tk, xv, uv, {}), dtype=float)
-        else:
-            uf = 0.0
-        tau = ur + uf
-        Y[:ny, k] = y
-        Y[ny:, k] = (tau, ur, uf, reference - y[i_th])
-        if not math.isfinite(tau):
-            name, v = _worst(["tau", "u_r", "u_f"], [tau, ur, uf])
-            raise _diverged(loop.name, name, tk, v, MAX_STATE)
-        xh = np.asarray(new_h, dtype=float)
-        xl = np.asarray(f_link(tk, xl, np.array([tau]), p_link), dtype=float)
-    return ct.TimeResponseData(t, Y, X, np.full((1, n), reference), issiso=False,
-                               output_labels=list(loop.output_labels),
-                               state_labels=list(loop.state_labels), input_labels=["theta_ref"],
-                               sysname=loop.name, title="Fast response of " + loop.name)
-
-
 # --------------------------------------------------------------------------
 # Tuning
 # --------------------------------------------------------------------------
@@ -230,24 +140,40 @@ class FuzzyTuning:
     vibration: dict = field(repr=False)
 
 
-def _score_candidate(link, preset, dt, tf, reference, plant, tau_cap, itae_scale, vib_scale):
-    hub, vib = preset.blocks(dt)
-    loop = fuzzy_loop(link, hub, vib, dt, plant)
-    from ..sim.simulation import SimulationError
+_SCORE_FIELDS = ("itae", "residual_vibration", "peak_torque", "settling_time", "overshoot",
+                 "steady_state_error")
 
-    try:
-        resp = fast_response(loop, tf, reference)
-    except SimulationError as exc:       # a diverging candidate is infeasible, the search goes on
-        nan = math.nan
-        return {"score": math.inf, "itae": nan, "residual_vibration": nan, "peak_torque": nan,
-                "settling_time": nan, "overshoot": nan, "steady_state_error": nan,
-                "feasible": False, "error": str(exc)}
-    m = step_metrics(resp, reference, residual_after=min(3.0, 0.5 * tf))
-    score = m.itae / itae_scale + m.residual_vibration / vib_scale
-    return {"score": score, "itae": m.itae, "residual_vibration": m.residual_vibration,
-            "peak_torque": m.peak_torque, "settling_time": m.settling_time,
-            "overshoot": m.overshoot, "steady_state_error": m.steady_state_error,
-            "feasible": bool(m.peak_torque <= tau_cap)}
+
+def _score_presets(link, presets, dt, tf, reference, plant, tau_cap, itae_scale, vib_scale):
+    """Score fuzzy presets on a step, all in one :func:`flexctl.simulate_batch` ("fuzzy") run.
+
+    Score = ITAE/itae_scale + residual vibration/vib_scale; feasible when the peak |τ| stays
+    within ``tau_cap``. A diverging candidate is infeasible (score inf) and the search goes on.
+    Returns one dict per preset, in order.
+    """
+    from ..sim.batch import simulate_batch
+
+    if not presets:
+        return []
+    gains = {}
+    for preset in presets:
+        for role, g in (("hub", preset.hub.at(dt)), ("vib", preset.vib.at(dt))):
+            for f in ("kp", "ki", "kd", "kupi", "kud", "L", "L_d", "u_max"):
+                v = getattr(g, f)
+                gains.setdefault(f"{role}_{f}", []).append(math.inf if v is None else float(v))
+    res = simulate_batch("fuzzy", {"reference": reference, **gains}, link=link, plant=plant, tf=tf,
+                         dt=dt, preset=presets[0], outputs=(), residual_after=residual_window(tf))
+    out = []
+    for b in range(len(presets)):
+        if res.diverged[b]:
+            nan = math.nan
+            out.append({"score": math.inf, **{k: nan for k in _SCORE_FIELDS}, "feasible": False,
+                        "error": "the simulation diverged"})
+            continue
+        m = {k: float(res.metrics[k][b]) for k in _SCORE_FIELDS}
+        out.append({"score": m["itae"] / itae_scale + m["residual_vibration"] / vib_scale, **m,
+                    "feasible": bool(m["peak_torque"] <= tau_cap)})
+    return out
 
 
 def hybrid_peak_torque(link, reference=1.0, kp=None) -> float:
@@ -377,6 +303,7 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
     vibd = {}
     best = None
     ref_in = np.array([reference, 0.0])
+    pending = []                 # (row, design, preset) of the candidates within the torque cap
     pbar = bar(len(omegas) * len(integral_times) * len(L_ratios)
                + len(vib_integral_times) * len(L_vibs), "tune_fuzzy", bool(progress), unit="candidate")
     for w in omegas:
@@ -402,15 +329,19 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
                 row = {"omega_r": w, "integral_time": ti, "L_ratio": lr, "L_vib": design.L_vib,
                        "first_torque": first}
                 if first <= tau_cap:
-                    row.update(_score_candidate(link, preset, *args))
-                    if row["feasible"] and (best is None or row["score"] < best[0]):
-                        best = (row["score"], design)
+                    pending.append((row, design, preset))
                 else:
                     row["feasible"] = False
                 rows.append(row)
-                pbar.update(1)
-                if verbose:
-                    print(row, flush=True)
+    for (row, design, _), score in zip(pending, _score_presets(link, [c[2] for c in pending], *args),
+                                       strict=True):
+        row.update(score)
+        if row["feasible"] and (best is None or row["score"] < best[0]):
+            best = (row["score"], design)
+    pbar.update(len(omegas) * len(integral_times) * len(L_ratios))
+    if verbose:
+        for row in rows:
+            print(row, flush=True)
     if best is None:
         pbar.close()
         errors = [r["error"] for r in rows if r.get("error")]
@@ -420,21 +351,24 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
                          f"step of reference = {reference:g} rad at dt = {dt:g} s{why}; raise the cap or "
                          "widen the grid.")
     stage1 = best[1]
+    stage2 = []
     for ti_v in vib_integral_times:
         for lv in L_vibs:
             if lv == stage1.L_vib and ti_v == stage1.vib_integral_time:
-                pbar.update(1)                 # the stage-1 winner: scored already
-                continue
+                continue                       # the stage-1 winner: scored already
             design = replace(stage1, L_vib=lv, vib_integral_time=ti_v)
             row = {"omega_r": design.omega_r, "integral_time": design.integral_time,
                    "L_ratio": design.L_ratio, "L_vib": lv, "vib_integral_time": ti_v}
-            row.update(_score_candidate(link, design_preset(design, link, dt), *args))
-            rows.append(row)
-            pbar.update(1)
-            if verbose:
-                print(row, flush=True)
-            if row["feasible"] and row["score"] < best[0]:
-                best = (row["score"], design)
+            stage2.append((row, design, design_preset(design, link, dt)))
+    for (row, design, _), score in zip(stage2, _score_presets(link, [c[2] for c in stage2], *args),
+                                       strict=True):
+        row.update(score)
+        rows.append(row)
+        if verbose:
+            print(row, flush=True)
+        if row["feasible"] and row["score"] < best[0]:
+            best = (row["score"], design)
+    pbar.update(len(vib_integral_times) * len(L_vibs))
     pbar.close()
     design = best[1]
     preset = design_preset(design, link, dt, note="tune_fuzzy()")

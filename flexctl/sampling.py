@@ -18,9 +18,9 @@ import control as ct
 import numpy as np
 import scipy.signal
 
-from .._guards import MAX_SUBSTEPS, check_finite_result
-from .._ops import mv
-from .._validate import check_choice, check_finite_array, check_int, check_name, check_positive
+from ._guards import MAX_SUBSTEPS, check_finite_result
+from ._ops import mv
+from ._validate import check_choice, check_finite_array, check_int, check_name, check_positive
 
 __all__ = ["sampled", "rk4_substeps", "zoh_matrices", "rk4_step", "zoh_step"]
 
