@@ -299,7 +299,7 @@ def test_fit_link_bad_input_names_the_problem(fit_a):
         fit_link(rec, TABLE1, free=("EI",), bounds={"rho": (0.1, 1.0)})
     with pytest.raises(ValueError, match="sigma names 'y_tip'"):
         fit_link(rec, TABLE1, free=("EI",), sigma={"y_tip": 1e-3})
-    with pytest.raises(TypeError, match="record must be a flexctl.rig.identify.RigRecord"):
+    with pytest.raises(TypeError, match="record must be a flexctl.RigRecord"):
         fit_link({"tau": [0.0]}, TABLE1)
     with pytest.raises(TypeError, match="initial must be a LinkParams"):
         fit_link(rec, {"EI": 1.0})
@@ -320,7 +320,7 @@ def test_from_response_and_with_noise():
 
 
 def test_public_names():
-    assert flexctl.rig.identify is identify
+    assert flexctl.identify is identify and flexctl.rig.identify is identify
     for name in ("free_vibration", "fit_link", "RigRecord", "invert_frequency"):
         assert getattr(flexctl, name) is getattr(identify, name)
         assert name in flexctl.__all__

@@ -1366,7 +1366,7 @@ def fit_link(record, initial, free=("EI", "damping", "payload_mass"), n_modes=1,
     10.0
     """
     if not isinstance(record, RigRecord):
-        raise TypeError(f"record must be a flexctl.identify.RigRecord, got {type(record).__name__}.")
+        raise TypeError(f"record must be a flexctl.RigRecord, got {type(record).__name__}.")
     if not isinstance(initial, LinkParams):
         raise TypeError(f"initial must be a LinkParams, got {type(initial).__name__}.")
     if isinstance(free, str):
