@@ -17,4 +17,9 @@ def __getattr__(name):        # compat: the 0.1 path flexctl.analysis.analyze (a
         import importlib
 
         return getattr(importlib.import_module("flexctl.studies.analyze"), _MOVED_UP[name])
+    import importlib
+    import importlib.util
+
+    if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+        return importlib.import_module(f"{__name__}.{name}")
     raise AttributeError(f"module 'flexctl.analysis' has no attribute {name!r}")

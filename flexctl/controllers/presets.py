@@ -16,7 +16,7 @@ from .._validate import (
 from ..controllers.fuzzy import check_universe
 from ..controllers.fuzzy_pid import PIDGains, equivalent_pid, fuzzy_pid
 from ..controllers.hybrid import coupling_signs
-from ..plant.model import check_link
+from ..plant.model import check_link, default_link
 
 #: The paper's input scalings (section 5): K_P on the error rate of both
 #: blocks, K_D on the output rate of the hub and of the deflection.
@@ -322,9 +322,7 @@ def design_preset(design: FuzzyDesign, link=None, dt=1e-3, *, kp=PAPER_KP, kd_hu
     kd_vib = check_positive("kd_vib", kd_vib)
     L_d = check_universe("L_d", L_d)
     if link is None:
-        from ..plant.model import FlexibleLink
-        from ..plant.params import TABLE1
-        link = FlexibleLink(TABLE1, 1)
+        link = default_link()
     check_link(link)
     J = _rigid_inertia(link)
     try:

@@ -41,7 +41,8 @@ from ..plant.beam import ModeShapes
 from ..plant.params import TABLE1, LinkParams
 from ..vocabulary import ACTUATIONS, MAX_MODES, PAYLOADS, SHAPES
 
-__all__ = ["FlexibleLink", "paper_link", "check_link", "SHAPES", "PAYLOADS", "ACTUATIONS", "PARAM_PREFIX",
+__all__ = ["FlexibleLink", "paper_link", "check_link", "cached_link", "default_link", "SHAPES", "PAYLOADS",
+           "ACTUATIONS", "PARAM_PREFIX",
            "LinkArrays", "modal_force_labels",
            "link_state_derivative", "link_output", "rigid_inertia", "hub_coriolis",
            "stack_link_arrays"]
@@ -730,6 +731,32 @@ def check_model(link: FlexibleLink) -> None:
     if not (np.all(np.isfinite(w2)) and np.all(w2 > 0)):
         _model_error(link, f"the natural frequencies are not finite and positive (omega^2 = {w2})",
                      mass=False)
+
+
+_LINKS: dict = {}
+#: Entries of the model cache of :func:`cached_link` before it is emptied.
+LINK_CACHE_SIZE = 1024
+
+
+def cached_link(params: LinkParams = TABLE1, n_modes: int = 1, shapes: str = "clamped-mass",
+                payload: str = "consistent") -> FlexibleLink:
+    """The :class:`FlexibleLink` of these arguments, built once (the package's one model cache).
+
+    Building a model costs ~10 ms (mode shapes, integrals); batches, sweeps and fits that meet
+    the same parameters again share one object. At most :data:`LINK_CACHE_SIZE` models are kept.
+    """
+    key = (params, n_modes, shapes, payload)
+    link = _LINKS.get(key)
+    if link is None:
+        if len(_LINKS) >= LINK_CACHE_SIZE:
+            _LINKS.clear()
+        link = _LINKS[key] = FlexibleLink(params, n_modes, shapes, payload)
+    return link
+
+
+def default_link() -> FlexibleLink:
+    """The default model of every function taking ``link=None``: ``FlexibleLink(TABLE1, 1)``."""
+    return cached_link(TABLE1, 1)
 
 
 #: What the controllers, loops and studies use of a link: the duck-typed interface

@@ -33,7 +33,7 @@ import math
 import re
 import warnings
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -42,7 +42,7 @@ import scipy.signal
 
 from .._validate import check_choice, check_int, check_positive, check_real
 from ..plant.beam import exact_frequencies
-from ..plant.model import FlexibleLink, link_state_derivative, stack_link_arrays
+from ..plant.model import FlexibleLink, cached_link, link_state_derivative, stack_link_arrays
 from ..plant.params import LinkParams
 from ..sampling import rk4_step, rk4_substeps, zoh_matrices, zoh_step
 from ..vocabulary import MAX_MODES, PAYLOADS, SHAPES
@@ -1140,18 +1140,10 @@ class _Simulator:
         self.gauge = gauge
         self.theta0 = theta0
         self.uniform = bool(np.max(np.abs(self.h - self.h.mean())) <= 1e-9 * self.h.mean())
-        self._cache = {}
         self.n_sub = None
 
     def link(self, p: LinkParams) -> FlexibleLink:
-        key = tuple(getattr(p, f.name) for f in fields(LinkParams))
-        lk = self._cache.get(key)
-        if lk is None:
-            if len(self._cache) > 256:
-                self._cache.clear()
-            lk = FlexibleLink(p, self.n_modes, self.shapes, self.payload)
-            self._cache[key] = lk
-        return lk
+        return cached_link(p, self.n_modes, self.shapes, self.payload)
 
     def set_substeps(self, link):
         sys = link.nonlinear() if self.nonlinear else link.linear()

@@ -74,11 +74,12 @@ from ..plant.model import (
     _FIELDS,
     PARAM_PREFIX,
     FlexibleLink,
+    cached_link,
     check_link,
+    default_link,
     modal_force_labels,
     stack_link_arrays,
 )
-from ..plant.params import TABLE1
 from ..progress import bar
 from ..sampling import rk4_substeps, zoh_matrices
 from ..sim.metrics import METRIC_FIELDS, step_metrics_arrays
@@ -307,16 +308,6 @@ def _batch_size(sizes: dict):
 
 
 
-_DEFAULT_LINK = []
-_MODEL_CACHE: dict = {}
-
-
-def _default_link():
-    if not _DEFAULT_LINK:
-        _DEFAULT_LINK.append(FlexibleLink(TABLE1, 1))
-    return _DEFAULT_LINK[0]
-
-
 def _model(template, overrides):
     """The plant for ``template`` with ``overrides`` (link_* → value): one FlexibleLink per set, cached."""
     if not overrides:
@@ -332,17 +323,10 @@ def _model(template, overrides):
         raise ValueError(f"params[{named[0]!r}]: {exc}") from None
     if p == template.params:
         return template
-    key = (p, template.n_modes, template.shapes, template.payload)
-    model = _MODEL_CACHE.get(key)
-    if model is None:
-        if len(_MODEL_CACHE) > 1024:
-            _MODEL_CACHE.clear()
-        try:
-            model = FlexibleLink(p, template.n_modes, template.shapes, template.payload)
-        except ValueError as exc:
-            raise ValueError(f"params {', '.join(repr(k) for k in sorted(overrides))}: {exc}") from None
-        _MODEL_CACHE[key] = model
-    return model
+    try:
+        return cached_link(p, template.n_modes, template.shapes, template.payload)
+    except ValueError as exc:
+        raise ValueError(f"params {', '.join(repr(k) for k in sorted(overrides))}: {exc}") from None
 
 
 def _per_run(value, rows):
@@ -496,7 +480,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
 
     # link(s)
     if link is None:
-        templates = [_default_link()]
+        templates = [default_link()]
     elif isinstance(link, FlexibleLink):
         templates = [link]
     elif isinstance(link, Sequence) and not isinstance(link, str):

@@ -56,8 +56,8 @@ from .._validate import (
     show,
 )
 from ..guards import warn_reference
-from ..plant.model import PARAM_PREFIX, FlexibleLink, paper_link
-from ..plant.params import TABLE1, LinkParams
+from ..plant.model import PARAM_PREFIX, FlexibleLink, default_link, paper_link
+from ..plant.params import LinkParams
 from ..sim.batch import METRIC_SIGNALS, batch_params, simulate_batch
 from ..sim.metrics import METRIC_FIELDS
 from ..vocabulary import PLANTS, SAMPLERS, SWEEP_ALL, SWEEP_CONTROLLERS, residual_window
@@ -968,7 +968,7 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, sampler="random"
     >>> res.column("pd", "settling_time").shape
     (2,)
     """
-    link = FlexibleLink(TABLE1, 1) if link is None else link
+    link = default_link() if link is None else link
     if not isinstance(link, FlexibleLink):
         raise TypeError(f"link must be a flexctl.FlexibleLink, got {type(link).__name__}.")
     if seed is not None:

@@ -26,7 +26,7 @@ from ..controllers.fuzzy_pid import FUZZY_PID_STATES
 from ..controllers.lqr import _check_q_r, lqr_gain
 from ..controllers.presets import FuzzyDesign, FuzzyPreset, _rigid_inertia, design_preset, vibration_sign
 from ..loops import lqr_loop
-from ..plant.model import check_link
+from ..plant.model import check_link, default_link
 from ..progress import bar
 from ..vocabulary import PLANTS, residual_window
 
@@ -271,9 +271,7 @@ def tune_fuzzy(link=None, *, dt=1e-3, omegas=(2.0, 2.5, 3.0, 4.0), integral_time
     is in :class:`FuzzyPreset`).
     """
     if link is None:
-        from ..plant.model import FlexibleLink
-        from ..plant.params import TABLE1
-        link = FlexibleLink(TABLE1, 1)
+        link = default_link()
     check_link(link)
     dt = check_positive("dt", dt)
     omegas = _positive_list("omegas", omegas)
