@@ -208,7 +208,7 @@ __all__ = [
     "run_closed_loop",
 ]
 
-#: Submodules reachable as attributes without an import (``flexctl.plots.style(...)``).
+#: Submodules reachable as attributes without an import (``flexctl.studies.plots.style(...)``).
 _SUBMODULES = ("plots", "frames", "readout", "guards")
 
 
@@ -220,7 +220,7 @@ def __getattr__(name):
     try:
         module, attr = _LAZY[name]
     except KeyError:
-        # a submodule reached as an attribute (flexctl.sweeps.parse_range), as before the lazy import
+        # a submodule reached as an attribute (flexctl.studies.sweeps.parse_range), as before the lazy import
         if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
             return importlib.import_module(f".{name}", __name__)
         raise AttributeError(f"module 'flexctl' has no attribute {name!r}") from None

@@ -39,6 +39,10 @@ from .plant.model import check_link, modal_force_labels
 from .sampling import rk4_substeps, sampled
 from .vocabulary import ACTUATIONS, PLANTS
 
+__all__ = ["CONTROL_OUTPUTS", "LOOP_KINDS", "loop_outputs", "LoopSpec", "spec_of", "wire_hybrid",
+           "fixed_step_bound", "REFERENCE_SIGNALS", "resolve_hybrid_blocks", "hybrid_loop",
+           "fuzzy_loop", "sampled_hybrid_loop", "lqr_loop"]
+
 #: Outputs every loop adds after the link's: hub torque, its two parts, hub error.
 CONTROL_OUTPUTS = ("tau", "u_r", "u_f", "theta_error")
 #: What a :class:`LoopSpec` can describe.
@@ -147,7 +151,7 @@ def _check_block(role, sys, output, available,
     """Validate a continuous controller block for a hybrid loop (shared with the sampled loop)."""
     factory = "augmented_pd" if role == "pd" else "pi_smc"
     if not isinstance(sys, ct.InputOutputSystem):
-        raise TypeError(f"{role} must be a control IO system (e.g. from flexctl.hybrid."
+        raise TypeError(f"{role} must be a control IO system (e.g. from flexctl."
                         f"{factory}), got {type(sys).__name__}.")
     if output not in sys.output_labels:
         raise ValueError(f"{role} must have an output named {output!r}; its outputs are "
@@ -164,7 +168,7 @@ def _check_block(role, sys, output, available,
 def wire_hybrid(link_sys, pd, smc, ref_all, name, actuation="hub", **kwargs):
     """Interconnect ``link`` + ``pd`` + ``smc`` with τ = u_r + u_f (the hybrid loop's wiring).
 
-    Shared by :func:`hybrid_loop` and :func:`flexctl.fuzzy_loops.sampled_hybrid_loop` (which
+    Shared by :func:`hybrid_loop` and :func:`flexctl.sampled_hybrid_loop` (which
     passes sampled blocks and ``dt``); ``kwargs`` go to ``control.interconnect``. Inputs: the
     reference signals of ``ref_all`` that a block reads; outputs: the link's, then ``tau``,
     ``u_r``, ``u_f``, ``theta_error`` and the blocks' extra outputs (e.g. ``sigma_i``).
@@ -243,7 +247,7 @@ def resolve_hybrid_blocks(link, link_sys, pd, smc, plant, *, dt=0,
                           dt_reason="to be wired with the continuous link", actuation="hub"):
     """Default, validate and name-check the pd / smc blocks of a hybrid loop.
 
-    Shared by :func:`hybrid_loop` and :func:`flexctl.fuzzy_loops.sampled_hybrid_loop`.
+    Shared by :func:`hybrid_loop` and :func:`flexctl.sampled_hybrid_loop`.
     ``smc=None`` becomes a zero static gain ``no_smc`` (timebase ``dt``), so an all-linear loop
     stays linear. Returns ``(pd, smc, law, ref_all)``.
     """
@@ -329,7 +333,7 @@ def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid
     Examples
     --------
     >>> from flexctl import TABLE1, FlexibleLink
-    >>> from flexctl.hybrid import hybrid_loop
+    >>> from flexctl import hybrid_loop
     >>> loop = hybrid_loop(FlexibleLink(TABLE1, 1))
     >>> loop.input_labels, loop.spec.solver
     (['theta_ref'], 'adaptive')
@@ -410,7 +414,7 @@ def fuzzy_loop(link, hub=_DEFAULT, vib=_DEFAULT, dt=1e-3, plant="nonlinear", *, 
     link : FlexibleLink
         The link (any number of modes, or :func:`flexctl.paper_link`).
     hub : control.NonlinearIOSystem or FuzzyBlockGains, optional
-        Fuzzy PI+D on the hub angle, from :func:`~flexctl.fuzzy_controller.fuzzy_pid`
+        Fuzzy PI+D on the hub angle, from :func:`~flexctl.fuzzy_pid`
         at period ``dt``: input 0 the reference (driven by ``theta_ref``),
         input 1 the measurement (driven by ``theta``), one output = u_r [N m].
         A :class:`FuzzyBlockGains` is made into such a block (named ``hub``).
@@ -436,7 +440,7 @@ def fuzzy_loop(link, hub=_DEFAULT, vib=_DEFAULT, dt=1e-3, plant="nonlinear", *, 
     -------
     control.InterconnectedSystem
         Discrete-time (``dt``).  Input ``theta_ref`` [rad].  Outputs, as
-        :func:`~flexctl.hybrid.hybrid_loop`: the link's outputs (``theta``,
+        :func:`~flexctl.hybrid_loop`: the link's outputs (``theta``,
         ``theta_dot``, ``w_tip``, ``w_tip_dot``, ``y_tip``, ``y_tip_dot``,
         ``root_curvature``, ``delta_i``, ``delta_i_dot``), then ``tau``,
         ``u_r`` (hub block), ``u_f`` = s·u_vib (the flexible part of τ)
@@ -459,12 +463,12 @@ def fuzzy_loop(link, hub=_DEFAULT, vib=_DEFAULT, dt=1e-3, plant="nonlinear", *, 
     is integrated over the period (:func:`flexctl.sampling.sampled`).  The
     link output has no feedthrough, so the blocks' direct feedthrough makes
     no algebraic loop.  Start from the zero state (the blocks' start-up
-    takes e(−T) = 0 and y at rest, see :func:`~flexctl.fuzzy_controller.fuzzy_pid`).
+    takes e(−T) = 0 and y at rest, see :func:`~flexctl.fuzzy_pid`).
 
     Examples
     --------
     >>> from flexctl import TABLE1, FlexibleLink
-    >>> from flexctl.fuzzy_loops import fuzzy_loop
+    >>> from flexctl import fuzzy_loop
     >>> loop = fuzzy_loop(FlexibleLink(TABLE1, 1))
     >>> loop.dt, loop.input_labels, loop.vib_sign
     (0.001, ['theta_ref'], -1)
@@ -557,7 +561,7 @@ def _controller_substeps(block, dt):
 
 def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonlinear", *,
                         name="hybrid_sampled") -> ct.InterconnectedSystem:
-    """The hybrid loop of :func:`~flexctl.hybrid.hybrid_loop` as a digital controller at ``dt``.
+    """The hybrid loop of :func:`~flexctl.hybrid_loop` as a digital controller at ``dt``.
 
     Parameters
     ----------
@@ -585,7 +589,7 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
         ``sigma_i``).  Attributes ``law``, ``plant``, ``substeps`` (RK4
         substeps of each sampled block) and ``hybrid_blocks`` (the continuous
         pd and smc blocks, smc None for PD only; read by
-        :func:`flexctl.codegen.export_c`).
+        :func:`flexctl.export_c`).
 
     Raises
     ------
@@ -601,13 +605,13 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
     the link's outputs at nT, and τ(nT) = u_r(nT) + u_f(nT) is held over
     [nT, nT + T) (zero-order hold).  The static PD has no state; the sliding
     mode's integral is integrated by RK4 with enough substeps for its reset
-    decay (:func:`~flexctl.hybrid.pi_smc`'s ``reset_time``).  The
+    decay (:func:`~flexctl.pi_smc`'s ``reset_time``).  The
     difference from the continuous loop is the hold: a delay of about T/2.
 
     Examples
     --------
     >>> from flexctl import TABLE1, FlexibleLink
-    >>> from flexctl.fuzzy_loops import sampled_hybrid_loop
+    >>> from flexctl import sampled_hybrid_loop
     >>> loop = sampled_hybrid_loop(FlexibleLink(TABLE1, 1))
     >>> loop.dt, loop.input_labels
     (0.001, ['theta_ref'])
@@ -676,7 +680,7 @@ def lqr_loop(link, Q=None, R: float = 1.0, *, K=None, plant: str = "nonlinear",
     Examples
     --------
     >>> from flexctl import TABLE1, FlexibleLink
-    >>> from flexctl.lqr import lqr_loop
+    >>> from flexctl import lqr_loop
     >>> loop = lqr_loop(FlexibleLink(TABLE1, 1), R=0.01, plant="linear")
     >>> bool(all(loop.poles().real < 0)), loop.input_labels
     (True, ['theta_ref'])

@@ -1,7 +1,7 @@
 """Progress bars of flexctl's long loops (``tqdm``), off with ``progress=False`` / ``--quiet``.
 
 Used by :func:`flexctl.sweep` (chunks), :func:`flexctl.simulate_batch` (chunks of runs),
-:func:`flexctl.fuzzy_loops.tune_fuzzy` (candidates) and :func:`flexctl.compare` (batches). The
+:func:`flexctl.tune_fuzzy` (candidates) and :func:`flexctl.compare` (batches). The
 bars go to stderr, so the tables a command prints on stdout stay clean.
 """
 

@@ -3,7 +3,7 @@
 python-control refuses to interconnect continuous and discrete blocks
 ("incompatible timebases").  :func:`sampled` turns a continuous plant into a
 discrete-time ``NonlinearIOSystem`` with the same signals, so it can be wired
-to a digital controller such as :func:`flexctl.fuzzy_controller.fuzzy_pid`::
+to a digital controller such as :func:`flexctl.fuzzy_pid`::
 
     ref --> [ digital controller, dt ] --u[n]--> [ sampled(plant, dt) ] --y[n]--+
        ^                                         (u held over [nT, nT+T))       |
@@ -122,7 +122,7 @@ def rk4_step(f, t, x, h, k1=None):
     Notes
     -----
     The one RK4 of flexctl: :func:`sampled` (the sampled plants),
-    :func:`flexctl.simulation.simulate` (``solver="fixed-step"``) and
+    :func:`flexctl.simulate` (``solver="fixed-step"``) and
     :func:`flexctl.simulate_batch` step with it.
     """
     if k1 is None:

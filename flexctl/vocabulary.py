@@ -101,9 +101,9 @@ FIG_FORMATS = ("png", "svg", "pdf")
 #: ``scipy.stats.qmc``'s Latin hypercube and scrambled Sobol' sequences.
 SAMPLERS = ("random", "lhs", "sobol")
 #: Every parameter a sweep (:func:`flexctl.simulate_batch`) accepts, with its label and unit
-#: (axis labels of :mod:`flexctl.plots`, the list in ``flexctl sweep --help``). A key
+#: (axis labels of :mod:`flexctl.studies.plots`, the list in ``flexctl sweep --help``). A key
 #: ``link_<field>_scale`` scales the nominal link's field. ``tests/test_plots.py`` checks this
-#: list against :func:`flexctl.batch.batch_params`.
+#: list against :func:`flexctl.sim.batch.batch_params`.
 PARAMETER_LABELS = {
     "reference": "step height theta_d (rad)",
     "link_length": "link length L (m)",

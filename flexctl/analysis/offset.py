@@ -1,4 +1,9 @@
-"""TODO docstring (hybrid)."""
+"""The literal law's final hub error in closed form: :func:`predicted_offset`.
+
+Under the paper's literal PI sliding mode (no leak, integral kept) the hub settles with an
+offset; linearized at rest the loop has a continuum of equilibria, and the final error follows
+from the integral gathered during the transient (derivation in :func:`predicted_offset`).
+"""
 
 from __future__ import annotations
 
@@ -13,6 +18,8 @@ from .._validate import (
 )
 from ..controllers.hybrid import _mode_labels, coupling_signs
 from ..plant.model import check_link
+
+__all__ = ["OffsetPrediction", "predicted_offset"]
 
 
 class OffsetPrediction(NamedTuple):

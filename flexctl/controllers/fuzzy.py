@@ -119,7 +119,7 @@ def fuzzy_increment(x, z, L):
 
     Examples
     --------
-    >>> from flexctl.fuzzy import fuzzy_increment
+    >>> from flexctl import fuzzy_increment
     >>> float(fuzzy_increment(0.5, 0.0, 1.0))        # L*0.5 / (2*(2 - 0.5))
     0.16666666666666666
     >>> fuzzy_increment([0.0, 5.0], [0.0, 5.0], 1.0)   # saturates at +L
@@ -144,7 +144,7 @@ def fuzzy_block(x, z, L):
 
     The one formula of the block, used by :func:`fuzzy_increment` (after
     validation), by the controller callbacks of
-    :func:`flexctl.fuzzy_controller.fuzzy_pid` on plain floats (numpy's
+    :func:`flexctl.fuzzy_pid` on plain floats (numpy's
     per-call overhead on 0-d arrays would dominate there) and by
     :func:`flexctl.simulate_batch` on (B,) arrays.  ``L`` > 0 may be an array
     (one universe per element).
@@ -238,7 +238,7 @@ def fuzzy_rule_base(L, n_points: int = 201, *, consequent: str = "box",
 
     Examples
     --------
-    >>> from flexctl.fuzzy import fuzzy_rule_base
+    >>> from flexctl import fuzzy_rule_base
     >>> import skfuzzy.control as ctrl
     >>> sim = ctrl.ControlSystemSimulation(fuzzy_rule_base(1.0))
     >>> sim.input['x'], sim.input['z'] = 0.5, 0.0
@@ -334,7 +334,7 @@ def skfuzzy_increment(x, z, L, *, n_points: int = 201, consequent: str = "box",
 
     Examples
     --------
-    >>> from flexctl.fuzzy import skfuzzy_increment
+    >>> from flexctl import skfuzzy_increment
     >>> round(float(skfuzzy_increment(0.5, 0.0, 1.0)), 6)
     0.166667
     """

@@ -10,7 +10,7 @@ Block diagram of one fuzzy PI+D (sample period T, z^-1 = one-sample delay)::
                                        +- z^-1 - z_D -F -- K_uD --(+)-- u_D
                                                            -z^-1 -^
 
-``F`` is the fuzzy block of :mod:`flexctl.fuzzy` (closed form).
+``F`` is the fuzzy block of :mod:`flexctl.controllers.fuzzy` (closed form).
 """
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ def equivalent_pid(kp, ki, kd, kupi, kud, dt) -> PIDGains:
 
     Examples
     --------
-    >>> from flexctl.fuzzy_controller import equivalent_pid
+    >>> from flexctl import equivalent_pid
     >>> equivalent_pid(kp=4000, ki=100, kd=800, kupi=0.01, kud=0.05, dt=1e-3)
     PIDGains(kp=10000.0, ki=250.0, kd=10.0)
     """
@@ -177,7 +177,7 @@ def fuzzy_pid(kp, ki, kd, kupi, kud, L, dt, *, L_d=None, u_max=None, name=None,
         Output scalings of the PI and D blocks (torque per unit of L), N m.
     L : float
         Universe half-width of the PI block (and of the D block unless
-        ``L_d`` is given), in [1e-150, 1e150] (:data:`flexctl.fuzzy.L_RANGE`).
+        ``L_d`` is given), in [1e-150, 1e150] (:data:`flexctl.controllers.fuzzy.L_RANGE`).
     dt : float
         Sample period T, s, > 0.
     L_d : float, optional
@@ -203,7 +203,7 @@ def fuzzy_pid(kp, ki, kd, kupi, kud, L, dt, *, L_d=None, u_max=None, name=None,
 
     Notes
     -----
-    With F the fuzzy block (:func:`flexctl.fuzzy.fuzzy_increment`), e = ref - y,
+    With F the fuzzy block (:func:`flexctl.fuzzy_increment`), e = ref - y,
     v(nT) = (y(nT) - y(nT-T))/T, the controller computes at each sample
 
     .. math::
@@ -249,7 +249,7 @@ def fuzzy_pid(kp, ki, kd, kupi, kud, L, dt, *, L_d=None, u_max=None, name=None,
     Examples
     --------
     >>> import numpy as np, control as ct
-    >>> from flexctl.fuzzy_controller import fuzzy_pid
+    >>> from flexctl import fuzzy_pid
     >>> c = fuzzy_pid(kp=1.0, ki=2.0, kd=0.5, kupi=0.4, kud=0.2, L=10.0, dt=0.01,
     ...               inputs=("theta_ref", "theta"), outputs="tau_hub", name="hub_fpid")
     >>> t = np.arange(0, 0.05, 0.01)

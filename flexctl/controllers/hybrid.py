@@ -73,10 +73,10 @@ def augmented_pd_torque(theta_ref, theta, theta_dot, kp, kd, inertia, coriolis=N
     kp, kd : float or ndarray
         K_P [1/s²], K_D [1/s].
     inertia : float or ndarray
-        M_r(q) [kg·m²]: M_θθ(δ) (:func:`flexctl.model.rigid_inertia`) or the
+        M_r(q) [kg·m²]: M_θθ(δ) (:func:`flexctl.plant.model.rigid_inertia`) or the
         constant M_θθ(0) of the linear model.
     coriolis : float or ndarray, optional
-        K_r(q, q̇) [N·m] (:func:`flexctl.model.hub_coriolis`; None: none, the
+        K_r(q, q̇) [N·m] (:func:`flexctl.plant.model.hub_coriolis`; None: none, the
         linear model).
     theta_ref_dot, theta_ref_ddot : float or ndarray, optional
         θ̇_d [rad/s], θ̈_d [rad/s²] (None, both: a step, θ̇_d = θ̈_d = 0).
@@ -343,7 +343,7 @@ def augmented_pd(link, kp=PdSpec.kp, kd=PdSpec.kd, *, omega=None, zeta=None, non
     Examples
     --------
     >>> from flexctl import TABLE1, FlexibleLink
-    >>> from flexctl.hybrid import augmented_pd
+    >>> from flexctl import augmented_pd
     >>> pd = augmented_pd(FlexibleLink(TABLE1, 1), omega=2.0, zeta=1.0)
     >>> pd.output_labels
     ['u_r']
@@ -414,7 +414,7 @@ def coupling_signs(link) -> np.ndarray:
     Examples
     --------
     >>> from flexctl import TABLE1, FlexibleLink
-    >>> from flexctl.hybrid import coupling_signs
+    >>> from flexctl import coupling_signs
     >>> coupling_signs(FlexibleLink(TABLE1, 1))
     array([-1])
     """
@@ -575,7 +575,7 @@ def pi_smc(link, lam=SmcSpec.lam, phi=SmcSpec.phi, ki=SmcSpec.ki, ks=SmcSpec.ks,
     Examples
     --------
     >>> from flexctl import TABLE1, FlexibleLink
-    >>> from flexctl.hybrid import pi_smc
+    >>> from flexctl import pi_smc
     >>> smc = pi_smc(FlexibleLink(TABLE1, 1), law="paper")
     >>> smc.state_labels, smc.output_labels
     (['integral_1'], ['u_f', 'sigma_1'])

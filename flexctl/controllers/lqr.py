@@ -1,4 +1,19 @@
-"""TODO docstring (lqr)."""
+r"""LQR state feedback on the linear link model, with reference tracking via the rigid mode.
+
+What the paper does not do: one optimal linear state feedback for both the hub and the
+vibration, instead of the hybrid's two sub-controllers.
+
+- :func:`lqr_weights` — Q from weights on named outputs (θ, w_tip, rates);
+- :func:`lqr_gain` — K of ``control.lqr`` on ``link.linear()``;
+- :func:`lqr_controller` — the controller as a ``StateSpace``. The closed loop is
+  :func:`flexctl.lqr_loop` (:mod:`flexctl.loops`), the torque match
+  :func:`flexctl.match_peak_torque` (:mod:`flexctl.studies.tuning`).
+
+Tracking: the rigid mode makes every x_ref = θ_d e_θ (hub at θ_d, no deflection, at rest) an
+equilibrium of the link with τ = 0 — the stiffness matrix has a zero hub column, and the
+nonlinear terms vanish at δ = 0. So τ = −K (x − θ_d e_θ) = −K x + K_θ θ_d tracks a constant θ_d
+with zero steady-state error without an integrator, on the linear and on the nonlinear model.
+"""
 
 from __future__ import annotations
 
@@ -13,6 +28,8 @@ from .._validate import (
     check_positive,
 )
 from ..plant.model import check_link
+
+__all__ = ["LQR_PLANTS", "lqr_weights", "lqr_gain", "lqr_controller"]
 
 #: Plant variants accepted by :func:`lqr_loop`.
 LQR_PLANTS = ("nonlinear", "linear")
@@ -120,7 +137,7 @@ def lqr_gain(link, Q=None, R: float = 1.0) -> np.ndarray:
     Examples
     --------
     >>> from flexctl import TABLE1, FlexibleLink
-    >>> from flexctl.lqr import lqr_gain
+    >>> from flexctl import lqr_gain
     >>> K = lqr_gain(FlexibleLink(TABLE1, 1), R=0.01)
     >>> round(float(K[0, 0]), 6)      # sqrt(Q_theta_theta / R)
     10.0

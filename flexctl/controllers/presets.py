@@ -1,4 +1,17 @@
-"""TODO docstring (fuzzy_loops)."""
+r"""The fuzzy (PI+D)² controller's scalings: one block's gains, the design rule, the paper's preset.
+
+- :class:`FuzzyBlockGains` — the scalings of one fuzzy PI+D block at a sample period;
+- :class:`FuzzyDesign`, :func:`design_preset` — the design rule (rigid bandwidth ω_r, integral
+  time, universe ratio, vibration gains) that turns a few numbers into a :class:`FuzzyPreset`;
+- :data:`PAPER_FUZZY` — the one preset of all fuzzy scalings: the paper's K_P = 4000, K_D = 800
+  (hub) and K_P = 4000, K_D = 600 (flexible), and the values the paper does not give, chosen by
+  :func:`flexctl.tune_fuzzy` (procedure and result in :class:`FuzzyPreset`);
+- :func:`vibration_sign` — the sign with which the vibration block enters τ = u_r + s·u_vib.
+
+Measured signal of the vibration block: the tip deflection ``w_tip`` = w(L, t) [m], as the paper
+says ("tip deflection control"); its sign into the torque is derived from the model. The loop
+itself is :func:`flexctl.fuzzy_loop` (:mod:`flexctl.loops`).
+"""
 
 from __future__ import annotations
 
@@ -17,6 +30,9 @@ from ..controllers.fuzzy import check_universe
 from ..controllers.fuzzy_pid import PIDGains, equivalent_pid, fuzzy_pid
 from ..controllers.hybrid import coupling_signs
 from ..plant.model import check_link, default_link
+
+__all__ = ["PAPER_KP", "PAPER_KD_HUB", "PAPER_KD_VIB", "FuzzyBlockGains", "FuzzyDesign",
+           "FuzzyPreset", "design_preset", "PAPER_FUZZY_DESIGN", "PAPER_FUZZY", "vibration_sign"]
 
 #: The paper's input scalings (section 5): K_P on the error rate of both
 #: blocks, K_D on the output rate of the hub and of the deflection.
@@ -99,7 +115,7 @@ class FuzzyBlockGains:
         return equivalent_pid(self.kp, self.ki, self.kd, self.kupi, self.kud, self.dt)
 
     def block(self, dt=None, *, name, inputs, outputs) -> ct.NonlinearIOSystem:
-        """The block as a :func:`~flexctl.fuzzy_controller.fuzzy_pid` system at period ``dt``.
+        """The block as a :func:`~flexctl.fuzzy_pid` system at period ``dt``.
 
         ``dt`` defaults to the preset's own period.
         """
@@ -381,7 +397,7 @@ def vibration_sign(link) -> int:
     int
         ``coupling_signs(link)[0] * sign(phi_1(L))``: the sign of the torque's
         coupling to mode 1 as seen at the tip, b_1 φ_1(L) with
-        b = M(0)⁻¹[1:, 0] (:func:`flexctl.hybrid.coupling_signs`).
+        b = M(0)⁻¹[1:, 0] (:func:`flexctl.coupling_signs`).
 
     Notes
     -----

@@ -1,4 +1,22 @@
-"""TODO docstring (shaping)."""
+r"""Input shaping: zero-vibration (ZV) and ZVD shapers designed from the model's modes.
+
+What the paper does not do (its introduction lists shaped inputs as the open-loop alternative,
+GUIDE §2): convolve the reference with a short sequence of impulses whose responses cancel at a
+vibration mode, so the move itself leaves (almost) no residual vibration.
+
+- :func:`zv_shaper`, :func:`zvd_shaper` — the textbook two- and three-impulse shapers for one
+  mode (ω, ζ); :func:`convolve` — one shaper for several modes;
+- :func:`mode_parameters`, :func:`design_shaper` — ω, ζ of the lightly damped modes of a link or
+  of a (linear) closed loop, and a shaper for them;
+- :func:`residual_vibration` — the shaper's residual vibration ratio V(ω, ζ);
+- :func:`shape_reference`, :func:`shaped_step` — a reference on a time grid convolved with a
+  shaper, sampled for python-control's linear interpolation of inputs. A closed loop's response
+  to a shaped step is :func:`flexctl.shaped_response` (:mod:`flexctl.sim.shaped`).
+
+Signal path::
+
+    r(t) --> [ shaper: sum_i A_i delta(t - t_i) ] -- r_s(t) = sum_i A_i r(t - t_i) --> loop (theta_ref)
+"""
 
 from __future__ import annotations
 
@@ -18,6 +36,10 @@ from .._validate import (
     check_real,
     show,
 )
+
+__all__ = ["MAX_IMPULSES", "SHAPER_KINDS", "HOLDS", "Shaper", "zv_shaper", "zvd_shaper", "convolve",
+           "residual_vibration", "Modes", "mode_parameters", "design_shaper", "shape_reference",
+           "shaped_step"]
 
 #: Most impulses of one shaper (a convolution of many shapers multiplies their counts).
 MAX_IMPULSES = 100_000
@@ -135,7 +157,7 @@ def zv_shaper(omega, zeta=0.0) -> Shaper:
 
     Examples
     --------
-    >>> from flexctl.shaping import zv_shaper
+    >>> from flexctl import zv_shaper
     >>> s = zv_shaper(10.0)
     >>> s.times.round(6).tolist(), s.amplitudes.tolist()
     ([0.0, 0.314159], [0.5, 0.5])
@@ -169,7 +191,7 @@ def zvd_shaper(omega, zeta=0.0) -> Shaper:
 
     Examples
     --------
-    >>> from flexctl.shaping import zvd_shaper
+    >>> from flexctl import zvd_shaper
     >>> zvd_shaper(10.0).amplitudes.tolist()
     [0.25, 0.5, 0.25]
     """
@@ -195,7 +217,7 @@ def convolve(*shapers: Shaper) -> Shaper:
 
     Examples
     --------
-    >>> from flexctl.shaping import convolve, zv_shaper
+    >>> from flexctl.controllers.shaping import convolve, zv_shaper
     >>> len(convolve(zv_shaper(10.0), zv_shaper(30.0)))
     4
     """
@@ -314,7 +336,7 @@ def mode_parameters(system, max_zeta: float = 0.7) -> Modes:
     Examples
     --------
     >>> from flexctl import TABLE1, FlexibleLink
-    >>> from flexctl.shaping import mode_parameters
+    >>> from flexctl.controllers.shaping import mode_parameters
     >>> mode_parameters(FlexibleLink(TABLE1, 1)).omega.round(3)
     array([13.974])
     """
@@ -366,7 +388,7 @@ def design_shaper(system, kind: str = "zvd", modes: int = 1, *, max_zeta: float 
     Examples
     --------
     >>> from flexctl import TABLE1, FlexibleLink
-    >>> from flexctl.shaping import design_shaper
+    >>> from flexctl import design_shaper
     >>> len(design_shaper(FlexibleLink(TABLE1, 2), "zv", modes=2))
     4
     """
@@ -473,7 +495,7 @@ def shaped_step(shaper: Shaper, t, amplitude: float = 1.0, *, hold: str = "linea
     Examples
     --------
     >>> import numpy as np
-    >>> from flexctl.shaping import shaped_step, zv_shaper
+    >>> from flexctl import shaped_step, zv_shaper
     >>> t = np.linspace(0.0, 1.0, 11)
     >>> shaped_step(zv_shaper(np.pi / 0.5), t).round(3).tolist()   # impulses at 0 and 0.5 s
     [0.5, 0.5, 0.5, 0.5, 0.5, 0.75, 1.0, 1.0, 1.0, 1.0, 1.0]

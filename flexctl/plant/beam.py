@@ -170,12 +170,12 @@ class ModeShapes:
     ----------
     length, rho : float
         Beam length (m) and mass per length (kg/m), each in [1e-30, 1e30]
-        (:data:`flexctl.params.SCALE_RANGE`).
+        (:data:`flexctl.plant.params.SCALE_RANGE`).
     n : int
         Number of shapes, 1 to ``MAX_MODES``.
     tip_mass, tip_inertia : float, optional
         Tip mass (kg) and inertia (kg·m²) used in the boundary conditions,
-        in [0, 1e9 ρL] and [0, 1e9 ρL³] (:data:`flexctl.params.MAX_PAYLOAD_RATIO`).
+        in [0, 1e9 ρL] and [0, 1e9 ρL³] (:data:`flexctl.plant.params.MAX_PAYLOAD_RATIO`).
 
     Attributes
     ----------

@@ -216,7 +216,7 @@ class FlexibleLink:
     params : LinkParams
         Physical parameters (SI units), e.g. :data:`flexctl.TABLE1`.
     n_modes : int, optional
-        Number of assumed modes n, 1 to ``flexctl.beam.MAX_MODES`` (30).
+        Number of assumed modes n, 1 to ``flexctl.MAX_MODES`` (30).
     shapes : {"clamped-mass", "clamped-free"}, optional
         Shape-function family. ``"clamped-mass"`` takes β, σ from the tip
         boundary conditions of the payload as the payload model sees it (m_p

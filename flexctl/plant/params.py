@@ -249,7 +249,7 @@ def from_imperial(**values) -> LinkParams:
 
     Examples
     --------
-    >>> from flexctl.params import from_imperial
+    >>> from flexctl import from_imperial
     >>> round(from_imperial(length=4.0, rho=0.005, EI=28.6, hub_inertia=1.0).length, 4)
     1.2192
     """

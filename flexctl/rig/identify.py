@@ -19,8 +19,8 @@ Records are :class:`RigRecord` objects: a time vector and named channels in SI u
 and written to CSV with the units in the header (``time [s],tau [N m],theta [rad],w_tip [mm]``).
 
 The model is never re-implemented here: :func:`fit_link` drives the links' own right-hand side
-(:func:`flexctl.model.link_state_derivative`, on a batch of models stacked with
-:func:`flexctl.model.stack_link_arrays`, the arrays of :func:`flexctl.simulate_batch`) with the
+(:func:`flexctl.plant.model.link_state_derivative`, on a batch of models stacked with
+:func:`flexctl.plant.model.stack_link_arrays`, the arrays of :func:`flexctl.simulate_batch`) with the
 recorded torque, stepping with :func:`flexctl.sampling.rk4_step` (or exactly,
 :func:`flexctl.sampling.zoh_step`, for the linear model); the finite-difference Jacobian is one
 batched run of all the perturbed models.
@@ -247,7 +247,7 @@ def free_vibration(t, signal, n_modes=1, *, omega_max=None) -> FreeVibration:
     signal : array_like, shape (N,)
         The decaying signal (any unit: tip deflection, strain, acceleration, ...).
     n_modes : int, optional
-        Number of modes to fit (1 to ``flexctl.beam.MAX_MODES``): the ``n_modes`` largest
+        Number of modes to fit (1 to ``flexctl.MAX_MODES``): the ``n_modes`` largest
         peaks of the spectrum.
     omega_max : float, optional
         Highest frequency searched, rad/s (default: the Nyquist frequency).
@@ -294,7 +294,7 @@ def free_vibration(t, signal, n_modes=1, *, omega_max=None) -> FreeVibration:
     Examples
     --------
     >>> import numpy as np
-    >>> from flexctl.identify import free_vibration
+    >>> from flexctl import free_vibration
     >>> t = np.arange(0, 10, 1e-3)
     >>> x = np.exp(-0.02 * 14 * t) * np.cos(14 * np.sqrt(1 - 0.02**2) * t)
     >>> fv = free_vibration(t, x)
@@ -550,7 +550,7 @@ def invert_frequency(omega, initial, parameter="EI", *, mode=1, omega_se=None,
     Examples
     --------
     >>> from flexctl import TABLE1, exact_frequencies
-    >>> from flexctl.identify import invert_frequency
+    >>> from flexctl import invert_frequency
     >>> w = exact_frequencies(TABLE1.replace(EI=10.0), 1)[0]
     >>> round(invert_frequency(w, TABLE1).value, 9)
     10.0
@@ -681,7 +681,7 @@ class RigRecord:
     Examples
     --------
     >>> import numpy as np
-    >>> from flexctl.identify import RigRecord
+    >>> from flexctl import RigRecord
     >>> rec = RigRecord(np.arange(4) * 1e-3, {"tau": np.zeros(4), "theta": np.zeros(4)})
     >>> rec.names
     ('tau', 'theta')
@@ -1335,7 +1335,7 @@ def fit_link(record, initial, free=("EI", "damping", "payload_mass"), n_modes=1,
     Residual of channel c at sample k: :math:`r_{ck} = (y_c(t_k; p) + o_c - m_{ck})/\sigma_c`,
     minimized by ``scipy.optimize.least_squares`` (trust-region reflective, bounds) over the
     free parameters p scaled by their initial values and the offsets :math:`o_c`. The model
-    outputs :math:`y_c` come from integrating :func:`flexctl.model.link_state_derivative` from
+    outputs :math:`y_c` come from integrating :func:`flexctl.plant.model.link_state_derivative` from
     rest with the recorded torque: θ, θ̇, w_tip, y_tip by the link's output map, curvature
     :math:`\sum_i \varphi_i''(x)\delta_i`, strain :math:`-c` times that, tip acceleration
     :math:`L\ddot\theta + \sum_i \varphi_i(L)\ddot\delta_i` from the same right-hand side. The
@@ -1349,7 +1349,7 @@ def fit_link(record, initial, free=("EI", "damping", "payload_mass"), n_modes=1,
     Examples
     --------
     >>> import flexctl
-    >>> from flexctl.identify import RigRecord, fit_link
+    >>> from flexctl import RigRecord, fit_link
     >>> truth = flexctl.TABLE1.replace(EI=10.0)
     >>> res = flexctl.simulate_batch("fuzzy", {"link_EI": truth.EI}, tf=2.0, outputs="all")
     >>> rec = RigRecord.from_response(res.response(0), ("tau", "theta", "w_tip"))

@@ -10,28 +10,28 @@ the *same* functions as the IO systems:
 =====================  ==================================================
 block                  function (shared with the nlsys callbacks)
 =====================  ==================================================
-link                   :func:`flexctl.model.link_state_derivative`,
-                       :func:`flexctl.model.link_output` (per-element
-                       matrices from :func:`flexctl.model.stack_link_arrays`)
-augmented PD           :func:`flexctl.hybrid.augmented_pd_torque` with
-                       :func:`flexctl.model.rigid_inertia`,
-                       :func:`flexctl.model.hub_coriolis`
-PI sliding mode        :func:`flexctl.hybrid.smc_surface`,
-                       :func:`flexctl.hybrid.pi_smc_torque`,
-                       :func:`flexctl.hybrid.pi_smc_rate`
-fuzzy PI+D             :func:`flexctl.fuzzy_controller.fuzzy_pid_step`
-                       (:func:`flexctl.fuzzy.fuzzy_block`)
+link                   :func:`flexctl.plant.model.link_state_derivative`,
+                       :func:`flexctl.plant.model.link_output` (per-element
+                       matrices from :func:`flexctl.plant.model.stack_link_arrays`)
+augmented PD           :func:`flexctl.controllers.hybrid.augmented_pd_torque` with
+                       :func:`flexctl.plant.model.rigid_inertia`,
+                       :func:`flexctl.plant.model.hub_coriolis`
+PI sliding mode        :func:`flexctl.controllers.hybrid.smc_surface`,
+                       :func:`flexctl.controllers.hybrid.pi_smc_torque`,
+                       :func:`flexctl.controllers.hybrid.pi_smc_rate`
+fuzzy PI+D             :func:`flexctl.controllers.fuzzy_pid.fuzzy_pid_step`
+                       (:func:`flexctl.controllers.fuzzy.fuzzy_block`)
 integration            :func:`flexctl.sampling.rk4_step`,
                        :func:`flexctl.sampling.zoh_step`
-metrics                :func:`flexctl.metrics.step_metrics_arrays`
+metrics                :func:`flexctl.step_metrics_arrays`
 =====================  ==================================================
 
 Only the wiring is written here, and it is that of
-:func:`flexctl.hybrid.hybrid_loop` / :func:`flexctl.fuzzy_loops.fuzzy_loop`
+:func:`flexctl.hybrid_loop` / :func:`flexctl.fuzzy_loop`
 (the controllers read the link outputs named theta, theta_dot, delta_i,
 delta_i_dot, w_tip; τ = u_r + u_f; u_f = s·u_vib with
-s = :func:`~flexctl.fuzzy_loops.vibration_sign`; the sliding mode's signs
-from :func:`~flexctl.hybrid.coupling_signs`).
+s = :func:`~flexctl.vibration_sign`; the sliding mode's signs
+from :func:`~flexctl.coupling_signs`).
 
 Integration (stated in ``BatchResult.info``):
 
@@ -45,7 +45,7 @@ Integration (stated in ``BatchResult.info``):
   and, for the PI laws, also ≤ ``reset_time`` (1 ms by default: the
   integral's reset decay −I/ε must be resolved, |λh| ≤ 1); at most
   ``MAX_BATCH_STEPS`` (500 000) steps per run;
-- ``"fuzzy"``: the sampled scheme of :func:`~flexctl.fuzzy_loops.fuzzy_loop`
+- ``"fuzzy"``: the sampled scheme of :func:`~flexctl.fuzzy_loop`
   at ``dt`` (1 ms): controllers at nT, τ held, the link integrated over the
   period by RK4 with :func:`~flexctl.sampling.rk4_substeps` substeps (exact
   ZOH for the linear plant).
@@ -132,7 +132,7 @@ def batch_params(loop: str, law: str = "zero-offset") -> tuple[str, ...]:
     SI units; the plant); ``kp``, ``kd`` (augmented PD); ``lam``, ``phi``,
     ``ki``, ``ks``, ``washout``, ``reset_time`` (PI sliding mode; the sign law
     takes ``lam``, ``phi``, ``ks``); ``hub_*``/``vib_*`` with the fields of
-    :class:`flexctl.fuzzy_loops.FuzzyBlockGains` (fuzzy loop).
+    :class:`flexctl.controllers.presets.FuzzyBlockGains` (fuzzy loop).
     """
     loop = check_choice("loop", loop, LOOPS)
     law = check_choice("law", law, SMC_LAWS)
@@ -363,8 +363,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         run (all arrays of one length B); names in :func:`batch_params`:
         ``reference`` (step height, rad; default 1), plant ``link_*``
         (e.g. ``link_EI``, ``link_payload_mass``; default the link's),
-        gains (defaults those of :func:`~flexctl.hybrid.augmented_pd`,
-        :func:`~flexctl.hybrid.pi_smc`, or ``preset`` at ``dt``).
+        gains (defaults those of :func:`~flexctl.augmented_pd`,
+        :func:`~flexctl.pi_smc`, or ``preset`` at ``dt``).
     law : str or sequence of str, optional
         Sliding-mode law of ``"hybrid"`` (:data:`flexctl.SMC_LAWS`); a
         sequence of B laws may mix ``"zero-offset"``, ``"paper"``,
@@ -388,7 +388,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         Sample period of the fuzzy loop, s.
     preset : FuzzyPreset, optional
         Fuzzy scalings (default :data:`flexctl.PAPER_FUZZY`, moved to ``dt``
-        with :meth:`~flexctl.fuzzy_loops.FuzzyBlockGains.at`); ``hub_*`` /
+        with :meth:`~flexctl.controllers.presets.FuzzyBlockGains.at`); ``hub_*`` /
         ``vib_*`` params override them and are taken as given, at ``dt``.
     controller_model : {"nominal", "plant"}, optional
         ``"nominal"`` (default): the controllers use ``link`` (their M_r, G,
@@ -400,7 +400,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         Time series to keep (default the metric signals theta, tau, w_tip;
         ``()`` keeps none, ``"all"`` every output of the loop).
     band, residual_after, settle_about : optional
-        Passed to :func:`flexctl.metrics.step_metrics_arrays` (2 %,
+        Passed to :func:`flexctl.step_metrics_arrays` (2 %,
         min(3 s, tf/2) as in :func:`flexctl.compare`, "reference").
     max_state : float, optional
         A run whose |state| exceeds this (or is non-finite) is marked
@@ -409,7 +409,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         Runs simulated together; default: as many as keep the recorded
         series of a chunk within :data:`MEMORY_BUDGET` (512 MB).
     actuation : {"hub", "modal"}, optional
-        As in :func:`flexctl.hybrid.hybrid_loop`: ``"modal"`` applies u_f as a
+        As in :func:`flexctl.hybrid_loop`: ``"modal"`` applies u_f as a
         generalized force on the modal equations (the paper's simulation,
         not physically realizable); ``tau`` is then the hub torque u_r.
         ``"hybrid"`` loops only.

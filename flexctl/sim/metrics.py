@@ -365,7 +365,7 @@ def step_metrics(response, reference=1.0, band=0.02, *, residual_after=None,
     response : control.TimeResponseData
         One trace with outputs named ``theta`` [rad] (or ``output``), and
         optionally ``tau`` [N·m] and ``w_tip`` [m], e.g. from
-        :func:`flexctl.simulation.simulate`. The step is assumed to start at
+        :func:`flexctl.simulate`. The step is assumed to start at
         the first time point, from θ = 0.
     reference : float, optional
         Step height θ_d, rad (finite, non-zero).
@@ -406,7 +406,7 @@ def step_metrics(response, reference=1.0, band=0.02, *, residual_after=None,
     Examples
     --------
     >>> import numpy as np, control as ct
-    >>> from flexctl.metrics import step_metrics
+    >>> from flexctl import step_metrics
     >>> t = np.linspace(0, 10, 2001)
     >>> y = 1 - np.exp(-t)
     >>> resp = ct.TimeResponseData(t, y, output_labels=["theta"], issiso=True)
@@ -480,7 +480,7 @@ def torque_alternation(response, after=1.0, tol=1e-6) -> Alternation:
     Examples
     --------
     >>> import numpy as np, control as ct
-    >>> from flexctl.fuzzy_loops import torque_alternation
+    >>> from flexctl import torque_alternation
     >>> t = np.arange(0, 2, 1e-3)
     >>> tau = np.exp(-t) + 1e-3 * (-1.0) ** np.arange(t.size)
     >>> resp = ct.TimeResponseData(t, tau[None, :], output_labels=["tau"], issiso=False)

@@ -1,4 +1,5 @@
-"""TODO docstring (shaping)."""
+"""A closed loop's response to a shaped step: :func:`shaped_response` (the shapers are
+:mod:`flexctl.controllers.shaping`)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,8 @@ from .._validate import (
     show,
 )
 from ..controllers.shaping import Shaper, shaped_step
+
+__all__ = ["shaped_response"]
 
 
 def shaped_response(loop, shaper: Shaper, tf: float = 10.0, reference: float = 1.0, *, dt=None,
@@ -30,7 +33,7 @@ def shaped_response(loop, shaper: Shaper, tf: float = 10.0, reference: float = 1
         Step height, rad.
     dt : float, optional
         Output step of a continuous loop, s (default
-        ``flexctl.simulation.OUTPUT_STEP``, 5 ms); a discrete loop uses its own
+        ``flexctl.sim.simulation.OUTPUT_STEP``, 5 ms); a discrete loop uses its own
         period.
     params : dict, optional
         python-control parameters of the run (e.g. ``{"link_payload_mass": 0.2}``).
@@ -53,7 +56,7 @@ def shaped_response(loop, shaper: Shaper, tf: float = 10.0, reference: float = 1
     -----
     The same integration as :func:`flexctl.simulate` with its default
     settings: exact (``control.forced_response``) for a ``StateSpace``;
-    ``solve_ivp`` RK45 with the tolerances ``flexctl.simulation.RTOL``,
+    ``solve_ivp`` RK45 with the tolerances ``flexctl.sim.simulation.RTOL``,
     ``ATOL`` for a continuous nonlinear loop; python-control's
     difference-equation iteration for a discrete loop (with ``hold="zoh"``).
     """

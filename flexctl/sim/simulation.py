@@ -319,7 +319,7 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
     Parameters
     ----------
     loop : control.NonlinearIOSystem or control.StateSpace
-        Closed loop, e.g. from :func:`flexctl.hybrid.hybrid_loop`, or a
+        Closed loop, e.g. from :func:`flexctl.hybrid_loop`, or a
         discrete-time loop (``loop.dt > 0``).
     tf : float, optional
         Final time, s (finite, > 0; at most :data:`MAX_SAMPLES` output samples).
@@ -397,8 +397,8 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
     Examples
     --------
     >>> from flexctl import TABLE1, FlexibleLink
-    >>> from flexctl.hybrid import hybrid_loop
-    >>> from flexctl.simulation import simulate
+    >>> from flexctl import hybrid_loop
+    >>> from flexctl import simulate
     >>> resp = simulate(hybrid_loop(FlexibleLink(TABLE1, 1)), tf=1.0)
     >>> resp.solver["solver"]
     'adaptive'

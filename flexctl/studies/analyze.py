@@ -29,7 +29,7 @@ class AnalysisResult:
     """What :func:`analyze` computed: the table, the links, figures and files.
 
     ``figures`` holds matplotlib figures by name; ``plots`` the same as the
-    ``control.ControlPlot`` objects :mod:`flexctl.plots` returned (lines, axes, legend).
+    ``control.ControlPlot`` objects :mod:`flexctl.studies.plots` returned (lines, axes, legend).
     """
 
     table: list[dict]
@@ -86,7 +86,7 @@ def analyze(out=None, modes=3, payload: str = "consistent", params: LinkParams =
     (τ → θ and τ → y_tip/L at the largest n, magnitude in dB),
     ``rlocus_theta``, ``rlocus_y_tip`` (PD loop closed on θ and on y_tip/L at
     the largest n, with a zoom panel on the first flexible mode), drawn by
-    :mod:`flexctl.plots`.
+    :mod:`flexctl.studies.plots`.
     """
     from . import plots
 

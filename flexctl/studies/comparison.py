@@ -1,7 +1,7 @@
 """Paper reproduction: the hybrid and fuzzy (PI+D)² controllers on a 1 rad step.
 
 :func:`compare` simulates every controller on the chosen plant(s), computes
-:func:`flexctl.metrics.step_metrics`, checks the paper's claims against the
+:func:`flexctl.step_metrics`, checks the paper's claims against the
 measured numbers and draws the paper's Figs. 4–7. The CLI ``flexctl compare``
 is a thin layer over it.
 """
@@ -137,7 +137,7 @@ class CompareResult:
         """A table as a ``pandas.DataFrame``: ``"metrics"`` (default), ``"claims"`` or ``"by_reading"``.
 
         The files ``metrics.csv``, ``claims.csv`` and ``claims_by_reading.csv`` are written from
-        these frames (:func:`flexctl.frames.write_frame`): ``pandas.read_csv`` reads them back equal.
+        these frames (:func:`flexctl.studies.frames.write_frame`): ``pandas.read_csv`` reads them back equal.
         """
         from ..studies.frames import compare_frame
 
@@ -415,7 +415,7 @@ def _sig(resp, name, scale=1.0):
 
 
 def _figures(responses, plants, controllers, reference, band, lengths=None):
-    """Figs. 4–7 per plant, drawn by :func:`flexctl.plots.compare_figures` (one palette)."""
+    """Figs. 4–7 per plant, drawn by :func:`flexctl.studies.plots.compare_figures` (one palette)."""
     from ..studies.plots import compare_figures
 
     return compare_figures(responses, plants, controllers, reference, band, lengths)

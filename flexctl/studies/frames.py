@@ -104,7 +104,7 @@ def write_frame(df, out, name: str, formats=("md", "csv"), columns=None) -> list
 
     CSV: ``DataFrame.to_csv`` with full float precision (``repr``), missing values empty, no
     index (``pandas.read_csv`` reads it back equal). Markdown and JSON: as
-    :func:`flexctl.reporting.table_text` writes rows (4 significant digits, em dash for a
+    :func:`flexctl.studies.reporting.table_text` writes rows (4 significant digits, em dash for a
     missing value; JSON null).
     """
     from ..studies.reporting import table_text

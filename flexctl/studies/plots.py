@@ -110,7 +110,7 @@ def controller_key(name) -> tuple:
                        f"controller ({', '.join(COMPARE_CONTROLLERS)}), a sweep controller "
                        f"({', '.join(SWEEP_CONTROLLERS)}) or a law name.")
     if key not in PALETTE:
-        raise KeyError(f"{key!r} is not in flexctl.plots.PALETTE.")
+        raise KeyError(f"{key!r} is not in flexctl.studies.plots.PALETTE.")
     return key
 
 

@@ -44,7 +44,7 @@ def prepare_out(out) -> Path:
 def save_figure(fig, out: Path, name: str, formats=("png",), dpi: int = 150) -> list[Path]:
     """Save a Figure (or ``control.ControlPlot``) as ``out/name.<fmt>`` (png, svg, pdf); return the paths.
 
-    Raster figures are written at ``dpi`` but never below 150 (:func:`flexctl.plots.save`).
+    Raster figures are written at ``dpi`` but never below 150 (:func:`flexctl.studies.plots.save`).
     A file that cannot be written raises ``OSError`` naming it.
     """
     from ..studies.plots import save

@@ -873,7 +873,7 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, sampler="random"
     Parameters
     ----------
     grid : mapping
-        Swept key → values. Keys: any name of :func:`flexctl.batch.batch_params`
+        Swept key → values. Keys: any name of :func:`flexctl.sim.batch.batch_params`
         for every selected controller (``link_payload_mass`` [kg], ``kp``, …),
         or ``link_<field>_scale`` to scale the nominal link's field (e.g.
         ``link_EI_scale``: EI = scale × nominal EI). Without ``monte_carlo``
@@ -928,7 +928,7 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, sampler="random"
         True: a text progress bar on stderr; a callable gets (runs done, runs).
     figure : bool, optional
         Draw settling time and residual vibration against the swept keys
-        (:func:`flexctl.plots.sweep_map`).
+        (:func:`flexctl.studies.plots.sweep_map`).
     fig_formats : tuple of {"png", "svg", "pdf"}, optional
         Formats of ``sweep.<fmt>`` (PNG at 150 dpi).
     overwrite : bool, optional
@@ -957,7 +957,7 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, sampler="random"
     Each run is independent, so the numbers do not depend on the executor
     (tested: a process pool against one chunk, and a Dask ``LocalCluster``
     against the local pool); a chunk's RK4 step is its stiffest run's (see
-    :func:`flexctl.batch.stable_step`), so a stiff point can change the others
+    :func:`flexctl.sim.batch.stable_step`), so a stiff point can change the others
     of its chunk to the RK4 error. A resumed sweep uses the same chunks.
 
     Examples
@@ -1063,7 +1063,7 @@ def resume_sweep(out, *, executor=None, workers=None, progress=True, figure=True
 
 
 def _figure(result, axes, random):
-    """Settling time and residual vibration against the swept keys (:func:`flexctl.plots.sweep_map`)."""
+    """Settling time and residual vibration against the swept keys (:func:`.plots.sweep_map`)."""
     from ..studies.plots import sweep_map
 
     return sweep_map(result, axes, random)

@@ -30,6 +30,9 @@ from ..plant.model import check_link, default_link
 from ..progress import bar
 from ..vocabulary import PLANTS, residual_window
 
+__all__ = ["vibration_design", "FuzzyTuning", "hybrid_peak_torque", "tune_fuzzy", "TorqueMatch",
+           "match_peak_torque"]
+
 
 # --------------------------------------------------------------------------
 # Fast stepping of a fuzzy loop
@@ -180,7 +183,7 @@ def hybrid_peak_torque(link, reference=1.0, kp=None) -> float:
     """Peak |τ| of the hybrid controller on a step: its torque at t = 0, N m.
 
     At rest δ = δ̇ = 0, so σ = 0 and u_f = 0, and the augmented PD gives
-    u_r = M_θθ(0) K_P θ_d (:func:`flexctl.hybrid.augmented_pd_torque`); it is
+    u_r = M_θθ(0) K_P θ_d (:func:`flexctl.controllers.hybrid.augmented_pd_torque`); it is
     the hybrid's peak on the plants of :func:`flexctl.compare` (checked there).
 
     Parameters
