@@ -12,7 +12,7 @@ from . import _aliases
 
 _aliases.install()     # the module paths before 0.2 (flexctl.batch, flexctl.hybrid, ...)
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 #: Public name → (module, attribute). The package imports lazily (PEP 562, as scipy
 #: does): ``import flexctl`` and ``flexctl --help`` load no numpy or python-control; the first

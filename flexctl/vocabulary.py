@@ -61,10 +61,7 @@ CONTROLLER_MODELS = ("nominal", "plant")
 #: Controllers of a sweep: name → (loop, law) of :func:`flexctl.simulate_batch`.
 SWEEP_CONTROLLERS = {
     "hybrid": ("hybrid", "zero-offset"),
-    "hybrid-paper": ("hybrid", "paper"),
-    "hybrid-paper-saturated": ("hybrid", "paper-saturated"),
-    "hybrid-no-integral": ("hybrid", "no-integral"),
-    "hybrid-sign": ("hybrid", "sign"),
+    **{f"hybrid-{law}": ("hybrid", law) for law in SMC_LAWS if law != "zero-offset"},   # every law
     "fuzzy": ("fuzzy", "zero-offset"),
     "pd": ("pd", "zero-offset"),
 }

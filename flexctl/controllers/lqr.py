@@ -28,11 +28,12 @@ from .._validate import (
     check_positive,
 )
 from ..plant.model import check_link
+from ..vocabulary import PLANTS
 
 __all__ = ["LQR_PLANTS", "lqr_weights", "lqr_gain", "lqr_controller"]
 
 #: Plant variants accepted by :func:`lqr_loop`.
-LQR_PLANTS = ("nonlinear", "linear")
+LQR_PLANTS = PLANTS          # the one list (flexctl.vocabulary.PLANTS)
 
 
 

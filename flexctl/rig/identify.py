@@ -46,6 +46,7 @@ from ..plant.model import FlexibleLink, cached_link, link_state_derivative, stac
 from ..plant.params import LinkParams
 from ..sampling import rk4_step, rk4_substeps, zoh_matrices, zoh_step
 from ..vocabulary import MAX_MODES, PAYLOADS, SHAPES
+from ..vocabulary import PLANTS as _VOCAB_PLANTS
 
 __all__ = [
     "free_vibration",
@@ -960,7 +961,7 @@ FITTABLE = ("length", "rho", "EI", "hub_inertia", "payload_mass", "payload_inert
 _PARAM_UNITS = {"length": "m", "rho": "kg/m", "EI": "N m^2", "hub_inertia": "kg m^2",
                 "payload_mass": "kg", "payload_inertia": "kg m^2", "damping": "N m s"}
 _POSITIVE = ("length", "rho", "EI", "hub_inertia")
-PLANTS = ("nonlinear", "linear")
+PLANTS = _VOCAB_PLANTS           # the one list (flexctl.vocabulary.PLANTS)
 HOLDS = ("zoh", "linear")
 
 

@@ -1,0 +1,186 @@
+"""The package's shape (issue 11): one-way layers, the module paths before 0.2, one vocabulary.
+
+The layer table below is the architecture of ARCHITECTURE.md; a test parses every import of
+every module (function-level imports included) and fails on one that points up a layer.
+"""
+
+import ast
+import importlib
+import re
+from pathlib import Path
+
+import pytest
+
+import flexctl
+from flexctl._aliases import MOVED
+
+ROOT = Path(flexctl.__file__).resolve().parent
+REPO = ROOT.parent
+
+#: Layer of each top-level module or subpackage: a module may import its own layer and below.
+LAYERS = {
+    # 0: words, checks, numerics and display helpers, no physics
+    "vocabulary": 0, "_validate": 0, "_guards": 0, "_ops": 0, "_sentinel": 0, "_wiring": 0,
+    "_aliases": 0, "guards": 0, "readout": 0, "progress": 0, "sampling": 0,
+    "plant": 1,          # parameters, beam, model
+    "controllers": 2,    # the laws and their IO blocks
+    "loops": 3,          # every closed loop (interconnect) and its LoopSpec
+    "sim": 4,            # simulation, metrics, batch front end and engines
+    "analysis": 5,       # linear analysis
+    "studies": 6,        # compare, sweeps, tuning, figures, tables
+    "rig": 7,            # identification and C export
+    "cli": 8,
+}
+
+#: Public names of the modules that were split, as their __all__ read before 0.2.
+SPLIT_BEFORE = {
+    "hybrid": ["augmented_pd", "pi_smc", "augmented_pd_torque", "smc_surface", "pi_smc_torque",
+               "pi_smc_rate", "hybrid_loop", "coupling_signs", "predicted_offset", "OffsetPrediction",
+               "SMC_LAWS", "LAW_DESCRIPTIONS", "ACTUATIONS", "PLANTS", "DEFAULT_WASHOUT",
+               "DEFAULT_RESET_TIME"],
+    "fuzzy_loops": ["FuzzyBlockGains", "FuzzyDesign", "FuzzyPreset", "FuzzyTuning", "Alternation",
+                    "PAPER_FUZZY", "PAPER_FUZZY_DESIGN", "PAPER_KP", "PAPER_KD_HUB", "PAPER_KD_VIB",
+                    "fuzzy_loop", "sampled_hybrid_loop", "vibration_sign", "design_preset",
+                    "vibration_design", "tune_fuzzy", "hybrid_peak_torque", "torque_alternation"],
+    "lqr": ["lqr_weights", "lqr_gain", "lqr_controller", "lqr_loop", "match_peak_torque", "TorqueMatch",
+            "LQR_PLANTS"],
+    "shaping": ["Shaper", "Modes", "zv_shaper", "zvd_shaper", "convolve", "residual_vibration",
+                "mode_parameters", "design_shaper", "shape_reference", "shaped_step", "shaped_response",
+                "SHAPER_KINDS", "HOLDS"],
+}
+#: Names removed in 0.2 (CHANGELOG.md says why and what replaces them).
+REMOVED = {"fuzzy_loops": ["fast_response"], "hybrid": ["SOLVER_ATTR", "STEP_ATTR"]}
+
+
+def _modules():
+    for p in sorted(ROOT.rglob("*.py")):
+        rel = p.relative_to(ROOT).with_suffix("").parts
+        if rel != ("__init__",):
+            yield p, rel
+
+
+def _imports(path, rel):
+    """(line, target top-level name) of every flexctl-internal import in a module."""
+    pkg = ["flexctl", *rel[:-1]]
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.level:
+            base = pkg[:len(pkg) - (node.level - 1)]
+            target = base + (node.module.split(".") if node.module else [])
+            heads = [target[1]] if len(target) > 1 else [a.name for a in node.names]
+            for h in heads:
+                yield node.lineno, h
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("flexctl."):
+            yield node.lineno, node.module.split(".")[1]
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name.startswith("flexctl."):
+                    yield node.lineno, a.name.split(".")[1]
+
+
+def _compat_lines(path):
+    """Lines of the compat hooks (``__getattr__`` of a package __init__), exempt from the layers."""
+    if path.name != "__init__.py":
+        return set()
+    out = set()
+    for node in ast.parse(path.read_text()).body:
+        if isinstance(node, ast.FunctionDef) and node.name == "__getattr__":
+            out |= set(range(node.lineno, node.end_lineno + 1))
+    return out
+
+
+def test_every_module_has_a_layer_and_imports_only_its_own_or_lower_ones():
+    bad = []
+    for path, rel in _modules():
+        assert rel[0] in LAYERS, f"{path}: not in the layer table of tests/test_layout.py"
+        mine = LAYERS[rel[0]]
+        exempt = _compat_lines(path)
+        for line, head in _imports(path, rel):
+            if head in LAYERS and LAYERS[head] > mine and line not in exempt:
+                bad.append(f"{path.relative_to(REPO)}:{line} (layer {mine}) imports {head} "
+                           f"(layer {LAYERS[head]})")
+    assert not bad, "imports pointing up a layer:\n" + "\n".join(bad)
+
+
+def test_the_layer_check_catches_an_upward_import(tmp_path):
+    # negative control: a controller module importing the loops is flagged
+    p = tmp_path / "bad.py"
+    p.write_text("from ..loops import hybrid_loop\n\ndef f():\n    from ..studies import plots\n")
+    heads = [h for _, h in _imports(p, ("controllers", "bad"))]
+    assert heads == ["loops", "studies"]
+    assert all(LAYERS[h] > LAYERS["controllers"] for h in heads)
+
+
+@pytest.mark.parametrize("old", sorted(MOVED))
+def test_module_paths_before_0_2_still_import(old):
+    mod = importlib.import_module(f"flexctl.{old}")
+    target = MOVED[old]
+    if isinstance(target, str):
+        # the same module object: monkeypatching either name patches both
+        assert mod is importlib.import_module(f"flexctl.{target}")
+        assert mod.__spec__.name == f"flexctl.{target}"
+    else:
+        for name in SPLIT_BEFORE[old]:
+            assert getattr(mod, name) is not None, (old, name)
+        for name in REMOVED.get(old, ()):
+            with pytest.raises(AttributeError, match="split into"):
+                getattr(mod, name)
+
+
+def test_old_paths_reach_the_same_objects_as_the_new_ones():
+    from flexctl.batch import simulate_batch as a
+    from flexctl.hybrid import hybrid_loop as c
+    from flexctl.hybrid import pi_smc as e
+    from flexctl.loops import hybrid_loop as d
+    from flexctl.sim.batch import simulate_batch as b
+
+    assert a is b is flexctl.simulate_batch and c is d is flexctl.hybrid_loop
+    assert e is flexctl.pi_smc
+    assert flexctl.sweeps.parse_range is flexctl.studies.sweeps.parse_range
+
+
+def test_removed_names_are_in_the_changelog():
+    log = (REPO / "CHANGELOG.md").read_text()
+    for names in REMOVED.values():
+        for name in names:
+            assert f"`{name}`" in log, name
+    for old, target in MOVED.items():
+        assert f"`flexctl.{old}`" in log, old
+
+
+def test_law_and_choice_words_are_defined_once_in_the_vocabulary():
+    """No module but vocabulary.py assigns a tuple of law or choice words."""
+    from flexctl import vocabulary
+
+    words = {w for name in ("SMC_LAWS", "LOOPS", "PLANTS", "ACTUATIONS", "SHAPES", "PAYLOADS")
+             for w in getattr(vocabulary, name)}
+    literal = re.compile(r"^[A-Z_]+ = \((\"[a-z-]+\",? ?)+\)", re.M)
+    offenders = []
+    for path, _ in _modules():
+        if path.name == "vocabulary.py":
+            continue
+        for m in literal.finditer(path.read_text()):
+            found = set(re.findall(r'"([a-z-]+)"', m.group(0)))
+            if found and found <= words:
+                offenders.append(f"{path.relative_to(REPO)}: {m.group(0)}")
+    assert not offenders, "\n".join(offenders)
+
+
+def test_blocks_and_loops_carry_typed_specs_not_loose_attributes():
+    from flexctl.controllers.hybrid import PdSpec, SmcSpec
+    from flexctl.loops import LoopSpec
+
+    link = flexctl.FlexibleLink(flexctl.TABLE1, 1)
+    smc = flexctl.pi_smc(link, law="paper-saturated")
+    assert isinstance(smc.spec, SmcSpec) and smc.spec.saturate and smc.spec.leak == 0.0
+    assert smc.spec.coupling_sign == (-1,)
+    pd = flexctl.augmented_pd(link, kp=4.0)
+    assert isinstance(pd.spec, PdSpec) and pd.spec.kp == 4.0
+    loop = flexctl.hybrid_loop(link, pd, smc)
+    assert isinstance(loop.spec, LoopSpec) and loop.spec.smc is smc.spec and loop.spec.pd is pd.spec
+    assert loop.spec.kind == "hybrid" and loop.law == "paper-saturated"
+    for attr in ("flexctl_solver", "flexctl_max_step", "hybrid_blocks", "fuzzy_blocks", "washout"):
+        assert not hasattr(loop, attr) and not hasattr(smc, attr), attr
+    with pytest.raises(ValueError, match="law must be one of"):
+        SmcSpec(law="pi")
+    with pytest.raises(ValueError, match="law must be one of"):
+        flexctl.controllers.hybrid.pi_smc_torque(0.5, 0.0, 1.0, 1.0, 1.0, "pi")
