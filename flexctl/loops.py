@@ -40,7 +40,8 @@ from .sampling import rk4_substeps, sampled
 from .vocabulary import ACTUATIONS, PLANTS
 
 __all__ = ["CONTROL_OUTPUTS", "LOOP_KINDS", "loop_outputs", "LoopSpec", "spec_of", "wire_hybrid",
-           "fixed_step_bound", "REFERENCE_SIGNALS", "resolve_hybrid_blocks", "hybrid_loop",
+           "STEP_FACTOR", "undamped_step_bound", "fixed_step_bound", "REFERENCE_SIGNALS",
+           "resolve_hybrid_blocks", "hybrid_loop",
            "fuzzy_loop", "sampled_hybrid_loop", "lqr_loop"]
 
 #: Outputs every loop adds after the link's: hub torque, its two parts, hub error.
@@ -211,6 +212,15 @@ def wire_hybrid(link_sys, pd, smc, ref_all, name, actuation="hub", **kwargs):
                            **kwargs)
 
 
+#: |λ|·h of the RK4 step rule: the fastest eigenvalue resolved with |λ| h ≤ STEP_FACTOR.
+STEP_FACTOR = 0.5
+
+
+def undamped_step_bound(link) -> float:
+    """STEP_FACTOR/ω_max (s): the RK4 step that resolves the link's fastest undamped mode."""
+    return STEP_FACTOR / float(np.max(link.frequencies()))
+
+
 def fixed_step_bound(link, pd=None) -> float:
     """Largest RK4 step (s) resolving the link's fastest eigenvalue with |λ|·h ≤ 0.5.
 
@@ -236,7 +246,7 @@ def fixed_step_bound(link, pd=None) -> float:
         K[0], K[nq] = -m00 * kp, -m00 * kd
         with np.errstate(all="ignore"):
             rate = max(rate, spectral_radius(A + np.outer(B, K)))
-    return 0.5 / rate if rate > 0 else np.inf
+    return STEP_FACTOR / rate if rate > 0 else np.inf
 
 
 #: Reference inputs a rigid controller may read.
@@ -725,4 +735,4 @@ def lqr_loop(link, Q=None, R: float = 1.0, *, K=None, plant: str = "nonlinear",
     loop.Q, loop.R = Q, R
     # fastest open-loop mode, for simulate's step budget (as hybrid_loop's bound)
     return _attach(loop, LoopSpec(kind="lqr", link=link, plant=plant,
-                                  max_step=0.5 / float(np.max(link.frequencies())), blocks=(ctrl,)))
+                                  max_step=undamped_step_bound(link), blocks=(ctrl,)))
