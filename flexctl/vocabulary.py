@@ -6,6 +6,18 @@ implement them import these constants (and re-export them under their historical
 CLI builds its ``choices`` from them, so a new law or reading is added in one place. This module
 imports nothing but the standard library: ``flexctl --help`` reads it without loading numpy or
 python-control.
+
+Two words keep two meanings for compatibility (the public arguments are unchanged); each
+docstring says which one it takes:
+
+- ``plant``: in the loops, :func:`flexctl.simulate_batch` and :func:`flexctl.sweep` it is the
+  *link model in the loop*, :data:`PLANTS` (``"nonlinear"``/``"linear"``); in
+  :func:`flexctl.compare` and ``flexctl compare --plant`` it is *which parameter reading*,
+  :data:`PLANT_CHOICES` (``"consistent"`` Table 1 model, ``"paper"`` printed matrices, ``"both"``).
+- ``dt``: in :func:`flexctl.simulate` the *output grid* of a continuous loop (the sample period
+  of a discrete one); in :func:`flexctl.simulate_batch`, :func:`flexctl.fuzzy_loop` and
+  :func:`flexctl.sampled_hybrid_loop` the *sample period* of a sampled controller (the batch's
+  output grid of continuous loops is ``output_step``).
 """
 
 from __future__ import annotations
