@@ -545,6 +545,17 @@ def _one_line(exc) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
+def _is_simulation_error(exc) -> bool:
+    """Whether ``exc`` is a :class:`flexctl.sim.simulation.SimulationError`.
+
+    Looked up in ``sys.modules`` rather than imported: importing the module loads python-control
+    (~1.5 s), which ``flexctl --help`` must not pay, and a SimulationError can only have been
+    raised once the module was imported.
+    """
+    mod = sys.modules.get("flexctl.sim.simulation")
+    return mod is not None and isinstance(exc, mod.SimulationError)
+
+
 def main(argv=None) -> int:
     """Entry point of the ``flexctl`` console script.
 
@@ -552,8 +563,6 @@ def main(argv=None) -> int:
     that failed or an internal error (one line, never a traceback); 130 Ctrl-C
     (one line saying what was kept).
     """
-    from .sim.simulation import SimulationError
-
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
@@ -581,10 +590,10 @@ def main(argv=None) -> int:
     except (CLIError, ValueError, TypeError, OSError) as exc:
         print(f"{cmd}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except SimulationError as exc:
-        print(f"{cmd}: error: the simulation failed: {_one_line(exc)}", file=sys.stderr)
-        return 1
     except Exception as exc:  # noqa: BLE001 - never a traceback: one line, exit 1
+        if _is_simulation_error(exc):
+            print(f"{cmd}: error: the simulation failed: {_one_line(exc)}", file=sys.stderr)
+            return 1
         print(f"{cmd}: error: internal error, please report it: {type(exc).__name__}: "
               f"{_one_line(exc)}", file=sys.stderr)
         return 1

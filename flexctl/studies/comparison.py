@@ -422,7 +422,7 @@ def _figures(responses, plants, controllers, reference, band, lengths=None):
 
 
 def _batch_groups(ctrls):
-    """Controllers grouped by loop structure: one simulate_batch call per group (all plants)."""
+    """Controllers grouped by loop structure: the runs of a group can share one simulate_batch call."""
     groups = {}
     for c in ctrls:
         fam, law, act = CONTROLLERS[c]
@@ -436,11 +436,33 @@ def _batch_groups(ctrls):
     return groups
 
 
+#: A group of at least this many runs is simulated as one batch; a smaller one as separate B = 1
+#: calls, which take the engines' plain-float path (no batch axis). Measured on the engines of
+#: flexctl 0.1 (``benchmarks/bench.py``): one call with a batch axis costs about three B = 1 calls
+#: whatever B is up to ~10 (the per-step numpy overhead dominates such tiny batches), so batching
+#: pays from four runs on. The numbers do not depend on the grouping (tests/test_compare.py).
+MIN_BATCH = 4
+
+
+def _call_cost(key, n_runs, tf, dt):
+    """Rough relative cost of one simulate_batch call, to start the longest calls first.
+
+    Steps of the run (the PI laws step at 1 ms, the sign law and PD only at 5 ms, the fuzzy loop
+    at ``dt``), times 3 for a call with a batch axis (see :data:`MIN_BATCH`). Only the order of
+    the calls depends on it, never a number.
+    """
+    step = {"hybrid": 1e-3, "modal": 1e-3, "fuzzy": dt}.get(key, 5e-3)
+    return tf / step * (3.0 if n_runs > 1 else 1.0)
+
+
 def _run_group(job):
     """One simulate_batch call of :func:`compare` (module level: it runs in a worker process)."""
     from ..sim.batch import simulate_batch
 
     key, laws, kw = job
+    if len(laws) == 1:                   # B = 1: the plain-float path, plain arguments
+        kw = {**kw, "link": kw["link"][0]}
+        laws = laws[0]
     t0 = time.perf_counter()
     if key in ("hybrid", "modal"):
         res = simulate_batch("hybrid", law=laws, actuation="modal" if key == "modal" else "hub", **kw)
@@ -453,53 +475,130 @@ def _run_group(job):
 
 def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, workers, preset,
                       show_bar=False):
-    """Every (plant, controller) response by the batch path: one batch per loop structure.
+    """Every (plant, controller) response by the batch path.
 
-    The batches run side by side in ``workers`` processes (each is one vectorized
-    simulate_batch call; they are independent).
+    A loop structure with :data:`MIN_BATCH` runs or more (over all plants) is one
+    vectorized simulate_batch call; the runs of a smaller group are B = 1 calls. The
+    calls are independent: they run in ``workers`` processes, the longest first.
+    Returns the responses and the wall time of each group (the sum of its calls).
     """
+    from ..sim.batch import simulate_batch  # noqa: F401 - imported once, before the workers fork
+
     groups = _batch_groups(ctrls)
     jobs, cases_of = [], []
     for key, members in groups.items():
         cases = [(pname, c) for c in members for pname in links]
-        kw = dict(link=[links[p] for p, _ in cases], tf=tf, params={"reference": reference},
-                  outputs="all", band=band, residual_after=res_after)
-        if key == "fuzzy":
-            kw["dt"] = dt
-            kw["preset"] = preset
-        jobs.append((key, [CONTROLLERS[c][1] for _, c in cases], kw))
-        cases_of.append(cases)
+        calls = [cases] if len(cases) >= MIN_BATCH else [[case] for case in cases]
+        for part in calls:
+            kw = dict(link=[links[p] for p, _ in part], tf=tf, params={"reference": reference},
+                      outputs="all", band=band, residual_after=res_after)
+            if key == "fuzzy":
+                kw["dt"] = dt
+                kw["preset"] = preset
+            jobs.append((key, [CONTROLLERS[c][1] for _, c in part], kw))
+            cases_of.append(part)
     for k, members in enumerate(groups.values(), 1):
-        say(f"[{k}/{len(groups)}] batch of {len(cases_of[k - 1])}: {', '.join(members)} on the "
-            f"{' and '.join(links)} plant(s)")
+        n = len(members) * len(links)
+        how = f"batch of {n}" if n >= MIN_BATCH else plural(n, "run")
+        say(f"[{k}/{len(groups)}] {how}: {', '.join(members)} on the {' and '.join(links)} plant(s)")
+    # Longest first (list scheduling): the batch of the PI laws (1 ms steps) is the longest.
+    order = sorted(range(len(jobs)), key=lambda i: -_call_cost(jobs[i][0], len(cases_of[i]), tf, dt))
     workers = min(len(jobs), os.cpu_count() or 1) if workers is None else workers
+    pbar = bar(len(jobs), "compare", show_bar, unit="call")
+    done = {}
     if workers > 1 and len(jobs) > 1:
         import concurrent.futures as cf
 
-        # Longest first: the smooth hybrid batches (1 ms steps) are the longest.
-        order = sorted(range(len(jobs)), key=lambda i: jobs[i][0] not in ("hybrid", "modal"))
-        pbar = bar(len(jobs), "compare", show_bar, unit="batch")
-        with cf.ProcessPoolExecutor(max_workers=workers) as pool:
+        with cf.ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
             futs = {pool.submit(_run_group, jobs[i]): i for i in order}
-            done = {}
             for f in cf.as_completed(futs):
                 done[futs[f]] = f.result()
                 pbar.update(1)
-        pbar.close()
     else:
-        pbar = bar(len(jobs), "compare", show_bar, unit="batch")
-        done = {}
-        for i, job in enumerate(jobs):
-            done[i] = _run_group(job)
+        for i in order:
+            done[i] = _run_group(jobs[i])
             pbar.update(1)
-        pbar.close()
+    pbar.close()
     responses, timings = {}, {}
     for i, (key, _, _) in enumerate(jobs):
         res, wall = done[i]
-        timings[("batch", key)] = wall
+        timings[("batch", key)] = timings.get(("batch", key), 0.0) + wall
         for b, case in enumerate(cases_of[i]):
             responses[case] = res.response(b)
     return responses, timings
+
+
+def _save_part(figures, names, outdir, fig_formats, conn):
+    """Save ``names`` of ``figures`` (in a forked child) and send back the paths or the error."""
+    try:
+        conn.send({n: save_figure(figures[n], outdir, n, fig_formats) for n in names})
+    except BaseException as exc:  # noqa: BLE001 - handed to the parent, which raises it
+        try:
+            conn.send(exc)
+        except Exception:  # noqa: BLE001 - an exception that does not pickle
+            conn.send(RuntimeError(f"{type(exc).__name__}: {exc}"))
+    finally:
+        conn.close()
+
+
+def _can_fork_savers() -> bool:
+    """Whether the drawn figures can be saved in forked children.
+
+    Only with the Agg backend (the CLI's; no GUI state to inherit), the fork start method
+    (not on Windows) and no other thread in this process (a fork copies only the calling one).
+    """
+    import multiprocessing as mp
+    import threading
+
+    import matplotlib
+
+    return (matplotlib.get_backend().lower() == "agg" and "fork" in mp.get_all_start_methods()
+            and threading.active_count() == 1)
+
+
+def _save_figures(figures, outdir, fig_formats, workers, side_task=None):
+    """Save ``figures`` in ``outdir``; returns (their paths in order, ``side_task()``'s result).
+
+    Rendering Figs. 4–7 at 150 dpi is most of what the figures cost: with ``workers`` > 1
+    (default: the number of cores) forked children, which inherit the drawn figures, save
+    most of them while this process runs ``side_task`` (the tables) and saves the rest.
+    """
+    names = list(figures)
+    n = min(os.cpu_count() or 1, len(names)) if workers is None else min(workers, len(names))
+    if n < 2 or not _can_fork_savers():
+        paths = [p for name in names for p in save_figure(figures[name], outdir, name, fig_formats)]
+        return paths, (side_task() if side_task else [])
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    own = names[:max(1, len(names) // n - (1 if side_task else 0))]    # the tables weigh ~1 figure
+    rest = names[len(own):]
+    parts = [rest[i::n - 1] for i in range(n - 1)]
+    children = []
+    for part in parts:
+        recv, send = ctx.Pipe(duplex=False)
+        proc = ctx.Process(target=_save_part, args=(figures, part, outdir, fig_formats, send),
+                           daemon=True)
+        proc.start()
+        send.close()
+        children.append((proc, recv))
+    done = {}
+    try:
+        side = side_task() if side_task else []
+        done.update({name: save_figure(figures[name], outdir, name, fig_formats) for name in own})
+        for proc, recv in children:
+            try:
+                got = recv.recv()
+            except EOFError:
+                got = RuntimeError(f"the process saving figures exited with status {proc.exitcode}")
+            if isinstance(got, BaseException):
+                raise got
+            done.update(got)
+    finally:
+        for proc, recv in children:
+            recv.close()
+            proc.join()
+    return [p for name in names for p in done[name]], side
 
 
 def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *,
@@ -540,18 +639,22 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         a callable or True also shows a progress bar over the batches (tqdm,
         stderr). None or False: quiet.
     engine : {"batch", "python-control"}, optional
-        ``"batch"`` (default): :func:`flexctl.simulate_batch`, one batch per
-        loop structure over all plants — the zero-offset and paper laws
-        together (fixed-step RK4, 1 ms), the sign law (5 ms, the step of
-        ``simulate``'s fixed-step path) and PD only (5 ms), the fuzzy loop
-        (sampled, ``dt``). ``"python-control"``: ``simulate(hybrid_loop(...))``
-        and ``simulate(fuzzy_loop(...))`` one by one (solve_ivp for the
-        smooth laws). They agree to the tolerances of ``tests/test_batch.py``;
-        the responses have the same output names either way. ``timings``
-        holds each batch's wall time under ``("batch", structure)``.
+        ``"batch"`` (default): :func:`flexctl.simulate_batch` by loop structure
+        over all plants — the PI laws of the hub motor together (fixed-step RK4,
+        1 ms), the modal reading (1 ms), the sign law (5 ms, the step of
+        ``simulate``'s fixed-step path), PD only (5 ms), the fuzzy loop (sampled,
+        ``dt``); a structure with :data:`MIN_BATCH` runs or more is one batch,
+        a smaller one runs as B = 1 calls (the engines' plain-float path; the
+        numbers are the same either way). ``"python-control"``:
+        ``simulate(hybrid_loop(...))`` and ``simulate(fuzzy_loop(...))`` one by
+        one (solve_ivp for the smooth laws). They agree to the tolerances of
+        ``tests/test_batch.py``; the responses have the same output names either
+        way. ``timings`` holds each structure's wall time (the sum of its calls)
+        under ``("batch", structure)``.
     workers : int, optional
-        Processes running the batches side by side (``engine="batch"``);
-        default one per batch up to the number of cores; 0 or 1: in this process.
+        Processes running the simulate_batch calls side by side (``engine="batch"``)
+        and saving the figures; default one per call up to the number of cores;
+        0 or 1: in this process.
     fuzzy_preset : FuzzyPreset, optional
         Scalings of the fuzzy stand-in (default :data:`flexctl.PAPER_FUZZY`,
         tuned by :func:`flexctl.tune_fuzzy` with the hybrid's own peak torque,
@@ -644,13 +747,15 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         result.figures = _figures(responses, list(links), ctrls, reference, band,
                                   {p: lk.params.length for p, lk in links.items()})
     if outdir is not None:
-        for name, fig in result.figures.items():
-            result.files += save_figure(fig, outdir, name, fig_formats)
         from ..studies.frames import write_frame
 
-        result.files += write_frame(result.to_frame("metrics"), outdir, "metrics", formats)
-        result.files += write_frame(result.to_frame("claims"), outdir, "claims", formats)
-        result.files += write_frame(result.to_frame("by_reading"), outdir, "claims_by_reading", formats)
+        def tables():
+            files = write_frame(result.to_frame("metrics"), outdir, "metrics", formats)
+            files += write_frame(result.to_frame("claims"), outdir, "claims", formats)
+            return files + write_frame(result.to_frame("by_reading"), outdir, "claims_by_reading", formats)
+
+        figs, table_files = _save_figures(result.figures, outdir, fig_formats, workers, tables)
+        result.files += figs + table_files
     result.timings["total"] = time.perf_counter() - t_start
     return result
 

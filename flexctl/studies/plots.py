@@ -35,6 +35,7 @@ function               figure
 
 from __future__ import annotations
 
+import weakref
 from pathlib import Path
 
 import numpy as np
@@ -149,14 +150,47 @@ def _plot(ax, resp, ctrl, signal, scale=1.0, **kw):
     return ax.plot(resp.time, _sig(resp, signal, scale), label=label(ctrl), **{**style(ctrl), **kw})
 
 
-def _finish(fig, axes, title, legend_ax=None):
+#: Figures laid out by :func:`_fixed_layout`: :func:`save` writes them without the tight bounding
+#: box (which would lay the figure out again, a second draw of every text).
+_FIXED = weakref.WeakSet()
+
+#: Margins of the fixed layout, inches: left (y tick labels and label), bottom (x tick labels and
+#: label), top (suptitle and the first panel title), right pad beyond the outside legend.
+_MARGINS = {"left": 1.0, "bottom": 0.62, "top": 0.72, "right": 0.22}
+
+
+def _fixed_layout(fig, rows: int, cols: int = 1, *, outside=(), hgap: float = 0.45,
+                  wgap: float = 0.0):
+    """Lay ``fig`` out once, from fixed margins in inches, with room for the ``outside`` legends.
+
+    ``tight_layout`` and ``bbox_inches="tight"`` each measure every text of the figure (a draw
+    without output) — two thirds of the time of building and saving Figs. 4–7. The margins
+    here are fixed (:data:`_MARGINS`), the gaps between panels are ``hgap`` (rows) and ``wgap``
+    (columns) inches, and only the legends placed outside the axes (right of them) are measured,
+    to set the right margin. The figure size is kept.
+    """
+    renderer = fig.canvas.get_renderer() if hasattr(fig.canvas, "get_renderer") else fig._get_renderer()
+    W, H = fig.get_size_inches()
+    leg = max((lg.get_window_extent(renderer).width / fig.dpi for lg in outside), default=0.0)
+    left, right = _MARGINS["left"] / W, 1.0 - (leg + _MARGINS["right"]) / W
+    bottom, top = _MARGINS["bottom"] / H, 1.0 - _MARGINS["top"] / H
+    ax_h = (H * (top - bottom) - (rows - 1) * hgap) / rows
+    ax_w = (W * (right - left) - (cols - 1) * wgap) / cols
+    fig.subplots_adjust(left=left, right=right, bottom=bottom, top=top,
+                        hspace=hgap / ax_h if rows > 1 else 0.0,
+                        wspace=wgap / ax_w if cols > 1 else 0.0)
+    _FIXED.add(fig)
+    return fig
+
+
+def _finish(fig, axes, title, legend_ax=None, *, rows=None, cols=1, hgap=0.45, wgap=0.0,
+            outside=()):
     axes[-1].set_xlabel("time t (s)")
     for ax in axes:
         ax.grid(True, lw=0.4)
-    (legend_ax or axes[0]).legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    leg = (legend_ax or axes[0]).legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return _fixed_layout(fig, rows or len(axes), cols, outside=(leg, *outside), hgap=hgap, wgap=wgap)
 
 
 def _settling_marks(ax, resp, ctrl, reference):
@@ -230,9 +264,10 @@ def tracking(responses: dict, reference: float = 1.0, band: float = 0.02, *, tit
     ax_a.set_title("(a) position", fontsize="medium", loc="left")
     ax_z.set_title(f"(a′) position about θ_d (±{100 * zoom:g} %)", fontsize="medium", loc="left")
     ax_b.set_title("(b) velocity", fontsize="medium", loc="left")
-    ax_z.legend(handles=marks, fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    zleg = ax_z.legend(handles=marks, fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax_z.set_xlabel("time t (s)")
-    return _finish(fig, [ax_a, ax_z, ax_b], title or "Fig. 4 — hub tracking", legend_ax=ax_b)
+    return _finish(fig, [ax_a, ax_z, ax_b], title or "Fig. 4 — hub tracking", legend_ax=ax_b,
+                   rows=2, cols=2, hgap=0.9, wgap=0.95, outside=(zleg,))
 
 
 def vibration(responses: dict, *, title=None, baseline="PD only"):
@@ -649,13 +684,18 @@ def sweep_map(result, axes: dict | None = None, random: bool | None = None, *, c
 
 
 def save(fig, out, name: str, formats=("png",), dpi: int = DPI) -> list[Path]:
-    """Save a Figure or ControlPlot as ``out/name.<fmt>`` (png, svg, pdf) at ≥ 150 dpi."""
+    """Save a Figure or ControlPlot as ``out/name.<fmt>`` (png, svg, pdf) at ≥ 150 dpi.
+
+    Figs. 4–7 (laid out once with fixed margins when drawn) are written as they are; any other
+    figure with a tight bounding box (``bbox_inches="tight"``), which lays it out again.
+    """
     fig = getattr(fig, "figure", fig)
+    bbox = None if fig in _FIXED else "tight"
     paths = []
     for fmt in formats:
         if fmt not in FIG_FORMATS:
             raise ValueError(f"figure format must be one of {FIG_FORMATS}; got {fmt!r}.")
         p = Path(out) / f"{name}.{fmt}"
-        fig.savefig(p, dpi=max(int(dpi), DPI), bbox_inches="tight")
+        fig.savefig(p, dpi=max(int(dpi), DPI), bbox_inches=bbox)
         paths.append(p)
     return paths
