@@ -149,3 +149,38 @@ def test_library_rejects_bad_values():
         compare(None, tf=math.inf)
     with pytest.raises(ValueError, match="controller"):
         compare(None, controllers=["lqr"])
+
+
+@pytest.fixture(scope="module")
+def drawn():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    res = compare(None, plant="both", tf=TF)
+    yield res
+    import matplotlib.pyplot as plt
+
+    for fig in res.figures.values():
+        plt.close(fig)
+
+
+def test_figures_fixed_layout_keeps_every_text_on_the_canvas(drawn):
+    """Figs. 4-7 are laid out once with fixed margins (no tight bbox when saved): every axes with
+    its tick labels, axis labels, title and legend, and the suptitle, lies inside the figure, and
+    the panels do not overlap."""
+    assert len(drawn.figures) == 8
+    for name, fig in drawn.figures.items():
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        W, H = fig.bbox.width, fig.bbox.height
+        boxes = [ax.get_tightbbox(renderer) for ax in fig.axes]
+        for ax, bb in zip(fig.axes, boxes, strict=True):
+            assert bb.x0 >= 0 and bb.y0 >= 0 and bb.x1 <= W and bb.y1 <= H, (name, ax.get_title(loc="left"),
+                                                                              bb.bounds, (W, H))
+        sup = fig._suptitle.get_window_extent(renderer)
+        assert 0 <= sup.x0 and sup.x1 <= W and sup.y1 <= H, name
+        frames = [ax.get_window_extent(renderer) for ax in fig.axes]
+        for i, a in enumerate(frames):
+            assert a.y1 < sup.y0, (name, "panel under the suptitle")
+            for b in frames[i + 1:]:
+                assert not a.overlaps(b), (name, a.bounds, b.bounds)
