@@ -280,13 +280,17 @@ def fuzzy_eval():
 
 
 # ------------------------------------------------------------------------------------ subprocesses
-def _env():
-    """The subprocesses import the flexctl this script imported."""
+def _root() -> str:
     import flexctl
 
+    return str(Path(flexctl.__file__).resolve().parent.parent)
+
+
+def _env():
+    """The subprocesses import the flexctl this script imported (they also run in its folder:
+    ``python -m`` puts the working directory first on the path)."""
     env = dict(os.environ)
-    root = str(Path(flexctl.__file__).resolve().parent.parent)
-    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env["PYTHONPATH"] = _root() + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     return env
 
 
@@ -296,7 +300,7 @@ def _timed(cmd, reps):
     for _ in range(reps):
         r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True, text=True, env=_env())
+        subprocess.run(cmd, check=True, capture_output=True, text=True, env=_env(), cwd=_root())
         wall.append(time.perf_counter() - t0)
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu.append((r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime))
@@ -336,7 +340,7 @@ def batch_memory(B, engine):
     if not Path("/proc/self/status").exists():
         return {"error": "no /proc/self/status (VmHWM) on this platform"}
     r = subprocess.run([sys.executable, "-c", MEMORY_CODE, str(B), "-" if engine is None else engine],
-                       capture_output=True, text=True, check=True, env=_env())
+                       capture_output=True, text=True, check=True, env=_env(), cwd=_root())
     out = json.loads(r.stdout.strip().splitlines()[-1])
     out["engine"] = engine_name(engine)
     out["batch_mb"] = out["hwm_after_mb"] - out["hwm_before_mb"]
