@@ -9,14 +9,14 @@ import pytest
 from conftest import assert_cli_fails_with_one_line
 
 from flexctl.cli import main
-from flexctl.comparison import (
+from flexctl.sim.metrics import step_metrics
+from flexctl.studies.comparison import (
     CONTROLLERS,
     OWN_HYBRID_CLAIMS,
     check_claims,
     claims_by_reading,
     compare,
 )
-from flexctl.metrics import step_metrics
 
 TF = 1.5
 
@@ -184,3 +184,24 @@ def test_figures_fixed_layout_keeps_every_text_on_the_canvas(drawn):
             assert a.y1 < sup.y0, (name, "panel under the suptitle")
             for b in frames[i + 1:]:
                 assert not a.overlaps(b), (name, a.bounds, b.bounds)
+
+
+def test_numbers_do_not_depend_on_how_the_runs_are_grouped(monkeypatch):
+    """compare runs a small loop structure as B = 1 calls (the engines' plain-float path) and a
+    large one as one batch: the metrics are the same either way (checked against all-batched
+    and all-B = 1 runs of the same study)."""
+    import flexctl.studies.comparison as cmp
+
+    kw = dict(plant="both", tf=TF, figures=False, workers=0,
+              controllers=["PD only", "hybrid (zero-offset)", "hybrid (sign law)", "fuzzy (PI+D)^2"])
+    runs = {}
+    for min_batch in (1, 1000):            # every structure batched / every run alone
+        monkeypatch.setattr(cmp, "MIN_BATCH", min_batch)
+        runs[min_batch] = compare(None, **kw).rows
+    for a, b in zip(runs[1], runs[1000], strict=True):
+        assert (a["plant"], a["controller"]) == (b["plant"], b["controller"])
+        for col, v in a.items():
+            if isinstance(v, float):
+                assert b[col] == pytest.approx(v, rel=1e-12, abs=1e-15, nan_ok=True), (a["controller"], col)
+            else:
+                assert b[col] == v, (a["controller"], col)

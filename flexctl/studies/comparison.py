@@ -440,7 +440,8 @@ def _batch_groups(ctrls):
 #: calls, which take the engines' plain-float path (no batch axis). Measured on the engines of
 #: flexctl 0.1 (``benchmarks/bench.py``): one call with a batch axis costs about three B = 1 calls
 #: whatever B is up to ~10 (the per-step numpy overhead dominates such tiny batches), so batching
-#: pays from four runs on. The numbers do not depend on the grouping (tests/test_compare.py).
+#: pays from four runs on. The numbers do not depend on the grouping (tests/test_compare.py,
+#: test_numbers_do_not_depend_on_how_the_runs_are_grouped).
 MIN_BATCH = 4
 
 
