@@ -57,3 +57,25 @@ def test_console_script_runs():
     model, exact = (float(v) for v in freq_line.split()[1:3])
     assert model > exact  # Rayleigh-Ritz upper bound
     assert np.isclose(model, exact, rtol=1e-3)
+
+
+def test_main_help_loads_neither_numpy_nor_python_control():
+    """`flexctl --help` through main() (the console script), not only build_parser()."""
+    code = ("import sys\nfrom flexctl.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n"
+            "    pass\nprint('control' in sys.modules, 'numpy' in sys.modules, file=sys.stderr)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert "usage: flexctl" in r.stdout
+    assert r.stderr.split() == ["False", "False"]
+
+
+def test_a_simulation_error_still_exits_1_with_one_line(monkeypatch, capsys):
+    import flexctl.cli as cli
+    from flexctl.sim.simulation import SimulationError
+
+    def fails(args):
+        raise SimulationError("the closed loop diverged at t = 1.2 s")
+
+    monkeypatch.setattr(cli, "cmd_model", fails)
+    assert cli.main(["model"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["flexctl model: error: the simulation failed: the closed loop diverged at t = 1.2 s"]
