@@ -130,6 +130,7 @@ def test_old_paths_reach_the_same_objects_as_the_new_ones():
     from flexctl.batch import simulate_batch as a
     from flexctl.hybrid import hybrid_loop as c
     from flexctl.hybrid import pi_smc as e
+
     from flexctl.loops import hybrid_loop as d
     from flexctl.sim.batch import simulate_batch as b
 
@@ -143,7 +144,7 @@ def test_removed_names_are_in_the_changelog():
     for names in REMOVED.values():
         for name in names:
             assert f"`{name}`" in log, name
-    for old, target in MOVED.items():
+    for old in MOVED:
         assert f"`flexctl.{old}`" in log, old
 
 
