@@ -13,7 +13,7 @@ from __future__ import annotations
 __all__ = [
     "SHAPES", "PAYLOADS", "ACTUATIONS", "PLANTS", "MAX_MODES",
     "SMC_LAWS", "PI_LAWS", "LAW_DESCRIPTIONS", "LAW_STATES", "LAW_LEAKS",
-    "LOOPS", "CONTROLLER_MODELS", "SWEEP_CONTROLLERS", "SWEEP_ALL",
+    "LOOPS", "BATCH_ENGINES", "CONTROLLER_MODELS", "SWEEP_CONTROLLERS", "SWEEP_ALL",
     "COMPARE_CONTROLLERS", "CLAIM_HYBRIDS", "PLANT_CHOICES", "ENGINES", "FORMATS", "FIG_FORMATS",
     "SAMPLERS", "PARAMETER_LABELS", "residual_window",
 ]
@@ -52,6 +52,8 @@ LAW_LEAKS = ("zero-offset",)
 
 #: Loop structures of :func:`flexctl.simulate_batch`.
 LOOPS = ("hybrid", "pd", "fuzzy")
+#: Implementations of :func:`flexctl.simulate_batch` (``engine=``): numba only with ``flexctl[fast]``.
+BATCH_ENGINES = ("auto", "numpy", "numba")
 #: Which model the controllers use when the plant parameters vary.
 CONTROLLER_MODELS = ("nominal", "plant")
 #: Controllers of a sweep: name → (loop, law) of :func:`flexctl.simulate_batch`.

@@ -151,7 +151,10 @@ def test_metrics_core_rows_equal_step_metrics():
 def hybrid_batches(table1):
     smooth = simulate_batch("hybrid", law=["zero-offset", "paper"], link=table1, tf=TF,
                             outputs="all")
+    rk4 = simulate_batch("hybrid", law=["zero-offset", "paper"], link=table1, tf=2.0,
+                         outputs="all", solver="fixed-step")
     return {"zero-offset": (smooth, 0), "paper": (smooth, 1),
+            "rk4 zero-offset": (rk4, 0), "rk4 paper": (rk4, 1),
             "sign": (simulate_batch("hybrid", law="sign", link=table1, tf=TF, outputs="all"), 0),
             "pd": (simulate_batch("pd", link=table1, tf=TF, outputs="all"), 0)}
 
@@ -174,7 +177,7 @@ def test_continuous_loops_agree_with_solve_ivp(table1, hybrid_batches, law):
 @pytest.mark.parametrize("law", ["zero-offset", "paper", "sign"])
 def test_continuous_loops_equal_python_controls_fixed_step_at_the_same_step(table1, hybrid_batches,
                                                                             law):
-    batch, i = hybrid_batches[law]
+    batch, i = hybrid_batches[law if law == "sign" else f"rk4 {law}"]     # classical RK4
     tf = 2.0                           # python-control's RK4 at 1 ms: ~2.5 s per simulated s
     ref = simulate(hybrid_loop(table1, smc=pi_smc(table1, law=law)), tf=tf, solver="fixed-step",
                    step=batch.info["step"])

@@ -81,7 +81,8 @@ def smc_surface(delta, delta_dot, lam, phi):
     return (lam * delta + delta_dot) / phi
 
 
-def pi_smc_torque(sigma, integral, ki, ks, coupling_sign, law, saturate=None):
+def pi_smc_torque(sigma, integral, ki, ks, coupling_sign, law, saturate=None, branch=None,
+                  clip_branch=None):
     """One mode's term of u_f = −K_s Σ_i s_i ρ_i (the output law of :func:`pi_smc`).
 
     Parameters
@@ -103,6 +104,16 @@ def pi_smc_torque(sigma, integral, ki, ks, coupling_sign, law, saturate=None):
     saturate : bool or ndarray of bool, optional
         Clip ρ to [−1, 1] (per element of a batch); default: ``law ==
         "paper-saturated"``.
+    branch : float or ndarray, optional
+        The side of the boundary layer to use instead of testing σ
+        (:func:`smc_branch`): 0 inside (ρ = σ + K_I I), ±1 outside (ρ = ±1).
+        The switching-aware integrator (:mod:`flexctl.sim.switching`) freezes
+        it over a step. Default: from σ (|σ| > 1 outside).
+    clip_branch : float or ndarray, optional
+        With ``branch``: the side of the clip of ρ inside the layer, frozen
+        likewise: 0 unclipped (ρ = σ + K_I I), ±1 clipped (ρ = ±1); it then
+        replaces the clipping (``saturate`` is not applied). Default: clip
+        σ + K_I I when ``saturate``.
 
     Returns
     -------
@@ -114,16 +125,32 @@ def pi_smc_torque(sigma, integral, ki, ks, coupling_sign, law, saturate=None):
     else:
         if law == "no-integral":
             ki = 0.0
-        rho = where(abs(sigma) > 1.0, sign(sigma), sigma + ki * integral)
+        if branch is None:
+            rho = where(abs(sigma) > 1.0, sign(sigma), sigma + ki * integral)
+        else:
+            inner = sigma + ki * integral
+            if clip_branch is not None:
+                inner = where(clip_branch == 0.0, inner, clip_branch)
+            rho = where(branch == 0.0, inner, branch)
         sat = (law == "paper-saturated") if saturate is None else saturate
-        if sat is True:
+        if clip_branch is not None:
+            pass                               # the clip is the frozen clip_branch
+        elif sat is True:
             rho = clip(rho, -1.0, 1.0)
         elif sat is not False:
             rho = where(sat, clip(rho, -1.0, 1.0), rho)
     return (-ks * coupling_sign) * rho
 
 
-def pi_smc_rate(sigma, integral, leak, reset_time):
+def smc_branch(sigma):
+    """Side of the boundary layer of σ: 0.0 inside (|σ| ≤ 1), sgn σ outside; floats or arrays.
+
+    The branch of :func:`pi_smc_torque` (its PI branch on the closed layer |σ| ≤ 1).
+    """
+    return where(abs(sigma) > 1.0, sign(sigma), 0.0 * sigma)
+
+
+def pi_smc_rate(sigma, integral, leak, reset_time, branch=None):
     """İ_i of the PI sliding mode's integral (the state law of :func:`pi_smc`).
 
     Parameters
@@ -134,13 +161,22 @@ def pi_smc_rate(sigma, integral, leak, reset_time):
         1/T_w [1/s] (``"zero-offset"``; 0 for ``"paper"``).
     reset_time : float or ndarray
         ε [s], the time constant of the reset outside the layer.
+    branch : float or ndarray, optional
+        The side of the layer to use instead of testing σ (:func:`smc_branch`;
+        0 inside). Default: from σ (|σ| < 1 inside).
 
     Returns
     -------
     float or ndarray
         σ − I/T_w for |σ| < 1, −I/ε otherwise [1].
     """
-    return where(abs(sigma) < 1.0, sigma - leak * integral, -integral / reset_time)
+    inside = abs(sigma) < 1.0 if branch is None else branch == 0.0
+    return where(inside, sigma - leak * integral, -integral / reset_time)
+
+
+def reset_decay(integral, dt, reset_time):
+    """The integral after ``dt`` [s] outside the layer: I·exp(−dt/ε), the exact solution of İ = −I/ε."""
+    return integral * np.exp(-dt / reset_time)
 
 
 

@@ -41,10 +41,16 @@ Integration (stated in ``BatchResult.info``):
   min(5 ms, 0.5/max|λ|) — the rule of ``simulate(..., solver="fixed-step")``
   — with max|λ| the larger of the undamped ω_max and the fastest eigenvalue
   of the linearized closed loops (:func:`stable_step`: plant damping and
-  gains included, so a stiff but stable run is not flagged as diverged),
-  and, for the PI laws, also ≤ ``reset_time`` (1 ms by default: the
-  integral's reset decay −I/ε must be resolved, |λh| ≤ 1); at most
-  ``MAX_BATCH_STEPS`` (500 000) steps per run;
+  gains included, so a stiff but stable run is not flagged as diverged);
+  at most ``MAX_BATCH_STEPS`` (500 000) steps per run;
+- the PI laws (default ``solver="switching"``): the switching-aware RK4 of
+  :mod:`flexctl.sim.switching` (branches frozen per step, the reset decay
+  outside the layer applied exactly, each crossing of |σ| = 1 located on
+  σ's Hermite cubic and the step split there), default step
+  min(5 ms, 0.25/max|λ|) (:data:`SWITCHING_STEP_FACTOR` of the stability
+  bound: an accuracy rule; ``reset_time`` does not limit it). With
+  ``solver="fixed-step"`` they take classical RK4 with the step also
+  ≤ ``reset_time`` (1 ms: the decay −I/ε resolved, |λh| ≤ 1);
 - ``"fuzzy"``: the sampled scheme of :func:`~flexctl.fuzzy_loops.fuzzy_loop`
   at ``dt`` (1 ms): controllers at nT, τ held, the link integrated over the
   period by RK4 with :func:`~flexctl.sampling.rk4_substeps` substeps (exact
@@ -85,15 +91,17 @@ from ..sim.sampling import rk4_substeps, zoh_matrices
 from ..sim.simulation import FIXED_STEP, MAX_STATE, OUTPUT_STEP, _grid
 from ..vocabulary import (
     ACTUATIONS,
+    BATCH_ENGINES,
     CONTROLLER_MODELS,
     LAW_LEAKS,
+    LAW_STATES,
     LOOPS,
     PI_LAWS,
     PLANTS,
     SMC_LAWS,
     residual_window,
 )
-from .engine_continuous import run_continuous
+from .engine_continuous import CONTINUOUS_SOLVERS, run_continuous
 from .engine_fuzzy import run_fuzzy
 from .engines import EngineInput, SeriesRecorder
 
@@ -102,6 +110,9 @@ __all__ = ["simulate_batch", "BatchResult", "batch_params", "LOOPS", "CONTROLLER
 
 #: Outputs the metrics are computed from (always recorded).
 METRIC_SIGNALS = ("theta", "tau", "w_tip")
+#: The switching-aware integrator's default step is this fraction of the stability bound
+#: 0.5/max|λ| (i.e. |λ|h ≤ 0.25), and ≤ 5 ms.
+SWITCHING_STEP_FACTOR = 0.5
 #: Bytes of recorded time series per chunk of runs when ``chunk_size`` is None.
 MEMORY_BUDGET = 512 * 2**20
 
@@ -364,7 +375,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                    preset=None, controller_model="nominal", outputs=METRIC_SIGNALS,
                    band=0.02, residual_after=None, settle_about="reference",
                    max_state=MAX_STATE, chunk_size=None, actuation="hub",
-                   progress=False) -> BatchResult:
+                   progress=False, solver=None, engine="auto") -> BatchResult:
     """Simulate B step responses of closed loops of one structure, vectorized over the batch.
 
     Parameters
@@ -395,7 +406,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         Final time, s.
     step : float, optional
         RK4 step of the continuous loops, s (default in the module notes:
-        min(5 ms, 0.5/max|λ|), and ≤ ``reset_time`` for the PI laws).
+        min(5 ms, 0.5/max|λ|), and also ≤ ``reset_time`` for the PI laws
+        under ``solver="fixed-step"``).
     output_step : float, optional
         Output grid of the continuous loops, s (default 5 ms, as ``simulate``).
     dt : float, optional
@@ -429,6 +441,17 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         ``"hybrid"`` loops only.
     progress : bool, optional
         Show a progress bar over the chunks of runs (tqdm, on stderr).
+    solver : {"switching", "fixed-step"}, optional
+        Integration of the continuous loops: ``"switching"`` (default for the
+        PI laws), the switching-aware RK4 of :mod:`flexctl.sim.switching`;
+        ``"fixed-step"`` (default, and the only choice, for ``"pd"`` and the
+        ``"sign"`` law), classical RK4 as ``simulate(..., solver="fixed-step")``.
+    engine : {"auto", "numpy", "numba"}, optional
+        Which implementation runs the loops (:data:`flexctl.vocabulary.BATCH_ENGINES`):
+        ``"numpy"``; ``"numba"``, compiled kernels (``pip install flexctl[fast]``;
+        ImportError without numba); ``"auto"`` (default): numba when it is
+        installed and the batch has at least :data:`NUMBA_AUTO_MIN_RUNS`
+        runs, else numpy. ``info["engine"]`` says which ran.
 
     Returns
     -------
@@ -489,6 +512,19 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
             law = "pi"
     else:
         law = None
+    pi_structure = loop == "hybrid" and law != "sign"
+    if solver is None:
+        solver = "switching" if pi_structure else "fixed-step"
+    elif loop == "fuzzy":
+        raise ValueError(f"solver applies to the continuous loops ('hybrid', 'pd'); the fuzzy loop "
+                         f"is sampled, got solver={solver!r}.")
+    else:
+        solver = check_choice("solver", solver, CONTINUOUS_SOLVERS)
+        if solver == "switching" and not pi_structure:
+            raise ValueError(f"solver='switching' is for the PI laws {PI_LAWS} of the 'hybrid' loop, "
+                             f"got loop={loop!r}" + (f", law={law!r}" if loop == "hybrid" else "")
+                             + "; use solver='fixed-step'.")
+    engine = check_choice("engine", engine, BATCH_ENGINES)
     allowed = batch_params(loop, "sign" if law == "sign" else "zero-offset")
     values, n_par = _check_params(params, allowed, loop, law)
 
@@ -575,7 +611,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         dt_out = T[1] - T[0]
         freq_models = cmodels if controller_model == "plant" else templates
         max_step = min(0.5 / float(np.max(m.frequencies())) for m in freq_models)
-        max_step = min(max_step, stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B))
+        max_step = min(max_step, stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B,
+                                                   actuation=actuation))
         given = step is not None
         if step is None:
             if not max_step > 0.0:
@@ -583,15 +620,20 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                                  "as kp, kd, ks/phi or link parameters too large), so no stable RK4 "
                                  "step exists; check params.")
             step = min(FIXED_STEP, max_step)
-            if loop == "hybrid" and law != "sign":
+            if solver == "fixed-step" and loop == "hybrid" and law != "sign":
                 step = min(step, float(np.min(table["reset_time"])))
+            elif solver == "switching":
+                # accuracy, not stability: |lambda h| <= 0.25 (RK4's per-step error on the
+                # fastest closed-loop mode ~ (lambda h)^5/120 <= 8e-6 of it)
+                step = min(step, SWITCHING_STEP_FACTOR * max_step)
         step = check_positive("step", step)
         n_steps = (T.size - 1) * (dt_out / step)
         check_step_count(n_steps, MAX_BATCH_STEPS, f"tf = {tf:g} s at step = {step:.3g} s" + (
             "" if given else f" (the step rule 0.5/|lambda|max of the closed loop: |lambda|max = "
             f"{0.5 / max_step:.3g} 1/s)"), name="step")
         m_sub = max(1, int(math.ceil(dt_out / step - 1e-9)))
-        info = {"solver": "fixed-step", "method": "RK4", "step": float(dt_out / m_sub),
+        info = {"solver": solver, "method": "RK4" if solver == "fixed-step" else
+                "switching-aware RK4 (flexctl.sim.switching)", "step": float(dt_out / m_sub),
                 "substeps_per_output": m_sub, "output_step": float(dt_out)}
 
     # outputs
@@ -671,7 +713,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                               modal=actuation == "modal",
                               signs=tuple(float(sg[0, i]) if np.all(sg[:, i] == sg[0, i]) else sg[:, i].copy()
                                           for i in range(n)), **pi_terms)
-            rec, bad = run_continuous(ctx, m_sub, SeriesRecorder(record, T.size, nb))
+            rec, bad = run_continuous(ctx, m_sub, SeriesRecorder(record, T.size, nb), solver=solver)
         diverged[rows] = bad
         for s in keep:
             series[s][rows] = rec[s]
@@ -699,7 +741,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                        info=info)
 
 
-def stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B, block=4096):
+def stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B, block=4096, actuation="hub"):
     """The RK4 step bound 0.5/max|λ| of the batch's linearized closed loops (s), at rest.
 
     Parameters
@@ -719,6 +761,9 @@ def stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B, block=40
         The controllers' models (M_r, coupling signs) and the one of each run.
     B : int
         Number of runs.
+    actuation : {"hub", "modal"}, optional
+        Where u_f acts: in τ, or as the generalized modal force (through
+        (M₀⁻¹)ᵀ's mode columns, no coupling sign).
 
     Returns
     -------
@@ -735,7 +780,8 @@ def stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B, block=40
     n = models[0].n_modes
     nq = n + 1
     N = 2 * nq
-    pi = law in ("zero-offset", "paper", "pi") and loop == "hybrid"
+    pi = (law in LAW_STATES or law == "pi") and loop == "hybrid"
+    modal = actuation == "modal"
     smc = loop == "hybrid" and law != "sign"
     ns = n if pi else 0
     Nt = N + ns
@@ -748,13 +794,14 @@ def stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B, block=40
     if smc:
         lam, phi, ki, ks = per_run("lam"), per_run("phi"), per_run("ki"), per_run("ks")
         if laws is not None:
-            leak = np.where(np.array([lw == "paper" for lw in laws]), 0.0, 1.0 / per_run("washout"))
+            leak = np.where(np.array([lw in LAW_LEAKS for lw in laws]), 1.0 / per_run("washout"), 0.0)
         else:
-            leak = np.zeros(B) if law == "paper" else 1.0 / per_run("washout")
+            leak = 1.0 / per_run("washout") if law in LAW_LEAKS else np.zeros(B)
         cols += [lam, phi, ki, ks, leak]
     keys, first = np.unique(np.stack(cols, axis=1), axis=0, return_index=True)
     al = np.array([m.arrays.Al for m in models])              # (M, nq, N)
     bu = np.array([m.arrays.u for m in models])               # (M, nq)
+    mf = np.array([m.arrays.M0invT[:, 1:] for m in models])   # (M, nq, n): modal forces
     m00 = np.array([float(m.arrays.m00) for m in cmodels])
     sg = np.array([coupling_signs(m).astype(float) for m in cmodels]) if smc else None
     rate = 0.0
@@ -768,18 +815,29 @@ def stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B, block=40
             kt = np.zeros((nb, Nt))                            # dτ/d(state)
             kt[:, 0] = -m00[ci] * kp[rows]
             kt[:, nq] = -m00[ci] * kd[rows]
+            kf = np.zeros((nb, n, Nt))                         # d(modal force_i)/d(state)
+            if smc and modal:
+                for i in range(n):
+                    kf[:, i, 1 + i] = -ks[rows] / phi[rows] * lam[rows]
+                    kf[:, i, nq + 1 + i] = -ks[rows] / phi[rows]
+                    if pi:
+                        kf[:, i, N + i] = -ks[rows] * ki[rows]
             if smc:
-                g = -(ks[rows] / phi[rows])[:, None] * sg[ci]  # (nb, n)
-                kt[:, 1:nq] = g * lam[rows][:, None]
-                kt[:, nq + 1:N] = g
+                if not modal:
+                    g = -(ks[rows] / phi[rows])[:, None] * sg[ci]  # (nb, n)
+                    kt[:, 1:nq] = g * lam[rows][:, None]
+                    kt[:, nq + 1:N] = g
+                    if pi:
+                        kt[:, N:] = -(ks[rows] * ki[rows])[:, None] * sg[ci]
                 if pi:
-                    kt[:, N:] = -(ks[rows] * ki[rows])[:, None] * sg[ci]
                     for i in range(n):
                         A[:, N + i, 1 + i] = lam[rows] / phi[rows]
                         A[:, N + i, nq + 1 + i] = 1.0 / phi[rows]
                         A[:, N + i, N + i] = -leak[rows]
             A[:, nq:N, :N] = al[mi]
             A[:, nq:N, :] += bu[mi][:, :, None] * kt[:, None, :]
+            if smc and modal:
+                A[:, nq:N, :] += np.einsum("bqi,bis->bqs", mf[mi], kf)
             if not np.all(np.isfinite(A)):
                 return 0.0
             rate = max(rate, float(np.max(np.abs(np.linalg.eigvals(A)))))

@@ -1,20 +1,166 @@
 """The batch engine of the continuous loops (hybrid, PD only): the wiring of
-:func:`flexctl.hybrid_loop`, every signal an array over the runs."""
+:func:`flexctl.hybrid_loop`, every signal an array over the runs.
+
+Two integrators (``solver`` of :func:`run_continuous`):
+
+* ``"fixed-step"``: classical RK4 at the step h (:func:`flexctl.sampling.rk4_step`),
+  the scheme of ``simulate(..., solver="fixed-step")``;
+* ``"switching"``: the switching-aware RK4 of the PI laws
+  (:mod:`flexctl.sim.switching`: branches frozen per step, exact reset decay,
+  crossings of |σ| = 1 located and the step split there).
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
+
 import numpy as np
 
-from ..controllers.hybrid import augmented_pd_torque, pi_smc_rate, pi_smc_torque, smc_surface
-from ..plant.model import hub_coriolis, link_output, link_state_derivative, rigid_inertia
+from ..controllers.hybrid import (
+    augmented_pd_torque,
+    pi_smc_rate,
+    pi_smc_torque,
+    reset_decay,
+    smc_branch,
+    smc_surface,
+)
+from ..plant.model import LinkArrays, hub_coriolis, link_output, link_state_derivative, rigid_inertia
 from .engines import EngineInput, SeriesRecorder, check_unit_rows, freeze_diverged, link_output_labels
 from .sampling import rk4_step
+from .switching import switching_rk4_step
+
+__all__ = ["run_continuous", "CONTINUOUS_SOLVERS"]
+
+#: Integrators of :func:`run_continuous`.
+CONTINUOUS_SOLVERS = ("fixed-step", "switching")
 
 
-def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder):
-    """Fixed-step RK4 of the continuous hybrid / PD-only loop (wiring of hybrid_loop)."""
-    n, pa, ca, p = ctx.n, ctx.plant, ctx.ctrl, ctx.p
-    nb, T, nonlinear, law = ctx.nb, ctx.T, ctx.nonlinear, ctx.law
+@dataclass(frozen=True)
+class _Loop:
+    """The per-run values of one chunk (floats when shared, else (nb,) arrays)."""
+
+    n: int
+    nonlinear: bool
+    modal: bool
+    has_smc: bool
+    has_int: bool
+    pa: LinkArrays
+    ca: LinkArrays
+    ref: object
+    kp: object
+    kd: object
+    lam: object = None
+    phi: object = None
+    ks: object = None
+    ki: object = 0.0
+    leak: object = 0.0
+    eps: object = None
+    sat: object = False
+    signs: tuple = ()
+    smc_law: str = "sign"
+
+    def take(self, runs):
+        """The same loop for the runs ``runs`` (index array) of the chunk."""
+        def t(v):
+            return v[runs] if isinstance(v, np.ndarray) and v.ndim == 1 else v
+
+        def arrays(a):
+            if not (isinstance(a.m00, np.ndarray) and a.m00.ndim == 1):
+                return a                                          # shared by the chunk
+            return LinkArrays(a.n_modes, *(np.asarray(getattr(a, f))[..., runs]
+                                           for f in LinkArrays._fields[1:]))
+
+        return replace(self, pa=arrays(self.pa), ca=arrays(self.ca),
+                       **{k: t(getattr(self, k)) for k in ("ref", "kp", "kd", "lam", "phi", "ks", "ki",
+                                                         "leak", "eps", "sat")},
+                       signs=tuple(t(s) for s in self.signs))
+
+
+def _evaluate(X, q: _Loop, br=None):
+    """Ẋ of the loop and its signals (u_r, u_f, τ, σ's, modal forces); ``br``: frozen branches."""
+    n = q.n
+    nq = n + 1
+    N = 2 * nq
+    x = X[:N]
+    th, thd = x[0], x[nq]
+    d, dd = x[1:nq], x[nq + 1:]
+    ca = q.ca
+    # augmented PD (hybrid_loop's default: nonlinear terms with the nonlinear plant)
+    if q.nonlinear:
+        u_r = augmented_pd_torque(q.ref, th, thd, q.kp, q.kd, rigid_inertia(ca.m00, ca.G, d),
+                                  hub_coriolis(ca.G, d, dd, thd))
+    else:
+        u_r = augmented_pd_torque(q.ref, th, thd, q.kp, q.kd, ca.m00)
+    sig, rates, forces = [], [], []
+    u_f = 0.0
+    if q.has_smc:
+        for i in range(n):
+            s = smc_surface(d[i], dd[i], q.lam, q.phi)
+            sig.append(s)
+            b = None if br is None else br[i]
+            c = None if br is None or br.shape[0] == n else br[n + i]
+            term = pi_smc_torque(s, X[N + i] if q.has_int else 0.0, q.ki, q.ks, q.signs[i], q.smc_law,
+                                 saturate=q.sat, branch=b, clip_branch=c)
+            forces.append(term)
+            u_f = u_f + term
+            if q.has_int:
+                rates.append(pi_smc_rate(s, X[N + i], q.leak, q.eps, branch=b))
+    if q.modal:
+        tau = u_r + 0.0 * u_f            # the hub gets u_r alone (shape of the batch)
+        f = np.empty((n,) + np.shape(tau))
+        for i in range(n):
+            f[i] = forces[i]
+    else:
+        tau, f = u_r + u_f, None
+    ns = n if q.has_int else 0
+    dX = np.empty((N + ns,) + np.shape(tau))
+    dX[:N] = link_state_derivative(x, tau, q.pa, q.nonlinear, f)
+    for i in range(ns):
+        dX[N + i] = rates[i]
+    return dX, (u_r, u_f, tau, sig, forces)
+
+
+def _loop_of(ctx: EngineInput) -> _Loop:
+    n, p, law = ctx.n, ctx.p, ctx.law
+    has_smc = law != "none"
+    has_int = law == "pi"
+    kw = {}
+    if has_smc:
+        kw.update(lam=p["lam"], phi=p["phi"], ks=p["ks"],
+                  signs=tuple([1.0] * n if ctx.modal else ctx.signs))
+    if has_int:
+        # the PI structure; ki, sat and leak carry the law
+        kw.update(ki=ctx.ki, sat=ctx.sat, leak=ctx.leak, eps=p["reset_time"], smc_law="paper")
+    return _Loop(n=n, nonlinear=ctx.nonlinear, modal=ctx.modal, has_smc=has_smc, has_int=has_int,
+                 pa=ctx.plant, ca=ctx.ctrl, ref=p["reference"], kp=p["kp"], kd=p["kd"], **kw)
+
+
+def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder, solver: str = "fixed-step",
+                   stats: dict | None = None):
+    """Simulate a chunk of the continuous hybrid / PD-only loop (wiring of hybrid_loop).
+
+    Parameters
+    ----------
+    ctx : EngineInput
+        The chunk.
+    m_sub : int
+        Integration steps per output interval (h = output step / m_sub).
+    out : SeriesRecorder
+        Where the recorded signals go.
+    solver : {"fixed-step", "switching"}, optional
+        Classical RK4, or the switching-aware RK4 of :mod:`flexctl.sim.switching`
+        (PI laws only).
+    stats : dict, optional
+        Filled with ``"rhs"`` (right-hand sides per run), ``"splits"`` and
+        ``"capped"`` (switching: split steps, steps at the split cap).
+
+    Returns
+    -------
+    dict, ndarray of bool
+        ``out.result()`` and the diverged runs.
+    """
+    n, pa = ctx.n, ctx.plant
+    nb, T = ctx.nb, ctx.T
     nq = n + 1
     N = 2 * nq
     labels = [f"delta_{i + 1}" for i in range(n)]
@@ -22,77 +168,78 @@ def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder):
     # The controllers read the link outputs theta, theta_dot, delta_i, delta_i_dot, which
     # are rows of C equal to unit vectors: they are the state components below.
     check_unit_rows(pa.C, {"theta": (0, 0), "theta_dot": (1, nq),
-                            **{s: (7 + i, 1 + i) for i, s in enumerate(labels)},
-                            **{f"{s}_dot": (7 + n + i, nq + 1 + i) for i, s in enumerate(labels)}})
-    ref, kp, kd = p["reference"], p["kp"], p["kd"]
-    has_smc = law != "none"
-    has_int = law == "pi"
-    modal = ctx.modal
-    if has_smc:
-        lam, phi, ks = p["lam"], p["phi"], p["ks"]
-        signs = [1.0] * n if modal else ctx.signs
-    if has_int:
-        leak, eps, ki, sat = ctx.leak, p["reset_time"], ctx.ki, ctx.sat
-        smc_law = "paper"        # the PI structure; ki, sat and leak carry the law
-    else:
-        ki, sat, smc_law = 0.0, False, "sign"
-    ns = n if has_int else 0
-
-    def evaluate(X):
-        x = X[:N]
-        th, thd = x[0], x[nq]
-        d, dd = x[1:nq], x[nq + 1:]
-        # augmented PD (hybrid_loop's default: nonlinear terms with the nonlinear plant)
-        if nonlinear:
-            u_r = augmented_pd_torque(ref, th, thd, kp, kd, rigid_inertia(ca.m00, ca.G, d),
-                                      hub_coriolis(ca.G, d, dd, thd))
-        else:
-            u_r = augmented_pd_torque(ref, th, thd, kp, kd, ca.m00)
-        sig, rates, forces = [], [], []
-        u_f = 0.0
-        if has_smc:
-            for i in range(n):
-                s = smc_surface(d[i], dd[i], lam, phi)
-                sig.append(s)
-                term = pi_smc_torque(s, X[N + i] if has_int else 0.0, ki, ks, signs[i], smc_law,
-                                     saturate=sat)
-                forces.append(term)
-                u_f = u_f + term
-                if has_int:
-                    rates.append(pi_smc_rate(s, X[N + i], leak, eps))
-        if modal:
-            tau = u_r + 0.0 * u_f            # the hub gets u_r alone (shape of the batch)
-            f = np.empty((n,) + np.shape(tau))
-            for i in range(n):
-                f[i] = forces[i]
-        else:
-            tau, f = u_r + u_f, None
-        dX = np.empty((N + ns,) + np.shape(tau))
-        dX[:N] = link_state_derivative(x, tau, pa, nonlinear, f)
-        for i in range(ns):
-            dX[N + i] = rates[i]
-        return dX, (u_r, u_f, tau, sig, forces)
-
-    def rhs(t, X):
-        return evaluate(X)[0]
-
+                           **{s: (7 + i, 1 + i) for i, s in enumerate(labels)},
+                           **{f"{s}_dot": (7 + n + i, nq + 1 + i) for i, s in enumerate(labels)}})
+    q = _loop_of(ctx)
+    switching = solver == "switching"
+    if switching and not q.has_int:
+        raise ValueError("solver='switching' is for the PI laws (an integral state per mode), got "
+                         f"law {ctx.law!r}.")
+    ns = n if q.has_int else 0
     record = out.names
     nT = T.size
     link_rec = [s for s in record if s in out_labels]
-    X = np.zeros((N + ns,) + ((nb,) if nb > 1 else ()))
+    shape = (nb,) if (nb > 1 or switching) else ()
+    if switching and nb == 1:             # the switching step masks over a batch axis
+        q = replace(q, pa=q.pa.with_batch_axes(1) if np.ndim(q.pa.u) == 1 else q.pa)
+    X = np.zeros((N + ns,) + shape)
     bad = np.zeros(nb, dtype=bool)
     h = (T[1] - T[0]) / m_sub
+    st = {} if stats is None else stats
+
+    def rhs(t, X):
+        return _evaluate(X, q)[0]
+
+    if switching:
+        cache = {}
+
+        def loop_for(runs):
+            if runs is None:
+                return q
+            if cache.get("key") is not runs:
+                cache["key"], cache["q"] = runs, q.take(runs)
+            return cache["q"]
+
+        def f(X, br, runs):
+            return _evaluate(X, loop_for(runs), br)[0]
+
+        clipped = q.sat is True or (isinstance(q.sat, np.ndarray) and bool(np.any(q.sat)))
+
+        def sigma(X, dX, runs, br):
+            # the switching functions: sigma_i (layer) and, for the clipped law, rho_i's
+            # argument z_i = sigma_i + K_I I_i inside the layer (0 elsewhere: no switching)
+            qq = loop_for(runs)
+            s = [smc_surface(X[1 + i], X[nq + 1 + i], qq.lam, qq.phi) for i in range(n)]
+            ds = [smc_surface(dX[1 + i], dX[nq + 1 + i], qq.lam, qq.phi) for i in range(n)]
+            if clipped:
+                for i in range(n):
+                    on = (br[i] == 0.0) & qq.sat
+                    s.append(np.where(on, s[i] + qq.ki * X[N + i], 0.0))
+                    ds.append(np.where(on, ds[i] + qq.ki * dX[N + i], 0.0))
+            return np.array(s), np.array(ds)
+
+        def decay(X_new, X_old, br, dt, runs):
+            eps = loop_for(runs).eps
+            for i in range(n):
+                out_i = br[i] != 0.0
+                X_new[N + i] = np.where(out_i, reset_decay(X_old[N + i], dt, eps), X_new[N + i])
+
     with np.errstate(all="ignore"):
         for k in range(nT):
-            dX, (u_r, u_f, tau, sig, forces) = evaluate(X)
+            if switching:
+                if k == 0:
+                    br = smc_branch(sigma(X, X, None, np.zeros((2 * n if clipped else n, nb)))[0])
+                dX, (u_r, u_f, tau, sig, forces) = _evaluate(X, q, br)
+            else:
+                dX, (u_r, u_f, tau, sig, forces) = _evaluate(X, q)
             if link_rec:
                 y = link_output(X[:N], pa)
                 for s in link_rec:
                     out.write(k, s, y[out_labels.index(s)])
-            extra = {"tau": tau, "u_r": u_r, "u_f": u_f, "theta_error": ref - X[0]}
+            extra = {"tau": tau, "u_r": u_r, "u_f": u_f, "theta_error": q.ref - X[0]}
             for i, s in enumerate(sig):
                 extra[f"sigma_{i + 1}"] = s
-            if modal:
+            if q.modal:
                 for i, fi in enumerate(forces):
                     extra[f"f_delta_{i + 1}"] = fi
             for s in record:
@@ -101,9 +248,18 @@ def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder):
             if k == nT - 1:
                 break
             t = T[k]
-            for j in range(m_sub):
-                X = rk4_step(rhs, t + j * h, X, h, k1=dX if j == 0 else None)
-            freeze_diverged(X, bad, ctx.max_state, nb)
+            if switching:
+                kk = dX
+                for _ in range(m_sub):
+                    X, br, kk = switching_rk4_step(f, X, h, br, kk, sigma, decay, smc_branch, stats=st)
+                    st["rhs"] = st.get("rhs", 0) + 0
+                if freeze_diverged(X, bad, ctx.max_state, nb):
+                    br[:, bad] = 0.0
+            else:
+                for j in range(m_sub):
+                    X = rk4_step(rhs, t + j * h, X, h, k1=dX if j == 0 else None)
+                st["rhs"] = st.get("rhs", 0) + 4 * m_sub * nb
+                freeze_diverged(X, bad, ctx.max_state, nb)
+    if "rhs" in st:
+        st["rhs_per_run"] = st["rhs"] / nb
     return out.result(), bad
-
-
