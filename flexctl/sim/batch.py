@@ -47,8 +47,9 @@ Integration (stated in ``BatchResult.info``):
   :mod:`flexctl.sim.switching` (branches frozen per step, the reset decay
   outside the layer applied exactly, each crossing of |σ| = 1 located on
   σ's Hermite cubic and the step split there), default step
-  min(5 ms, 0.25/max|λ|) (:data:`SWITCHING_STEP_FACTOR` of the stability
-  bound: an accuracy rule; ``reset_time`` does not limit it). With
+  min(2.5 ms, 0.25/max|λ|) (:data:`SWITCHING_STEP`,
+  :data:`SWITCHING_STEP_FACTOR` of the stability bound: an accuracy rule;
+  ``reset_time`` does not limit it). With
   ``solver="fixed-step"`` they take classical RK4 with the step also
   ≤ ``reset_time`` (1 ms: the decay −I/ε resolved, |λh| ≤ 1);
 - ``"fuzzy"``: the sampled scheme of :func:`~flexctl.fuzzy_loops.fuzzy_loop`
@@ -110,9 +111,13 @@ __all__ = ["simulate_batch", "BatchResult", "batch_params", "LOOPS", "CONTROLLER
 
 #: Outputs the metrics are computed from (always recorded).
 METRIC_SIGNALS = ("theta", "tau", "w_tip")
-#: The switching-aware integrator's default step is this fraction of the stability bound
-#: 0.5/max|λ| (i.e. |λ|h ≤ 0.25), and ≤ 5 ms.
+#: The switching-aware integrator's default step is at most this fraction of the stability
+#: bound 0.5/max|λ| (i.e. |λ|h ≤ 0.25) ...
 SWITCHING_STEP_FACTOR = 0.5
+#: ... and at most this, s. Measured on 20 random draws of gains and references (5 s, Table 1,
+#: against solve_ivp at rtol 1e-10): worst |θ error| 1.5e-6 rad at 5 ms (the paper law, whose
+#: zero eigenvalue keeps every error), 9e-8 rad at 2.5 ms; the error is RK4's smooth h⁴ term.
+SWITCHING_STEP = 2.5e-3
 #: Bytes of recorded time series per chunk of runs when ``chunk_size`` is None.
 MEMORY_BUDGET = 512 * 2**20
 
@@ -624,8 +629,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                 step = min(step, float(np.min(table["reset_time"])))
             elif solver == "switching":
                 # accuracy, not stability: |lambda h| <= 0.25 (RK4's per-step error on the
-                # fastest closed-loop mode ~ (lambda h)^5/120 <= 8e-6 of it)
-                step = min(step, SWITCHING_STEP_FACTOR * max_step)
+                # fastest closed-loop mode ~ (lambda h)^5/120 <= 8e-6 of it), and <= 2.5 ms
+                step = min(SWITCHING_STEP, SWITCHING_STEP_FACTOR * max_step)
         step = check_positive("step", step)
         n_steps = (T.size - 1) * (dt_out / step)
         check_step_count(n_steps, MAX_BATCH_STEPS, f"tf = {tf:g} s at step = {step:.3g} s" + (

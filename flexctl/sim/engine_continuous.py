@@ -250,9 +250,9 @@ def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder, solver: st
             t = T[k]
             if switching:
                 kk = dX
-                for _ in range(m_sub):
-                    X, br, kk = switching_rk4_step(f, X, h, br, kk, sigma, decay, smc_branch, stats=st)
-                    st["rhs"] = st.get("rhs", 0) + 0
+                for j in range(m_sub):
+                    X, br, kk = switching_rk4_step(f, X, h, br, kk, sigma, decay, smc_branch, stats=st,
+                                                   t=t + j * h)
                 if freeze_diverged(X, bad, ctx.max_state, nb):
                     br[:, bad] = 0.0
             else:

@@ -16,6 +16,9 @@ continuous,       classical fixed-step RK4 at h = 5 ms, or 0.5/ω_max of
 ``"fixed-step"``  the link's modes if smaller (the ideal ``"sign"`` law:
                   with solve_ivp the step size collapses at every
                   switching of sgn(S) and the run stalls)
+continuous,       hybrid loops with a PI law only: the switching-aware
+``"switching"``   RK4 of :mod:`flexctl.sim.switching` (the batch engine,
+                  :func:`flexctl.simulate_batch` with one run)
 discrete (dt>0)   the difference equations x⁺ = f(t, x, u) of the loop,
                   stepped as python-control's ``input_output_response``
                   does (same calls, same numbers) on
@@ -65,7 +68,7 @@ __all__ = [
 ]
 
 #: Integration choices for continuous loops.
-SOLVERS = ("adaptive", "fixed-step")
+SOLVERS = ("adaptive", "fixed-step", "switching")
 #: Default output sample step of continuous simulations, s.
 OUTPUT_STEP = 5e-3
 #: Default RK4 step of fixed-step simulations, s (lowered to the loop's
@@ -311,6 +314,71 @@ def _rk4(loop, T, U, x0, step, max_state):
     return X, Y, h
 
 
+def _switching(loop, tf, reference, T, U, step, step_time, initial_state, params, max_state,
+               max_steps):
+    """``simulate(..., solver="switching")``: the loop's blocks read back, one batch run."""
+    from ..vocabulary import PI_LAWS
+    from .batch import simulate_batch
+
+    law = getattr(loop, "law", None)
+    blocks = {getattr(b, "name", None): b for b in getattr(loop, "syslist", ())}
+    pd, smc = blocks.get("pd"), blocks.get("smc")
+    if law not in PI_LAWS or pd is None or smc is None or getattr(smc, "law", None) != law \
+            or not isinstance(getattr(pd, "kp", None), float) or getattr(pd, "link", None) is None:
+        raise ValueError(f"solver='switching' simulates a hybrid_loop(link, pd=augmented_pd(...), "
+                         f"smc=pi_smc(..., law=...)) with a PI law {PI_LAWS}; loop {loop.name!r} has "
+                         f"law {law!r}. Use solver='adaptive' (the reference) or 'fixed-step'.")
+    if loop.input_labels != ["theta_ref"]:
+        raise ValueError("solver='switching' needs a pd without reference derivatives (input "
+                         f"theta_ref only); the loop's inputs are {loop.input_labels}.")
+    link = pd.link
+    if pd.nonlinear != (loop.plant == "nonlinear"):
+        raise ValueError("solver='switching' needs the pd's nonlinear terms to match the plant "
+                         f"(pd nonlinear={pd.nonlinear}, plant={loop.plant!r}), as hybrid_loop's default.")
+    from ..controllers.hybrid import coupling_signs
+
+    want = np.ones(link.n_modes) if loop.actuation == "modal" else coupling_signs(link)
+    if not np.array_equal(np.asarray(smc.coupling_sign), want):
+        raise ValueError("solver='switching' needs the smc's coupling signs derived from the link "
+                         f"(got coupling_sign={list(smc.coupling_sign)}).")
+    if step_time != 0.0:
+        raise ValueError(f"solver='switching' applies the step at t = 0; got step_time={step_time!r}.")
+    if initial_state is not None and np.any(np.asarray(initial_state, dtype=float) != 0.0):
+        raise ValueError("solver='switching' starts at rest; initial_state must be None or zeros.")
+    plant = dict(loop.params)
+    plant.update(params or {})
+    bad = [k for k in plant if not k.startswith("link_")]
+    if bad:
+        raise ValueError(f"solver='switching' takes the link's parameters (link_*) in params, got {bad}.")
+    lp = getattr(link, "params", None)
+    changed = {k: float(v) for k, v in plant.items()
+               if lp is None or not hasattr(lp, k[5:]) or float(getattr(lp, k[5:])) != float(v)}
+    gains = {"kp": pd.kp, "kd": pd.kd, "lam": smc.lam, "phi": smc.phi, "ki": smc.ki, "ks": smc.ks,
+             "washout": smc.washout if smc.washout is not None else 0.02,
+             "reset_time": smc.reset_time if smc.reset_time is not None else 1e-3}
+    res = simulate_batch("hybrid", {"reference": reference, **gains, **changed}, law=law, link=link,
+                         plant=loop.plant, tf=tf, step=step, output_step=T[1] - T[0], outputs="all",
+                         max_state=max_state, actuation=loop.actuation, solver="switching")
+    n_steps = (T.size - 1) * res.info["substeps_per_output"]
+    if n_steps > max_steps:
+        raise ValueError(f"step = {res.info['step']:.3g} s over tf = {tf:g} s needs {n_steps:,} steps, "
+                         f"more than max_steps = {max_steps:,}; lengthen step, shorten tf or raise "
+                         "max_steps.")
+    if res.diverged[0]:
+        raise SimulationError(f"The simulation of {loop.name!r} diverged (a state beyond max_state = "
+                              f"{max_state:g} or non-finite) under solver='switching'.")
+    missing = [s for s in loop.output_labels if s not in res.outputs]
+    if missing:
+        raise ValueError(f"solver='switching' does not compute the outputs {missing} of {loop.name!r}.")
+    Y = np.array([res.outputs[s][0] for s in loop.output_labels])
+    resp = ct.TimeResponseData(T, Y, None, U, issiso=loop.issiso(), output_labels=loop.output_labels,
+                               input_labels=loop.input_labels,
+                               title="Input/output response for " + loop.name, sysname=loop.name,
+                               params=params)
+    info = {"solver": "switching", "method": res.info["method"], "step": res.info["step"]}
+    return info, resp
+
+
 def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45", rtol=RTOL,
              atol=ATOL, step=None, step_time=0.0, initial_state=None, params=None,
              input_name=None, max_state=MAX_STATE, max_steps=None) -> ct.TimeResponseData:
@@ -331,9 +399,16 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
         Output sample step of a continuous loop, s (default
         :data:`OUTPUT_STEP` = 5 ms; the grid is ``linspace(0, tf, round(tf/dt)+1)``).
         For a discrete loop it must be None or ``loop.dt``.
-    solver : {"adaptive", "fixed-step"}, optional
+    solver : {"adaptive", "fixed-step", "switching"}, optional
         Integration of a continuous nonlinear loop. Default: the loop's
-        ``flexctl_solver`` attribute, else ``"adaptive"``.
+        ``flexctl_solver`` attribute, else ``"adaptive"`` (the reference).
+        ``"switching"``: the switching-aware RK4 (:mod:`flexctl.sim.switching`)
+        for a :func:`~flexctl.hybrid_loop` with :func:`~flexctl.augmented_pd`
+        and a PI-law :func:`~flexctl.pi_smc` (zero initial state, step at
+        t = 0, ``params`` limited to ``link_*``); run by
+        :func:`flexctl.simulate_batch` with one run, so the response has the
+        loop's outputs but no states. ``step`` defaults to the batch rule,
+        min(2.5 ms, 0.25/max|λ|).
     method : {"RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA"}, optional
         ``scipy.integrate.solve_ivp`` method for ``"adaptive"``.
     rtol, atol : float, optional
@@ -480,7 +555,10 @@ def simulate(loop, tf=10.0, reference=1.0, *, dt=None, solver=None, method="RK45
         if solver is None:
             solver = getattr(loop, SOLVER_ATTR, "adaptive")
         solver = check_choice("solver", solver, SOLVERS)
-        if solver == "adaptive":
+        if solver == "switching":
+            info, resp = _switching(loop, tf, reference, T, U, step, step_time, initial_state, params,
+                                    max_state, max_steps)
+        elif solver == "adaptive":
             method = check_choice("method", method, IVP_METHODS)
             rtol = check_positive("rtol", rtol, hi=0.1)
             atol = check_positive("atol", atol)

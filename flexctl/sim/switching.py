@@ -49,12 +49,17 @@ are recomputed). Between steps the branch is carried along and re-read from
 σ only when |σ_i| is more than ``1e-9`` away from 1 (a run that was just
 split sits on the level, where σ's rounding must not flip it back).
 
+After the split the crossing time is corrected by ``REFINE`` Newton steps
+on the sub-step's own end value (σ(t*) = ℓ to RK4 accuracy, 4 more
+right-hand sides each).
+
 Cost: 4 right-hand sides per step (the end derivative is the next step's k₁
-when no run crossed), plus 9 for a step with a crossing. With h = 5 ms
-(≤ 0.5/max|λ| of the closed loop, the rule of :func:`flexctl.simulate_batch`)
-a 10 s run takes ~8 000 right-hand sides instead of 40 000 for RK4 at
-h ≤ ε = 1 ms, and agrees with python-control's solve_ivp (tight rtol) far more
-closely (tests/test_switching.py: θ ≤ 1e-6 rad, τ ≤ 1e-3 N·m).
+when no run crossed), plus ~13 for a step with a crossing. With the default
+step of :func:`flexctl.simulate_batch` (h = min(2.5 ms, 0.25/max|λ|)) a 10 s
+run takes ~16 000 right-hand sides (8 000 at h = 5 ms) instead of 40 000 for
+RK4 at h ≤ ε = 1 ms, and agrees with python-control's solve_ivp (tight rtol)
+far more closely (tests/test_switching.py: θ ≤ 1e-6 rad, τ ≤ 1e-3 N·m on
+random gains; the remaining error is RK4's smooth h⁴ term).
 
 Limits: the ``"paper-saturated"`` clip of ρ inside the layer is a kink
 (continuous τ, a jump in its slope), not located; a crossing entered and
@@ -67,6 +72,8 @@ import numpy as np
 
 __all__ = ["hermite_crossing", "switching_rk4_step", "HYSTERESIS"]
 
+#: Newton corrections of a located crossing time on the sub-step's end value (see the module notes).
+REFINE = 1
 #: Distance of |σ| from 1 within which the carried branch is kept at a step start.
 HYSTERESIS = 1e-9
 
@@ -132,7 +139,8 @@ def hermite_crossing(y0, y1, d0, d1, h, level):
     return th if th.ndim else float(th)
 
 
-def switching_rk4_step(f, X, h, br, k1, sigma, decay, branch_of, max_splits=8, stats=None):
+def switching_rk4_step(f, X, h, br, k1, sigma, decay, branch_of, max_splits=8, stats=None, t=0.0,
+                       refine=REFINE):
     """One switching-aware RK4 step of h for a batch of runs (the scheme of this module).
 
     Parameters
@@ -162,7 +170,11 @@ def switching_rk4_step(f, X, h, br, k1, sigma, decay, branch_of, max_splits=8, s
         Splits per step before the rest is taken with frozen branches.
     stats : dict, optional
         Counters updated in place: ``"rhs"`` (right-hand sides, summed over
-        the runs), ``"splits"``, ``"capped"``.
+        the runs), ``"splits"``, ``"capped"``; if it holds a list under
+        ``"crossings"``, each located crossing is appended as
+        (time [s], run, switching-function row) arrays.
+    t : float, optional
+        Time at the step start, s (for ``stats["crossings"]`` only).
 
     Returns
     -------
@@ -213,12 +225,28 @@ def switching_rk4_step(f, X, h, br, k1, sigma, decay, branch_of, max_splits=8, s
         Xc, kc = Xa[:, cross], ka[:, cross]
         X2 = rk4_step(lambda _t, x, bc=bc, sub=sub: f(x, bc, sub), 0.0, Xc, dt1, k1=kc)
         decay(X2, Xc, bc, dt1, sub)
+        for _ in range(refine):
+            # one Newton step on the sub-step's own end value: g(t*) = level to RK4 accuracy
+            k2 = f(X2, bc, sub)
+            g2, dg2 = sigma(X2, k2, sub, bc)
+            rows = np.argmax(which, axis=0)
+            cols = np.arange(sub.size)
+            with np.errstate(all="ignore"):
+                corr = (g2[rows, cols] - level[rows, cols]) / dg2[rows, cols]
+            new = dt1 - np.where(np.isfinite(corr), corr, 0.0)
+            dt1 = np.clip(new, 0.0, hc)
+            X2 = rk4_step(lambda _t, x, bc=bc, sub=sub: f(x, bc, sub), 0.0, Xc, dt1, k1=kc)
+            decay(X2, Xc, bc, dt1, sub)
+            st["rhs"] = st.get("rhs", 0) + 4 * sub.size
         bnew = np.where(which, np.where(bc == 0.0, level, 0.0), bc)
         X[:, sub] = X2
         br[:, sub] = bnew
         k1[:, sub] = f(X2, bnew, sub)
         st["rhs"] = st.get("rhs", 0) + 4 * sub.size
         st["splits"] = st.get("splits", 0) + int(sub.size)
+        if "crossings" in st:
+            row = np.argmax(which, axis=0)
+            st["crossings"].append((t + (h - hc) + dt1, sub.copy(), row))
         runs, idx, rem = sub, sub, hc - dt1
     return X, br, k1
 
