@@ -37,16 +37,18 @@ from flexctl.model import link_state_derivative, stack_link_arrays
 TF = 5.0
 
 #: Stated agreement of the batch path with python-control (max over the run of
-#: |batch - python-control|), per loop type: theta [rad], tau [N m]. The smooth
-#: continuous loops differ by the fixed-step RK4 error against solve_ivp
-#: (rtol 1e-6): the laws switch at |sigma| = 1, where RK4 drops to first order. The
-#: sign law and the fuzzy loop use the same scheme as python-control: rounding.
+#: |batch - python-control|), per loop type: theta [rad], tau [N m]. The PI laws run
+#: the switching-aware RK4 (flexctl.sim.switching; tests/test_switching.py checks it at
+#: 1e-6 rad / 1e-3 N m against a tight solve_ivp): what is left here is mostly solve_ivp's
+#: own error at rtol 1e-6 (measured: zero-offset 2.7e-8 rad / 2.1e-6 N m, paper 6.5e-6 /
+#: 5.7e-5, paper-saturated 1.1e-5 / 1.1e-4). The sign law and the fuzzy loop use the same
+#: scheme as python-control: rounding.
 TOL = {
     "pd": (1e-6, 1e-4),
-    "zero-offset": (1e-4, 1e-2),
-    "paper": (2e-3, 2e-2),
-    "paper-saturated": (2e-3, 2e-2),     # the paper law's (same layer crossings): 3.1e-4 rad measured
-    "no-integral": (1e-5, 1e-3),         # measured 1.8e-6 rad, 3.2e-4 N m
+    "zero-offset": (1e-7, 1e-5),
+    "paper": (2e-5, 2e-4),
+    "paper-saturated": (3e-5, 3e-4),
+    "no-integral": (1e-5, 1e-3),         # measured 2.1e-6 rad, 3.2e-4 N m (solve_ivp's error)
     "modal": (1e-6, 1e-5),               # paper law, modal force: 4.8e-9 rad, 1.1e-7 N m
     "sign": (1e-12, 1e-9),
     "fuzzy": (1e-12, 1e-9),
