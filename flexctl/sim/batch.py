@@ -118,6 +118,9 @@ SWITCHING_STEP_FACTOR = 0.5
 #: against solve_ivp at rtol 1e-10): worst |θ error| 1.5e-6 rad at 5 ms (the paper law, whose
 #: zero eigenvalue keeps every error), 9e-8 rad at 2.5 ms; the error is RK4's smooth h⁴ term.
 SWITCHING_STEP = 2.5e-3
+#: ``engine="auto"`` runs numba (when installed) from this many runs on: below it the numpy
+#: engine finishes before numba is imported and its cached kernels loaded (~0.5 s).
+NUMBA_AUTO_MIN_RUNS = 64
 #: Bytes of recorded time series per chunk of runs when ``chunk_size`` is None.
 MEMORY_BUDGET = 512 * 2**20
 
@@ -530,6 +533,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                              f"got loop={loop!r}" + (f", law={law!r}" if loop == "hybrid" else "")
                              + "; use solver='fixed-step'.")
     engine = check_choice("engine", engine, BATCH_ENGINES)
+    run_cont, run_fz, engine_used = _engines(engine, loop)
     allowed = batch_params(loop, "sign" if law == "sign" else "zero-offset")
     values, n_par = _check_params(params, allowed, loop, law)
 
@@ -685,6 +689,10 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     else:
         csigns = [coupling_signs(m).astype(float) for m in cmodels]
 
+    stats = {}
+    if engine_used == "auto":            # numba when installed and the batch is large enough
+        engine_used = "numba" if B >= NUMBA_AUTO_MIN_RUNS else "numpy"
+        run_cont, run_fz, engine_used = _engines(engine_used, loop)
     pbar = bar(B, f"simulate_batch {loop}", bool(progress) and B > chunk_size, unit="run")
     for b0 in range(0, B, chunk_size):
         rows = slice(b0, min(B, b0 + chunk_size))
@@ -706,7 +714,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
             if zoh is not None:
                 z = zoh[midx[b0]] if nb == 1 else _stack_zoh(zoh, midx[rows])
             ctx = EngineInput(**common, vsign=_stack_scalars(vsigns, cidx, rows), zoh=z, n_sub=n_sub)
-            rec, bad = run_fuzzy(ctx, dt, SeriesRecorder(record, T.size, nb))
+            rec, bad = run_fz(ctx, dt, SeriesRecorder(record, T.size, nb))
         else:
             sg = np.asarray(csigns)[cidx[rows]]           # (nb, n)
             pi_terms = {}
@@ -718,7 +726,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                               modal=actuation == "modal",
                               signs=tuple(float(sg[0, i]) if np.all(sg[:, i] == sg[0, i]) else sg[:, i].copy()
                                           for i in range(n)), **pi_terms)
-            rec, bad = run_continuous(ctx, m_sub, SeriesRecorder(record, T.size, nb), solver=solver)
+            rec, bad = run_cont(ctx, m_sub, SeriesRecorder(record, T.size, nb), solver=solver,
+                                stats=stats)
         diverged[rows] = bad
         for s in keep:
             series[s][rows] = rec[s]
@@ -741,9 +750,40 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     info.update({"n_models": len(models), "chunk_size": chunk_size, "controller_model": controller_model,
                  "wall_time": time.perf_counter() - t_start})
     info["actuation"] = actuation
+    info["engine"] = engine_used
+    if "rhs" in stats:
+        info["rhs_per_run"] = stats["rhs"] / B
+        if solver == "switching":
+            info["split_steps"] = stats.get("splits", 0)
     return BatchResult(loop=loop, law=laws if laws else law, plant=plant, time=T, outputs=series,
                        metrics=metrics, params=params_out, diverged=diverged, output_labels=labels,
                        info=info)
+
+
+def _numba_available() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("numba") is not None
+
+
+def _engines(engine, loop):
+    """(continuous runner, fuzzy runner, engine name) for ``engine``; "auto" is resolved later."""
+    if engine == "numpy" or (engine == "auto" and not _numba_available()):
+        return run_continuous, run_fuzzy, "numpy"
+    if engine == "auto":
+        return run_continuous, run_fuzzy, "auto"
+    if not _numba_available():
+        raise ImportError("engine='numba' needs numba, which is not installed: pip install "
+                          "'flexctl[fast]' (or use engine='numpy' / 'auto').")
+    if loop == "fuzzy":
+        try:
+            from ._numba_fuzzy import run_fuzzy_numba
+        except ImportError:           # no compiled fuzzy kernel in this version: numpy
+            return run_continuous, run_fuzzy, "numpy"
+        return run_continuous, run_fuzzy_numba, "numba"
+    from ._numba_continuous import run_continuous_numba
+
+    return run_continuous_numba, run_fuzzy, "numba"
 
 
 def stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B, block=4096, actuation="hub"):
