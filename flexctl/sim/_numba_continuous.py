@@ -27,7 +27,7 @@ from .switching import HYSTERESIS, REFINE
 _MAX_SPLITS = 8
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _rhs(X, br, b, P, ref, kp, kd, lam, phi, ks, ki, leak, eps, sat, signs,
          Al, u, u00, M0invT, G, m00c, Gc, flags, dX, sig, extra, wk):
     """Ẋ of run b at X (frozen branches br when flags[4]); extra = (u_r, u_f, tau); sig = σ_i.
@@ -131,7 +131,7 @@ def _rhs(X, br, b, P, ref, kp, kd, lam, phi, ks, ki, leak, eps, sat, signs,
     extra[2] = tau
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _rk4(X, br, h, k1, b, P, pr, arrs, flags, out, sig, extra, wk, wr):
     ref, kp, kd, lam, phi, ks, ki, leak, eps, sat, signs = pr
     Al, u, u00, M0invT, G, m00c, Gc = arrs
@@ -156,7 +156,7 @@ def _rk4(X, br, h, k1, b, P, pr, arrs, flags, out, sig, extra, wk, wr):
         out[j] = X[j] + (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _f(X, br, b, P, pr, arrs, flags, dX, sig, extra, wk):
     ref, kp, kd, lam, phi, ks, ki, leak, eps, sat, signs = pr
     Al, u, u00, M0invT, G, m00c, Gc = arrs
@@ -164,14 +164,14 @@ def _f(X, br, b, P, pr, arrs, flags, dX, sig, extra, wk):
          G, m00c, Gc, flags, dX, sig, extra, wk)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _decay(Xn, Xo, br, dt, n, N, eps):
     for i in range(n):
         if br[i] != 0.0:
             Xn[N + i] = Xo[N + i] * np.exp(-dt / eps)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _switch_fns(X, dX, br, b, n, nq, N, lam, phi, ki, sat, g, dg):
     for i in range(n):
         g[i] = (lam[b] * X[1 + i] + X[nq + 1 + i]) / phi[b]
@@ -186,19 +186,19 @@ def _switch_fns(X, dX, br, b, n, nq, N, lam, phi, ki, sat, g, dg):
                 dg[n + i] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _branch(s):
     return (1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)) if abs(s) > 1.0 else 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _carried(s, b_old, hyst):
     if abs(abs(s) - 1.0) <= hyst:
         return b_old
     return _branch(s)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _herm(t, y0, y1, d0, d1, h):
     t2 = t * t
     t3 = t2 * t
@@ -206,14 +206,14 @@ def _herm(t, y0, y1, d0, d1, h):
             + (3 * t2 - 2 * t3) * y1 + (t3 - t2) * (h * d1))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _herm_slope(t, y0, y1, d0, d1, h):
     t2 = t * t
     return ((6 * t2 - 6 * t) * y0 + (3 * t2 - 4 * t + 1) * (h * d0)
             + (6 * t - 6 * t2) * y1 + (3 * t2 - 2 * t) * (h * d1))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _crossing(y0, y1, d0, d1, h, level):
     g0 = y0 - level
     g1 = y1 - level
@@ -239,8 +239,8 @@ def _crossing(y0, y1, d0, d1, h, level):
     return th
 
 
-@njit(cache=True, error_model="numpy")
-def kernel(P, pr, arrs, C, flags, switching, T, m_sub, max_state, rec, bad, rhs_count):
+@njit(cache=True, error_model="numpy", _nrt=False)
+def kernel(P, pr, arrs, C, flags, switching, T, m_sub, max_state, rec, bad, rhs_count, work):
     """All runs: rec[signal, k, b] (link outputs C x, then tau, u_r, u_f, theta_error, sigma_i, f_i)."""
     n = P[0]
     nb = P[1]
@@ -254,27 +254,47 @@ def kernel(P, pr, arrs, C, flags, switching, T, m_sub, max_state, rec, bad, rhs_
     ref = pr[0]
     lam, phi, ki, eps, sat = pr[3], pr[4], pr[6], pr[8], pr[9]
     h = (T[1] - T[0]) / m_sub
-    fl = flags.copy()
-    fl[4] = switching
+    fl = flags
     hyst = HYSTERESIS_
     for b in range(nb):
-        X = np.zeros(M)
-        k1 = np.empty(M)
-        kend = np.empty(M)
-        X1 = np.empty(M)
-        X2 = np.empty(M)
-        br = np.zeros(m_rows)
-        bc = np.zeros(m_rows)
-        sig = np.zeros(n)
-        extra = np.zeros(3)
-        wk = np.zeros(5 * nq)
-        wr = np.zeros(4 * M)
-        g0 = np.empty(m_rows)
-        dg0 = np.empty(m_rows)
-        g1 = np.empty(m_rows)
-        dg1 = np.empty(m_rows)
-        th = np.empty(m_rows)
-        lev = np.empty(m_rows)
+        o = 0
+        X = work[o:o + M]
+        o += M
+        k1 = work[o:o + M]
+        o += M
+        kend = work[o:o + M]
+        o += M
+        X1 = work[o:o + M]
+        o += M
+        X2 = work[o:o + M]
+        o += M
+        wr = work[o:o + 4 * M]
+        o += 4 * M
+        br = work[o:o + m_rows]
+        o += m_rows
+        bc = work[o:o + m_rows]
+        o += m_rows
+        g0 = work[o:o + m_rows]
+        o += m_rows
+        dg0 = work[o:o + m_rows]
+        o += m_rows
+        g1 = work[o:o + m_rows]
+        o += m_rows
+        dg1 = work[o:o + m_rows]
+        o += m_rows
+        th = work[o:o + m_rows]
+        o += m_rows
+        lev = work[o:o + m_rows]
+        o += m_rows
+        sig = work[o:o + n]
+        o += n
+        extra = work[o:o + 3]
+        o += 3
+        wk = work[o:o + 5 * nq]
+        for j in range(M):
+            X[j] = 0.0
+        for r in range(m_rows):
+            br[r] = 0.0
         if switching:
             _switch_fns(X, X, br, b, n, nq, N, lam, phi, ki, sat, g0, dg0)
             for r in range(m_rows):
@@ -426,7 +446,7 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
           scal(q.phi) if q.has_smc else np.ones(nb), scal(q.ks) if q.has_smc else zero,
           scal(q.ki) if q.has_int else zero, scal(q.leak) if q.has_int else zero,
           scal(q.eps) if q.has_int else np.ones(nb), _per_run(q.sat, nb, bool), signs)
-    flags = np.array([q.nonlinear, q.modal, q.has_smc, q.has_int, False])
+    flags = np.array([q.nonlinear, q.modal, q.has_smc, q.has_int, switching])
     T = np.asarray(ctx.T, dtype=float)
     ny = C.shape[0]
     n_rec = ny + 4 + (2 * n if q.has_smc else 0)
@@ -434,7 +454,9 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
     bad = np.zeros(nb, dtype=np.bool_)
     rhs = np.zeros(nb, dtype=np.int64)
     P = np.array([n, nb, m_rows], dtype=np.int64)
-    kernel(P, pr, arrs, C, flags, switching, T, int(m_sub), float(ctx.max_state), rec, bad, rhs)
+    M = 2 * (n + 1) + (n if q.has_int else 0)
+    work = np.zeros(9 * M + 8 * m_rows + n + 3 + 5 * (n + 1))     # the kernel allocates nothing
+    kernel(P, pr, arrs, C, flags, switching, T, int(m_sub), float(ctx.max_state), rec, bad, rhs, work)
     labels = link_output_labels(n) + ["tau", "u_r", "u_f", "theta_error"]
     if q.has_smc:
         labels += [f"sigma_{i + 1}" for i in range(n)] + [f"f_delta_{i + 1}" for i in range(n)]

@@ -1,0 +1,92 @@
+"""The optional numba engine (``simulate_batch(..., engine="numba")``) against the numpy engine.
+
+The numba kernels (flexctl.sim._numba_continuous) are the one allowed second implementation of
+the continuous loops' math; the numpy engine (flexctl.sim.engine_continuous, itself checked
+against python-control in test_batch.py / test_switching.py) is their truth. Stated agreement:
+relative 1e-12 of each signal's scale (measured: bit-identical on every case below on x86-64;
+summation order may differ elsewhere). Skipped when numba is not installed; the engine
+plumbing without numba is tested at the end (it runs everywhere).
+"""
+
+import numpy as np
+import pytest
+
+from flexctl import TABLE1, FlexibleLink, paper_link, simulate_batch
+from flexctl.sim import batch as batch_mod
+from flexctl.vocabulary import BATCH_ENGINES
+
+#: numba vs numpy, relative to max(1, max|signal|).
+TOL_REL = 1e-12
+
+CASES = [
+    ("pd", "zero-offset", {}),
+    ("hybrid", "sign", {}),
+    ("hybrid", "zero-offset", {}),
+    ("hybrid", "paper", {}),
+    ("hybrid", "paper-saturated", {}),
+    ("hybrid", ["zero-offset", "paper", "paper-saturated", "no-integral"], {}),
+    ("hybrid", "paper", {"actuation": "modal"}),
+    ("hybrid", "zero-offset", {"solver": "fixed-step"}),
+    ("hybrid", "zero-offset", {"plant": "linear"}),
+]
+
+
+@pytest.fixture(scope="module")
+def table1():
+    return FlexibleLink(TABLE1, 1)
+
+
+def _agree(a, b):
+    assert a.output_labels == b.output_labels and set(a.outputs) == set(b.outputs)
+    np.testing.assert_array_equal(a.diverged, b.diverged)
+    for s, v in a.outputs.items():
+        scale = max(1.0, float(np.nanmax(np.abs(v))))
+        err = float(np.nanmax(np.abs(v - b.outputs[s])))
+        assert err <= TOL_REL * scale, (s, err)
+    for k, v in a.metrics.items():
+        if not isinstance(v, str):
+            np.testing.assert_allclose(b.metrics[k], v, rtol=1e-9, atol=1e-12, err_msg=k)
+
+
+@pytest.mark.parametrize("loop, law, kw", CASES,
+                         ids=["pd", "sign", "zero-offset", "paper", "paper-saturated", "mixed-laws",
+                              "modal", "rk4-zero-offset", "linear"])
+def test_numba_engine_equals_the_numpy_engine(table1, loop, law, kw):
+    pytest.importorskip("numba", reason="numba not installed (pip install flexctl[fast])")
+    p = {"kp": [4.0, 5.0, 6.0, 5.5], "reference": [1.0, -0.5, 1.2, 0.8],
+         "link_EI": [11.82, 9.0, 14.0, 11.82]}
+    a = simulate_batch(loop, p, law=law, link=table1, tf=3.0, outputs="all", engine="numpy", **kw)
+    b = simulate_batch(loop, p, law=law, link=table1, tf=3.0, outputs="all", engine="numba", **kw)
+    assert a.info["engine"] == "numpy" and b.info["engine"] == "numba"
+    assert a.info["rhs_per_run"] == b.info["rhs_per_run"]      # the same steps and splits
+    _agree(a, b)
+
+
+@pytest.mark.parametrize("law", ["zero-offset", "paper-saturated"])
+def test_numba_engine_two_modes_other_links_one_run_and_divergence(law):
+    pytest.importorskip("numba", reason="numba not installed (pip install flexctl[fast])")
+    two = FlexibleLink(TABLE1, 2)
+    for kw in ({"link": two}, {"link": [paper_link(), FlexibleLink(TABLE1, 1)]},
+               {"link": two, "params": {"ks": 3.0}}):
+        a = simulate_batch("hybrid", law=law, tf=1.5, outputs="all", engine="numpy", **kw)
+        b = simulate_batch("hybrid", law=law, tf=1.5, outputs="all", engine="numba", **kw)
+        _agree(a, b)
+    p = {"reference": [0.5, 3.0]}
+    a = simulate_batch("pd", p, tf=2.0, max_state=2.0, engine="numpy")
+    b = simulate_batch("pd", p, tf=2.0, max_state=2.0, engine="numba")
+    assert b.diverged.tolist() == [False, True]
+    _agree(a, b)
+
+
+def test_auto_engine_and_numba_without_numba(monkeypatch, table1):
+    assert BATCH_ENGINES == ("auto", "numpy", "numba")
+    monkeypatch.setattr(batch_mod, "_numba_available", lambda: False)
+    res = simulate_batch("pd", link=table1, tf=0.5)
+    assert res.info["engine"] == "numpy"
+    with pytest.raises(ImportError, match=r"flexctl\[fast\]"):
+        simulate_batch("pd", link=table1, tf=0.5, engine="numba")
+    with pytest.raises(ValueError, match="engine"):
+        simulate_batch("pd", link=table1, tf=0.5, engine="cuda")
+    # the fuzzy loop runs numpy unless a compiled fuzzy kernel exists
+    res = simulate_batch("fuzzy", link=table1, tf=0.2, engine="numpy")
+    assert res.info["engine"] == "numpy"
