@@ -69,7 +69,8 @@ def main():
                 else:
                     row["numba"] = _median(lambda: run("numba"), args.repeat) / B
             base = row["before (numpy, RK4)"]
-            cells = "  ".join(f"{k} {v * 1e3:.3f} ({base / v:.1f}x, {pc / v:.0f}x pc)" for k, v in row.items())
+            cells = "  ".join(f"{k} {v * 1e3:.3f} ({base / v:.1f}x, {pc / v:.0f}x pc)"
+                              for k, v in row.items())
             print(f"  B = {B:>6}: {cells}")
 
 
