@@ -30,14 +30,15 @@ _MAX_SPLITS = 8
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _rhs(X, br, b, P, ref, kp, kd, lam, phi, ks, ki, leak, eps, sat, signs,
          Al, u, u00, M0invT, G, m00c, Gc, flags, dX, sig, extra, wk):
-    """Ẋ of run b at X (frozen branches br when flags[4]); extra = (u_r, u_f, tau); sig = σ_i.
+    """Ẋ of run b at X (frozen branches br when flags[4] is on); extra = (u_r, u_f, tau); sig = σ_i.
 
     ``wk`` (5 nq) is scratch; the modal forces are left in wk[:n].
     """
-    n = P[0]
-    nq = n + 1
+    n = len(P)                  # P: a tuple of n zeros, flags: 1 (on) or None (off) per switch,
+    nq = n + 1                  # so that n and the structure are compile-time constants
     N = 2 * nq
-    nonlinear, modal, has_smc, has_int, frozen = flags[0], flags[1], flags[2], flags[3], flags[4]
+    nonlinear, modal, has_smc = flags[0] is not None, flags[1] is not None, flags[2] is not None
+    has_int, frozen, clipped = flags[3] is not None, flags[4] is not None, flags[5] is not None
     th = X[0]
     thd = X[nq]
     # augmented PD
@@ -68,7 +69,7 @@ def _rhs(X, br, b, P, ref, kp, kd, lam, phi, ks, ki, leak, eps, sat, signs,
                 integ = X[N + i]
                 if frozen:
                     inner = s + ki[b] * integ
-                    if br.shape[0] > n and br[n + i] != 0.0:
+                    if clipped and br[n + i] != 0.0:
                         inner = br[n + i]
                     rho = inner if br[i] == 0.0 else br[i]
                 else:
@@ -240,14 +241,16 @@ def _crossing(y0, y1, d0, d1, h, level):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def kernel(P, pr, arrs, C, flags, switching, T, m_sub, max_state, rec, bad, rhs_count, work):
-    """All runs: rec[signal, k, b] (link outputs C x, then tau, u_r, u_f, theta_error, sigma_i, f_i)."""
-    n = P[0]
-    nb = P[1]
-    m_rows = P[2]
+def kernel(P, pr, arrs, C, flags, T, m_sub, max_state, keep, rec, bad, rhs_count, work):
+    """All runs: rec[b, j, k] = signal keep[j] at T[k] (ids: the link outputs C x, then tau, u_r,
+    u_f, theta_error, sigma_i, f_i)."""
+    n = len(P)
+    nb = rec.shape[0]
+    switching = flags[4] is not None
+    m_rows = 2 * n if flags[5] is not None else n
     nq = n + 1
     N = 2 * nq
-    ns = n if flags[3] else 0
+    ns = n if flags[3] is not None else 0
     M = N + ns
     ny = C.shape[0]
     nT = T.shape[0]
@@ -301,20 +304,25 @@ def kernel(P, pr, arrs, C, flags, switching, T, m_sub, max_state, rec, bad, rhs_
                 br[r] = _branch(g0[r])
         for k in range(nT):
             _f(X, br, b, P, pr, arrs, fl, k1, sig, extra, wk)
-            for r in range(ny):
-                a = 0.0
-                for c in range(N):
-                    a += C[r, c, b] * X[c]
-                rec[r, k, b] = a
-            rec[ny, k, b] = extra[2]
-            rec[ny + 1, k, b] = extra[0]
-            rec[ny + 2, k, b] = extra[1]
-            rec[ny + 3, k, b] = ref[b] - X[0]
-            if flags[2]:
-                for i in range(n):
-                    rec[ny + 4 + i, k, b] = sig[i]
-                    if flags[1]:
-                        rec[ny + 4 + n + i, k, b] = wk[i]
+            for j in range(keep.shape[0]):
+                r = keep[j]
+                if r < ny:                                 # a link output, C x
+                    a = 0.0
+                    for c in range(N):
+                        a += C[r, c, b] * X[c]
+                elif r == ny:
+                    a = extra[2]
+                elif r == ny + 1:
+                    a = extra[0]
+                elif r == ny + 2:
+                    a = extra[1]
+                elif r == ny + 3:
+                    a = ref[b] - X[0]
+                elif r < ny + 4 + n:
+                    a = sig[r - ny - 4]
+                else:
+                    a = wk[r - ny - 4 - n]
+                rec[b, j, k] = a
             if k == nT - 1:
                 break
             for _j in range(m_sub):
@@ -446,25 +454,29 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
           scal(q.phi) if q.has_smc else np.ones(nb), scal(q.ks) if q.has_smc else zero,
           scal(q.ki) if q.has_int else zero, scal(q.leak) if q.has_int else zero,
           scal(q.eps) if q.has_int else np.ones(nb), _per_run(q.sat, nb, bool), signs)
-    flags = np.array([q.nonlinear, q.modal, q.has_smc, q.has_int, switching])
+    flags = tuple(1 if on else None for on in (q.nonlinear, q.modal, q.has_smc, q.has_int, switching,
+                                                 clipped))
     T = np.asarray(ctx.T, dtype=float)
-    ny = C.shape[0]
-    n_rec = ny + 4 + (2 * n if q.has_smc else 0)
-    rec = np.zeros((n_rec, T.size, nb))
-    bad = np.zeros(nb, dtype=np.bool_)
-    rhs = np.zeros(nb, dtype=np.int64)
-    P = np.array([n, nb, m_rows], dtype=np.int64)
-    M = 2 * (n + 1) + (n if q.has_int else 0)
-    work = np.zeros(9 * M + 8 * m_rows + n + 3 + 5 * (n + 1))     # the kernel allocates nothing
-    kernel(P, pr, arrs, C, flags, switching, T, int(m_sub), float(ctx.max_state), rec, bad, rhs, work)
     labels = link_output_labels(n) + ["tau", "u_r", "u_f", "theta_error"]
     if q.has_smc:
         labels += [f"sigma_{i + 1}" for i in range(n)] + [f"f_delta_{i + 1}" for i in range(n)]
-    where = {s: j for j, s in enumerate(labels)}
-    for s in out.names:
-        row = rec[where[s]]
-        for k in range(T.size):
-            out.write(k, s, row[k])
+    names = list(out.names)
+    keep = np.array([labels.index(s) for s in names], dtype=np.int64)
+    rec = np.zeros((nb, keep.size, T.size))                        # run-major: the kernel's order
+    bad = np.zeros(nb, dtype=np.bool_)
+    rhs = np.zeros(nb, dtype=np.int64)
+    P = (0,) * n
+    M = 2 * (n + 1) + (n if q.has_int else 0)
+    work = np.zeros(9 * M + 8 * m_rows + n + 3 + 5 * (n + 1))     # the kernel allocates nothing
+    kernel(P, pr, arrs, C, flags, T, int(m_sub), float(ctx.max_state), keep, rec, bad, rhs, work)
+    for j, s in enumerate(names):
+        block = rec[:, j, :]                                           # (nb, nT)
+        data = getattr(out, "data", None)
+        if isinstance(data, dict) and s in data:                       # a SeriesRecorder: (nT, nb)
+            data[s][...] = block.T
+        else:
+            for k in range(T.size):
+                out.write(k, s, block[:, k])
     if stats is not None:
         stats["rhs"] = stats.get("rhs", 0) + int(rhs.sum())
         stats["rhs_per_run"] = float(rhs.mean())
