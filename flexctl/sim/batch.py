@@ -33,6 +33,11 @@ delta_i_dot, w_tip; τ = u_r + u_f; u_f = s·u_vib with
 s = :func:`~flexctl.fuzzy_loops.vibration_sign`; the sliding mode's signs
 from :func:`~flexctl.hybrid.coupling_signs`).
 
+Engines (``engine=``): the numpy implementation above, or optional numba
+kernels of the continuous loops (:mod:`flexctl.sim._numba_continuous`,
+``pip install flexctl[fast]``), the one allowed second implementation of the
+math, tested against the numpy one.
+
 Integration (stated in ``BatchResult.info``):
 
 - continuous loops (``"hybrid"``, ``"pd"``): fixed-step RK4, outputs every
@@ -118,9 +123,12 @@ SWITCHING_STEP_FACTOR = 0.5
 #: against solve_ivp at rtol 1e-10): worst |θ error| 1.5e-6 rad at 5 ms (the paper law, whose
 #: zero eigenvalue keeps every error), 9e-8 rad at 2.5 ms; the error is RK4's smooth h⁴ term.
 SWITCHING_STEP = 2.5e-3
-#: ``engine="auto"`` runs numba (when installed) from this many runs on: below it the numpy
-#: engine finishes before numba is imported and its cached kernels loaded (~0.5 s).
+#: ``engine="auto"`` runs numba (when installed) from this many runs on, once its kernels are
+#: compiled and cached on this machine: below it the numpy engine finishes before numba is
+#: imported and its cached kernels loaded (~0.5 s) ...
 NUMBA_AUTO_MIN_RUNS = 64
+#: ... and, before the first compilation (6–20 s per loop structure), from this many runs on.
+NUMBA_AUTO_COLD_RUNS = 5000
 #: Bytes of recorded time series per chunk of runs when ``chunk_size`` is None.
 MEMORY_BUDGET = 512 * 2**20
 
@@ -455,11 +463,16 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         ``"fixed-step"`` (default, and the only choice, for ``"pd"`` and the
         ``"sign"`` law), classical RK4 as ``simulate(..., solver="fixed-step")``.
     engine : {"auto", "numpy", "numba"}, optional
-        Which implementation runs the loops (:data:`flexctl.vocabulary.BATCH_ENGINES`):
-        ``"numpy"``; ``"numba"``, compiled kernels (``pip install flexctl[fast]``;
-        ImportError without numba); ``"auto"`` (default): numba when it is
-        installed and the batch has at least :data:`NUMBA_AUTO_MIN_RUNS`
-        runs, else numpy. ``info["engine"]`` says which ran.
+        Which implementation runs the continuous loops
+        (:data:`flexctl.vocabulary.BATCH_ENGINES`): ``"numpy"``; ``"numba"``,
+        compiled kernels (``pip install flexctl[fast]``; ImportError without
+        numba; the same integrators, equal to the numpy engine to 1e-12 of each
+        signal, tests/test_numba_engine.py); ``"auto"`` (default): numba when
+        it is installed and the batch has at least :data:`NUMBA_AUTO_MIN_RUNS`
+        runs (:data:`NUMBA_AUTO_COLD_RUNS` before its kernels are first
+        compiled), else numpy. The fuzzy loop uses a compiled kernel only if
+        ``flexctl.sim._numba_fuzzy`` provides one. ``info["engine"]`` says
+        which ran.
 
     Returns
     -------
@@ -479,7 +492,9 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     -----
     Equals the python-control path to the tolerances measured in
     ``tests/test_batch.py`` (the fuzzy loop to rounding; the continuous loops
-    to the RK4 error against solve_ivp; the sign law against
+    to the RK4 error against solve_ivp — for the PI laws, with the
+    switching-aware RK4, ≤ 1e-6 rad and 1e-3 N·m on random gains,
+    ``tests/test_switching.py``; the sign law against
     ``simulate(..., solver="fixed-step")`` at the same step).
     Distinct plants are built once each (``FlexibleLink`` costs ~10 ms);
     runs sharing one plant share its matrices.
@@ -691,7 +706,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
 
     stats = {}
     if engine_used == "auto":            # numba when installed and the batch is large enough
-        engine_used = "numba" if B >= NUMBA_AUTO_MIN_RUNS else "numpy"
+        engine_used = "numba" if B >= (NUMBA_AUTO_MIN_RUNS if _numba_cache_warm() else
+                                       NUMBA_AUTO_COLD_RUNS) else "numpy"
         run_cont, run_fz, engine_used = _engines(engine_used, loop)
     pbar = bar(B, f"simulate_batch {loop}", bool(progress) and B > chunk_size, unit="run")
     for b0 in range(0, B, chunk_size):
@@ -764,6 +780,14 @@ def _numba_available() -> bool:
     import importlib.util
 
     return importlib.util.find_spec("numba") is not None
+
+
+def _numba_cache_warm() -> bool:
+    """True when the compiled continuous kernels are in numba's on-disk cache (next to the module)."""
+    from pathlib import Path
+
+    cache = Path(__file__).with_name("__pycache__")
+    return any(cache.glob("_numba_continuous.kernel-*.nbi"))
 
 
 def _engines(engine, loop):
