@@ -38,6 +38,8 @@ def main():
     ap.add_argument("--tf", type=float, default=10.0)
     ap.add_argument("--cases", nargs="+", default=list(CASES))
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat-large", type=int, default=None,
+                    help="repeats for B >= 10000 (default: --repeat)")
     args = ap.parse_args()
     link = FlexibleLink(TABLE1, 1)
     numba = _numba_available()
@@ -54,20 +56,21 @@ def main():
         for B in args.sizes:
             ref = np.linspace(0.5, 1.5, B)
             row = {}
+            rep = args.repeat if B < 10000 or args.repeat_large is None else args.repeat_large
 
             def run(engine, solver=None, ref=ref, loop=loop, law=law):
                 return simulate_batch(loop, {"reference": ref}, law=law, link=link, tf=args.tf,
                                       engine=engine, solver=solver, outputs=())
 
-            row["before (numpy, RK4)"] = _median(lambda: run("numpy", "fixed-step"), args.repeat) / B
+            row["before (numpy, RK4)"] = _median(lambda: run("numpy", "fixed-step"), rep) / B
             if law != "sign" and loop == "hybrid":
-                row["numpy, switching"] = _median(lambda: run("numpy"), args.repeat) / B
+                row["numpy, switching"] = _median(lambda: run("numpy"), rep) / B
             if numba:
                 if law != "sign" and loop == "hybrid":
-                    row["numba, RK4"] = _median(lambda: run("numba", "fixed-step"), args.repeat) / B
-                    row["numba, switching"] = _median(lambda: run("numba"), args.repeat) / B
+                    row["numba, RK4"] = _median(lambda: run("numba", "fixed-step"), rep) / B
+                    row["numba, switching"] = _median(lambda: run("numba"), rep) / B
                 else:
-                    row["numba"] = _median(lambda: run("numba"), args.repeat) / B
+                    row["numba"] = _median(lambda: run("numba"), rep) / B
             base = row["before (numpy, RK4)"]
             cells = "  ".join(f"{k} {v * 1e3:.3f} ({base / v:.1f}x, {pc / v:.0f}x pc)"
                               for k, v in row.items())

@@ -25,6 +25,8 @@ from numba import njit
 from .switching import HYSTERESIS, REFINE
 
 _MAX_SPLITS = 8
+#: Runs per kernel call (the run-major record buffer is this many runs).
+_BLOCK = 256
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -241,11 +243,10 @@ def _crossing(y0, y1, d0, d1, h, level):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def kernel(P, pr, arrs, C, flags, T, m_sub, max_state, keep, rec, bad, rhs_count, work):
-    """All runs: rec[b, j, k] = signal keep[j] at T[k] (ids: the link outputs C x, then tau, u_r,
-    u_f, theta_error, sigma_i, f_i)."""
+def kernel(P, pr, arrs, C, flags, T, m_sub, max_state, keep, rec, bad, rhs_count, work, b0, b1):
+    """Runs b0 ≤ b < b1: rec[b - b0, j, k] = signal keep[j] at T[k] (ids: the link outputs C x,
+    then tau, u_r, u_f, theta_error, sigma_i, f_i)."""
     n = len(P)
-    nb = rec.shape[0]
     switching = flags[4] is not None
     m_rows = 2 * n if flags[5] is not None else n
     nq = n + 1
@@ -259,7 +260,7 @@ def kernel(P, pr, arrs, C, flags, T, m_sub, max_state, keep, rec, bad, rhs_count
     h = (T[1] - T[0]) / m_sub
     fl = flags
     hyst = HYSTERESIS_
-    for b in range(nb):
+    for b in range(b0, b1):
         o = 0
         X = work[o:o + M]
         o += M
@@ -322,7 +323,7 @@ def kernel(P, pr, arrs, C, flags, T, m_sub, max_state, keep, rec, bad, rhs_count
                     a = sig[r - ny - 4]
                 else:
                     a = wk[r - ny - 4 - n]
-                rec[b, j, k] = a
+                rec[b - b0, j, k] = a
             if k == nT - 1:
                 break
             for _j in range(m_sub):
@@ -462,21 +463,25 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
         labels += [f"sigma_{i + 1}" for i in range(n)] + [f"f_delta_{i + 1}" for i in range(n)]
     names = list(out.names)
     keep = np.array([labels.index(s) for s in names], dtype=np.int64)
-    rec = np.zeros((nb, keep.size, T.size))                        # run-major: the kernel's order
     bad = np.zeros(nb, dtype=np.bool_)
     rhs = np.zeros(nb, dtype=np.int64)
     P = (0,) * n
     M = 2 * (n + 1) + (n if q.has_int else 0)
     work = np.zeros(9 * M + 8 * m_rows + n + 3 + 5 * (n + 1))     # the kernel allocates nothing
-    kernel(P, pr, arrs, C, flags, T, int(m_sub), float(ctx.max_state), keep, rec, bad, rhs, work)
-    for j, s in enumerate(names):
-        block = rec[:, j, :]                                           # (nb, nT)
-        data = getattr(out, "data", None)
-        if isinstance(data, dict) and s in data:                       # a SeriesRecorder: (nT, nb)
-            data[s][...] = block.T
-        else:
-            for k in range(T.size):
-                out.write(k, s, block[:, k])
+    data = getattr(out, "data", None)
+    direct = isinstance(data, dict) and all(s in data for s in names)   # a SeriesRecorder (nT, nb)
+    rec = np.zeros((min(nb, _BLOCK), keep.size, T.size))          # run-major: the kernel's order
+    for b0 in range(0, nb, _BLOCK):
+        b1 = min(nb, b0 + _BLOCK)
+        kernel(P, pr, arrs, C, flags, T, int(m_sub), float(ctx.max_state), keep, rec, bad, rhs, work,
+               b0, b1)
+        for j, s in enumerate(names):
+            block = rec[:b1 - b0, j, :]                                # (runs, nT)
+            if direct:
+                data[s][:, b0:b1] = block.T
+            else:
+                for k in range(T.size):
+                    out.write(k, s, block[:, k] if nb > 1 else block[0, k])
     if stats is not None:
         stats["rhs"] = stats.get("rhs", 0) + int(rhs.sum())
         stats["rhs_per_run"] = float(rhs.mean())
