@@ -113,8 +113,10 @@ def test_stiff_but_stable_runs_are_not_diverged_and_agree_with_python_control(ca
 
 
 def test_step_rule_is_unchanged_where_the_undamped_rule_was_right():
-    # Table 1 with its own gains: the PI laws keep the 1 ms reset bound, the PD the 5 ms output step.
-    assert simulate_batch("hybrid", tf=0.1).info["step"] == pytest.approx(1e-3)
+    # Table 1 with its own gains: the PI laws under classical RK4 keep the 1 ms reset bound (the
+    # switching-aware default takes 2.5 ms, tests/test_switching.py), the PD the 5 ms output step.
+    assert simulate_batch("hybrid", tf=0.1, solver="fixed-step").info["step"] == pytest.approx(1e-3)
+    assert simulate_batch("hybrid", tf=0.1).info["step"] == pytest.approx(2.5e-3)
     assert simulate_batch("pd", tf=0.1).info["step"] == pytest.approx(5e-3)
     assert simulate_batch("hybrid", law="sign", tf=0.1).info["step"] == pytest.approx(5e-3)
     # ... and follows the fastest closed-loop eigenvalue where that is faster: |lambda| h <= 0.5

@@ -105,14 +105,14 @@ def _crossings(monkeypatch, **kw):
     import flexctl.sim.batch as batch
     from flexctl.sim import engine_continuous
 
-    stats = {"crossings": []}
+    crossings = {"crossings": []}
 
-    def run(ctx, m_sub, out, solver="fixed-step"):
-        return engine_continuous.run_continuous(ctx, m_sub, out, solver=solver, stats=stats)
+    def run(ctx, m_sub, out, solver="fixed-step", stats=None):
+        return engine_continuous.run_continuous(ctx, m_sub, out, solver=solver, stats=crossings)
 
     monkeypatch.setattr(batch, "run_continuous", run)
-    res = simulate_batch("hybrid", **kw)
-    times = np.sort(np.concatenate([c[0] for c in stats["crossings"]]))
+    res = simulate_batch("hybrid", engine="numpy", **kw)
+    times = np.sort(np.concatenate([c[0] for c in crossings["crossings"]]))
     return res, times
 
 

@@ -20,7 +20,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+try:
+    from numba import njit
+except ImportError:      # importable without numba (docs, doctests); simulate_batch refuses the engine
+    def njit(*args, **kwargs):
+        return lambda f: f
 
 from .switching import HYSTERESIS, REFINE
 

@@ -184,7 +184,7 @@ def switching_rk4_step(f, X, h, br, k1, sigma, decay, branch_of, max_splits=8, s
     from .sampling import rk4_step
 
     nb = X.shape[1]
-    X, br, k1 = X.copy(), br.copy(), k1.copy()
+    copied = False
     runs = None                                    # the runs still stepping (None: all)
     idx = np.arange(nb)
     rem = h                                        # their remaining time (float or (na,))
@@ -201,14 +201,21 @@ def switching_rk4_step(f, X, h, br, k1, sigma, decay, branch_of, max_splits=8, s
         s1, ds1 = sigma(X1, kend, runs, ba)
         changed = carried_branch(s1, ba, branch_of) != ba        # (n, na)
         cross = changed.any(axis=0)
-        if it == max_splits and cross.any():
+        any_cross = bool(cross.any())
+        if it == max_splits and any_cross:
             st["capped"] = st.get("capped", 0) + int(cross.sum())
             cross[:] = False
+            any_cross = False
+        if runs is None and not any_cross:          # the common case: no run crossed
+            return X1, br, kend
+        if not copied:
+            X, br, k1 = X.copy(), br.copy(), k1.copy()
+            copied = True
         keep = ~cross
         done = idx[keep]
         X[:, done] = X1[:, keep]
         k1[:, done] = kend[:, keep]                # br of these runs: unchanged
-        if not cross.any():
+        if not any_cross:
             break
         # crossing runs: the first crossing on sigma's Hermite cubic over the step
         sub = idx[cross]
