@@ -95,14 +95,15 @@ from ..vocabulary import (
 )
 from .engine_continuous import run_continuous
 from .engine_fuzzy import run_fuzzy
-from .engines import EngineInput, SeriesRecorder
+from .engines import EngineInput, MetricsRecorder, SeriesRecorder
 
 __all__ = ["simulate_batch", "BatchResult", "batch_params", "LOOPS", "CONTROLLER_MODELS",
            "METRIC_SIGNALS", "MEMORY_BUDGET"]
 
 #: Outputs the metrics are computed from (always recorded).
 METRIC_SIGNALS = ("theta", "tau", "w_tip")
-#: Bytes of recorded time series per chunk of runs when ``chunk_size`` is None.
+#: Bytes of recorded data (series, their transposed copy, metric accumulators) per chunk of
+#: runs when ``chunk_size`` is None.
 MEMORY_BUDGET = 512 * 2**20
 
 _PLANT = tuple(PARAM_PREFIX + f for f in _FIELDS)
@@ -112,6 +113,9 @@ _SMC_PI = ("lam", "phi", "ki", "ks", "washout", "reset_time")
 _SMC_SIGN = ("lam", "phi", "ks")
 _FUZZY_FIELDS = ("kp", "ki", "kd", "kupi", "kud", "L", "L_d", "u_max")
 _FUZZY = tuple(f"{b}_{f}" for b in ("hub", "vib") for f in _FUZZY_FIELDS)
+#: Metric fields that depend on the run (NaN for a diverged run).
+_RUN_METRICS = tuple(k for k in METRIC_FIELDS
+                     if k not in ("reference", "band", "settle_about", "residual_after", "final_time"))
 
 
 def _defaults(func, names):
@@ -420,8 +424,12 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         A run whose |state| exceeds this (or is non-finite) is marked
         diverged; its outputs and metrics become NaN (the others go on).
     chunk_size : int, optional
-        Runs simulated together; default: as many as keep the recorded
-        series of a chunk within :data:`MEMORY_BUDGET` (512 MB).
+        Runs simulated together; default: as many as keep what a chunk
+        holds within :data:`MEMORY_BUDGET` (512 MB): with kept ``outputs``
+        the recorded series and their transposed copy
+        (:meth:`~flexctl.sim.engines.SeriesRecorder.bytes_per_run`), metrics-only
+        (``outputs=()``) the θ series alone, the other metrics being
+        accumulated as the runs go (:class:`~flexctl.sim.engines.MetricsRecorder`).
     actuation : {"hub", "modal"}, optional
         As in :func:`flexctl.hybrid.hybrid_loop`: ``"modal"`` applies u_f as a
         generalized force on the modal equations (the paper's simulation,
@@ -615,9 +623,23 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                              f"are {labels}.")
     record = list(dict.fromkeys(keep + list(METRIC_SIGNALS)))
     nT = T.size
+    metrics_only = not keep
+    if metrics_only:
+        # the metrics' arguments are checked before anything runs (as the series path does per chunk)
+        step_metrics_arrays(T, np.zeros(nT), 1.0, band, residual_after=residual_after,
+                            settle_about=settle_about)
+        per_run = MetricsRecorder.bytes_per_run(nT)
+    else:
+        per_run = SeriesRecorder.bytes_per_run(record, nT)
     if chunk_size is None:
-        chunk_size = max(1, min(B, MEMORY_BUDGET // (nT * len(record) * 8)))
+        chunk_size = max(1, min(B, MEMORY_BUDGET // per_run))
     chunk_size = check_int("chunk_size", chunk_size, lo=1)
+
+    def recorder(nb, reference):
+        if metrics_only:
+            return MetricsRecorder(T, nb, reference, band, residual_after=residual_after,
+                                   settle_about=settle_about)
+        return SeriesRecorder(record, nT, nb)
 
     series = {s: np.empty((B, nT)) for s in keep}
     metrics = {}
@@ -659,7 +681,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
             if zoh is not None:
                 z = zoh[midx[b0]] if nb == 1 else _stack_zoh(zoh, midx[rows])
             ctx = EngineInput(**common, vsign=_stack_scalars(vsigns, cidx, rows), zoh=z, n_sub=n_sub)
-            rec, bad = run_fuzzy(ctx, dt, SeriesRecorder(record, T.size, nb))
+            rec, bad = run_fuzzy(ctx, dt, recorder(nb, p["reference"]))
         else:
             sg = np.asarray(csigns)[cidx[rows]]           # (nb, n)
             pi_terms = {}
@@ -671,16 +693,23 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                               modal=actuation == "modal",
                               signs=tuple(float(sg[0, i]) if np.all(sg[:, i] == sg[0, i]) else sg[:, i].copy()
                                           for i in range(n)), **pi_terms)
-            rec, bad = run_continuous(ctx, m_sub, SeriesRecorder(record, T.size, nb))
+            rec, bad = run_continuous(ctx, m_sub, recorder(nb, p["reference"]))
         diverged[rows] = bad
-        for s in keep:
-            series[s][rows] = rec[s]
-        for s in record:
-            if bad.any():
-                rec[s][bad] = np.nan
-        m = step_metrics_arrays(T, rec["theta"], p["reference"], band, tau=rec["tau"],
-                                w_tip=rec["w_tip"], residual_after=residual_after,
-                                settle_about=settle_about)
+        if metrics_only:
+            m = rec
+            if bad.any():          # as the series path: a diverged run's metrics are NaN
+                for k in _RUN_METRICS:
+                    m[k] = np.where(bad, np.nan, m[k])
+        else:
+            for s in keep:
+                series[s][rows] = rec[s]
+            for s in record:
+                if bad.any():
+                    rec[s][bad] = np.nan
+            m = step_metrics_arrays(T, rec["theta"], p["reference"], band, tau=rec["tau"],
+                                    w_tip=rec["w_tip"], residual_after=residual_after,
+                                    settle_about=settle_about)
+        del rec
         for k, v in m.items():
             if isinstance(v, str):
                 metrics[k] = v

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..plant.model import LinkArrays
+from ..vocabulary import residual_window
+from .metrics import METRIC_FIELDS, step_metrics_arrays
 
 
 @dataclass(frozen=True)
@@ -89,8 +91,154 @@ class SeriesRecorder:
         self.data[name][k] = value
 
     def result(self) -> dict:
-        """Signal name → ndarray (nb, nT)."""
-        return {s: rows(v) for s, v in self.data.items()}
+        """Signal name → ndarray (nb, nT); each time-major array is released once transposed."""
+        return {s: rows(self.data.pop(s)) for s in self.names}
+
+    @staticmethod
+    def bytes_per_run(names, nT: int) -> int:
+        """Bytes held per run at the peak (in :meth:`result`): every series plus one transposed copy."""
+        return 8 * nT * (len(tuple(names)) + 1)
+
+
+class MetricsRecorder:
+    """A recorder that reduces the signals to the step metrics as they are written.
+
+    Same members as :class:`SeriesRecorder` (:attr:`names`, :meth:`write`, :meth:`result`);
+    :meth:`result` returns the metrics of :func:`flexctl.sim.metrics.step_metrics_arrays`
+    (field → ndarray (nb,)) instead of the series.
+
+    Parameters
+    ----------
+    t : ndarray, shape (nT,)
+        Output times, s (those of the engine's index ``k``).
+    nb : int
+        Runs in the chunk.
+    reference, band, residual_after, settle_about
+        As in :func:`~flexctl.sim.metrics.step_metrics_arrays`.
+    block : int, optional
+        Samples of ``tau`` and ``w_tip`` buffered before they are reduced.
+
+    Notes
+    -----
+    What is accumulated, per run (O(nb) memory for ``tau`` and ``w_tip``):
+    max |τ| and the trapezoidal ∫|τ| dt (peak and mean torque), max |w_tip|
+    and the trapezoidal ∫w_tip² dt over t ≥ ``residual_after`` (residual
+    vibration), in blocks of ``block`` samples (partial sums of the same
+    trapezoidal terms: equal to the one-pass rule to rounding).
+
+    The angle θ is kept as a series (8 bytes per sample and run, time-major):
+    ``settling_time_final_2pct``/``_5pct`` are the last exit from a band about
+    θ(t_f), which is known only at the final time, and no bounded summary of the
+    past answers "last time with |θ − c| ≥ b|c|" for a ``c`` given later (a
+    monotone approach keeps every sample a candidate). The θ fields are then
+    :func:`step_metrics_arrays` itself, on blocks of runs, at :meth:`result`:
+    identical to the series path. Memory per run: 8·nT bytes instead of the
+    3 series and their transposed copy (48·nT).
+    """
+
+    names = ("theta", "tau", "w_tip")
+
+    def __init__(self, t, nb: int, reference=1.0, band=0.02, *, residual_after=None,
+                 settle_about="reference", block: int = 256):
+        t = np.asarray(t, dtype=float)
+        self.t, self.nb = t, nb
+        nT = t.size
+        if residual_after is None and nT >= 2:
+            residual_after = t[0] + residual_window(t[-1] - t[0])
+        self.reference, self.band = reference, band
+        self.residual_after, self.settle_about = residual_after, settle_about
+        self.theta = np.empty((nT, nb))
+        self.block = max(2, int(block))
+        # buffers: row 0 holds the previous block's last sample (the trapezoid across blocks)
+        self._buf = {s: np.empty((self.block + 1, nb)) for s in ("tau", "w_tip")}
+        self._k0 = {s: 0 for s in self._buf}          # time index of buffer row 0
+        self._n = {s: 0 for s in self._buf}           # rows filled
+        zero = np.zeros(nb)
+        self._peak = {s: zero.copy() for s in self._buf}
+        self._fin = {s: np.ones(nb, dtype=bool) for s in self._buf}
+        self._flushed = {s: False for s in self._buf}
+        self._w_at_kr = np.full(nb, np.nan)
+        self._tau_int = zero.copy()
+        self._w2_int = zero.copy()
+        # first index inside the residual window t >= residual_after
+        self._kr = int(np.argmax(t >= residual_after)) if np.any(t >= residual_after) else nT
+
+    @staticmethod
+    def bytes_per_run(nT: int, block: int = 256) -> int:
+        """Bytes held per run: the θ series and the two buffers (plus O(1) sums)."""
+        return 8 * (nT + 2 * (block + 1) + 16)
+
+    def write(self, k: int, name: str, value) -> None:
+        """Take the value (float or (nb,)) of ``name`` at output index ``k`` (k = 0, 1, ... in order)."""
+        if name == "theta":
+            self.theta[k] = value
+            return
+        buf, n = self._buf[name], self._n[name]
+        if n == 0:
+            self._k0[name] = k
+        elif k != self._k0[name] + n:
+            raise ValueError(f"MetricsRecorder: {name!r} written at index {k}, expected "
+                             f"{self._k0[name] + n} (the samples must come in order).")
+        buf[n] = value
+        self._n[name] = n + 1
+        if n + 1 == buf.shape[0]:
+            self._flush(name)
+
+    def _flush(self, name) -> None:
+        n, buf, k0 = self._n[name], self._buf[name], self._k0[name]
+        if n == 0:
+            return
+        t = self.t[k0:k0 + n]
+        v = buf[1:n] if self._flushed[name] else buf[:n]      # row 0 after a flush: counted already
+        with np.errstate(invalid="ignore"):
+            if v.shape[0]:
+                self._fin[name] &= np.all(np.isfinite(v), axis=0)
+                self._peak[name] = np.maximum(self._peak[name], np.max(np.abs(v), axis=0))
+            if name == "tau":
+                if n > 1:
+                    self._tau_int += np.trapezoid(np.abs(buf[:n]), t, axis=0)
+            else:
+                j = max(0, self._kr - k0)            # first buffer row with t >= residual_after
+                if n - j > 1:
+                    self._w2_int += np.trapezoid(buf[j:n] ** 2, t[j:], axis=0)
+                if k0 <= self._kr < k0 + n:
+                    self._w_at_kr = np.abs(buf[self._kr - k0])
+        buf[0] = buf[n - 1]                           # the junction with the next block
+        self._k0[name] = k0 + n - 1
+        self._n[name] = 1
+        self._flushed[name] = True
+
+    def result(self) -> dict:
+        """The metrics, field → ndarray (nb,) (``settle_about``: the string)."""
+        for s in self._buf:
+            self._flush(s)
+        t, nT, nb = self.t, self.t.size, self.nb
+        ref = np.broadcast_to(np.asarray(self.reference, dtype=float), (nb,))
+        cols = max(1, 2 ** 20 // nT)                 # ~8 MB blocks of transposed θ
+        parts = []
+        for j in range(0, nb, cols):
+            parts.append(step_metrics_arrays(t, self.theta[:, j:j + cols].T, ref[j:j + cols], self.band,
+                                             residual_after=self.residual_after,
+                                             settle_about=self.settle_about))
+        out = {k: (parts[0][k] if isinstance(parts[0][k], str) else np.concatenate([p[k] for p in parts]))
+               for k in METRIC_FIELDS}
+        ok = np.all(np.isfinite(self.theta), axis=0)
+        tm = t[self._kr:]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            resid = (np.sqrt(self._w2_int / (tm[-1] - tm[0])) if tm.size > 1 else self._w_at_kr)
+            fields = {"peak_torque": (self._peak["tau"], "tau"),
+                      "mean_torque": (self._tau_int / (t[-1] - t[0]), "tau"),
+                      "peak_tip_deflection": (self._peak["w_tip"], "w_tip"),
+                      "residual_vibration": (resid, "w_tip")}
+        for key, (v, sig) in fields.items():
+            v = np.where(ok, v, np.nan)
+            rows_ok = ok & self._fin[sig]
+            if not np.all(np.isfinite(v[rows_ok])):
+                raise ValueError(f"The metric {key!r} overflows (non-finite) for these values of {sig}: "
+                                 "they are too large in magnitude.")
+            out[key] = v
+        self.theta = None                              # released
+        return out
 
 
 def link_output_labels(n):
