@@ -90,6 +90,10 @@ class SeriesRecorder:
         """Store ``value`` (float or (nb,)) of signal ``name`` at output index ``k``."""
         self.data[name][k] = value
 
+    def write_block(self, k0: int, name: str, values) -> None:
+        """Store the rows ``values`` (m, nb) of ``name`` at output indices k0 .. k0+m-1."""
+        self.data[name][k0:k0 + len(values)] = values
+
     def result(self) -> dict:
         """Signal name → ndarray (nb, nT); each time-major array is released once transposed."""
         return {s: rows(self.data.pop(s)) for s in self.names}
@@ -150,13 +154,13 @@ class MetricsRecorder:
         self.theta = np.empty((nT, nb))
         self.block = max(2, int(block))
         # buffers: row 0 holds the previous block's last sample (the trapezoid across blocks)
-        self._buf = {s: np.empty((self.block + 1, nb)) for s in ("tau", "w_tip")}
+        self._buf = {s: np.empty((self.block, nb)) for s in ("tau", "w_tip")}
         self._k0 = {s: 0 for s in self._buf}          # time index of buffer row 0
         self._n = {s: 0 for s in self._buf}           # rows filled
+        self._next = {s: 0 for s in self._buf}        # next index to reduce
+        self._last = {s: None for s in self._buf}     # the last reduced sample (nb,)
         zero = np.zeros(nb)
         self._peak = {s: zero.copy() for s in self._buf}
-        self._fin = {s: np.ones(nb, dtype=bool) for s in self._buf}
-        self._flushed = {s: False for s in self._buf}
         self._w_at_kr = np.full(nb, np.nan)
         self._tau_int = zero.copy()
         self._w2_int = zero.copy()
@@ -166,7 +170,7 @@ class MetricsRecorder:
     @staticmethod
     def bytes_per_run(nT: int, block: int = 256) -> int:
         """Bytes held per run: the θ series and the two buffers (plus O(1) sums)."""
-        return 8 * (nT + 2 * (block + 1) + 16)
+        return 8 * (nT + 2 * block + 16)
 
     def write(self, k: int, name: str, value) -> None:
         """Take the value (float or (nb,)) of ``name`` at output index ``k`` (k = 0, 1, ... in order)."""
@@ -176,37 +180,58 @@ class MetricsRecorder:
         buf, n = self._buf[name], self._n[name]
         if n == 0:
             self._k0[name] = k
-        elif k != self._k0[name] + n:
-            raise ValueError(f"MetricsRecorder: {name!r} written at index {k}, expected "
-                             f"{self._k0[name] + n} (the samples must come in order).")
+        self._check_order(name, k, self._k0[name] + n)
         buf[n] = value
         self._n[name] = n + 1
         if n + 1 == buf.shape[0]:
             self._flush(name)
 
-    def _flush(self, name) -> None:
-        n, buf, k0 = self._n[name], self._buf[name], self._k0[name]
-        if n == 0:
+    def write_block(self, k0: int, name: str, values) -> None:
+        """Take the rows ``values`` (m, nb) of ``name`` at output indices k0 .. k0+m-1."""
+        if name == "theta":
+            self.theta[k0:k0 + len(values)] = values
             return
-        t = self.t[k0:k0 + n]
-        v = buf[1:n] if self._flushed[name] else buf[:n]      # row 0 after a flush: counted already
+        self._flush(name)
+        self._check_order(name, k0, self._next[name])
+        self._reduce(name, k0, np.asarray(values, dtype=float).reshape(len(values), self.nb))
+
+    def _check_order(self, name, k, expected):
+        if k != expected:
+            raise ValueError(f"MetricsRecorder: {name!r} written at index {k}, expected {expected} "
+                             "(the samples must come in order).")
+
+    def _flush(self, name) -> None:
+        n = self._n[name]
+        if n:
+            self._reduce(name, self._k0[name], self._buf[name][:n])
+            self._n[name] = 0
+
+    def _reduce(self, name, k0, v) -> None:
+        """Fold the samples v (m, nb) at indices k0 .. k0+m-1 into the sums (after those before k0)."""
+        m = v.shape[0]
+        if m == 0:
+            return
+        last = self._last[name]
+        if last is not None:                           # the trapezoid across the junction k0-1, k0
+            v_ext = np.concatenate([last[None], v])
+            j0 = k0 - 1
+        else:
+            v_ext, j0 = v, k0
+        t = self.t[j0:k0 + m]
         with np.errstate(invalid="ignore"):
-            if v.shape[0]:
-                self._fin[name] &= np.all(np.isfinite(v), axis=0)
-                self._peak[name] = np.maximum(self._peak[name], np.max(np.abs(v), axis=0))
+            a = np.abs(v)
+            self._peak[name] = np.maximum(self._peak[name], np.max(a, axis=0))
             if name == "tau":
-                if n > 1:
-                    self._tau_int += np.trapezoid(np.abs(buf[:n]), t, axis=0)
+                if v_ext.shape[0] > 1:
+                    self._tau_int += np.trapezoid(np.abs(v_ext), t, axis=0)
             else:
-                j = max(0, self._kr - k0)            # first buffer row with t >= residual_after
-                if n - j > 1:
-                    self._w2_int += np.trapezoid(buf[j:n] ** 2, t[j:], axis=0)
-                if k0 <= self._kr < k0 + n:
-                    self._w_at_kr = np.abs(buf[self._kr - k0])
-        buf[0] = buf[n - 1]                           # the junction with the next block
-        self._k0[name] = k0 + n - 1
-        self._n[name] = 1
-        self._flushed[name] = True
+                j = max(0, self._kr - j0)              # first row with t >= residual_after
+                if v_ext.shape[0] - j > 1:
+                    self._w2_int += np.trapezoid(v_ext[j:] ** 2, t[j:], axis=0)
+                if k0 <= self._kr < k0 + m:
+                    self._w_at_kr = a[self._kr - k0].copy()
+        self._last[name] = v[-1].copy()
+        self._next[name] = k0 + m
 
     def result(self) -> dict:
         """The metrics, field → ndarray (nb,) (``settle_about``: the string)."""
@@ -232,7 +257,7 @@ class MetricsRecorder:
                       "residual_vibration": (resid, "w_tip")}
         for key, (v, sig) in fields.items():
             v = np.where(ok, v, np.nan)
-            rows_ok = ok & self._fin[sig]
+            rows_ok = ok & np.isfinite(self._peak[sig])      # the signal finite: its max |.| is
             if not np.all(np.isfinite(v[rows_ok])):
                 raise ValueError(f"The metric {key!r} overflows (non-finite) for these values of {sig}: "
                                  "they are too large in magnitude.")

@@ -233,18 +233,25 @@ def step_metrics_arrays(t, theta, reference=1.0, band=0.02, *, tau=None, w_tip=N
     return out
 
 
-def _settling(t, y, c, band):
-    """Interpolated time after which each row of y (B, T) stays within band·|c| of c (B,); NaN if not."""
+def _settling(t, y, c, band, dev=None):
+    """Interpolated time after which each row of y (B, T) stays within band·|c| of c (B,); NaN if not.
+
+    ``dev``: |y − c| when the caller has it (several bands about one centre).
+    """
     nb, nt = y.shape
     rows = np.arange(nb)
     lim = band * np.abs(c)
-    outside = np.abs(y - c[:, None]) >= lim[:, None]
+    if dev is None:
+        dev = np.abs(y - c[:, None])
+    outside = dev >= lim[:, None]
     last = nt - 1 - outside[:, ::-1].argmax(axis=1)
     k = np.minimum(last, nt - 2)
     d0, d1 = np.abs(y[rows, k] - c), np.abs(y[rows, k + 1] - c)
     frac = np.where(d0 != d1, (d0 - lim) / (d0 - d1), 1.0)
     settling = t[k] + np.minimum(np.maximum(frac, 0.0), 1.0) * (t[k + 1] - t[k])
     return np.where(outside.any(axis=1), np.where(last == nt - 1, np.nan, settling), t[0])
+
+
 def _float_array(name, value):
     """``value`` as a float array (NaN allowed: a diverged run), or a ``TypeError`` naming it."""
     if isinstance(value, (str, bytes, dict)) or value is None or is_complex(value):
@@ -297,13 +304,20 @@ def _block_metrics(t, th, ref, band, tau, w, residual_after, settle_about):
     c = r if settle_about == "reference" else y[:, -1]
     with np.errstate(divide="ignore", invalid="ignore"):
         rise = _first_crossing(t, y, 0.9 * c) - _first_crossing(t, y, 0.1 * c)
-        settling = _settling(t, y, c, band)
+        # |y − centre| once per centre, shared by its bands
+        fin = y[:, -1]
+        dev_r, dev_f = np.abs(y - r[:, None]), np.abs(y - fin[:, None])
         fixed = {}
         for suffix, b in SETTLING_BANDS.items():
-            fixed[f"settling_time_{suffix}"] = _settling(t, y, r, b)
-            fin = y[:, -1]
+            fixed[f"settling_time_{suffix}"] = _settling(t, y, r, b, dev_r)
             fixed[f"settling_time_final_{suffix}"] = np.where(fin != 0.0,
-                                                               _settling(t, y, fin, b), np.nan)
+                                                               _settling(t, y, fin, b, dev_f), np.nan)
+        same = [sfx for sfx, b in SETTLING_BANDS.items() if b == band]
+        if settle_about == "reference":
+            settling = fixed[f"settling_time_{same[0]}"] if same else _settling(t, y, r, band, dev_r)
+        else:
+            settling = _settling(t, y, c, band, dev_f)
+        del dev_r, dev_f
         overshoot = np.maximum(0.0, 100.0 * (y.max(axis=1) - c) / c)
         undershoot = np.maximum(0.0, 100.0 * (-y.min(axis=1)) / c)
 
