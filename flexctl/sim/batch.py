@@ -626,7 +626,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     metrics_only = not keep
     if metrics_only:
         # the metrics' arguments are checked before anything runs (as the series path does per chunk)
-        step_metrics_arrays(T, np.zeros(nT), 1.0, band, residual_after=residual_after,
+        step_metrics_arrays(T, np.ones(nT), 1.0, band, residual_after=residual_after,
                             settle_about=settle_about)
         per_run = MetricsRecorder.bytes_per_run(nT)
     else:

@@ -12,7 +12,15 @@ from .sampling import rk4_step, zoh_step
 
 
 def run_fuzzy(ctx: EngineInput, dt: float, out: SeriesRecorder):
-    """The sampled fuzzy (PI+D)^2 loop (wiring of fuzzy_loop / fast_response)."""
+    """The sampled fuzzy (PI+D)^2 loop (wiring of fuzzy_loop / fast_response).
+
+    Controllers at nT (:func:`~flexctl.controllers.fuzzy_pid.fuzzy_pid_step`), τ held over the
+    period, the link by ``ctx.n_sub`` RK4 substeps (:func:`~flexctl.sim.sampling.rk4_step` of
+    :func:`~flexctl.plant.model.link_state_derivative`) or the exact ZOH map
+    (``ctx.n_sub`` None). ``out`` receives the signals ``out.names`` at every sample.
+    Returns ``(out.result(), diverged)``. The compiled twin is
+    :func:`flexctl.sim._numba_fuzzy.run_fuzzy_numba`.
+    """
     n, pa, p = ctx.n, ctx.plant, ctx.p
     nb, T, nonlinear = ctx.nb, ctx.T, ctx.nonlinear
     nq = n + 1
@@ -30,7 +38,8 @@ def run_fuzzy(ctx: EngineInput, dt: float, out: SeriesRecorder):
     st_v = st_h
     record = out.names
     nT = T.size
-    link_rec = [s for s in record if s in out_labels]
+    # the link outputs: theta and w_tip are the controllers' inputs already; C x only for the others
+    y_rec = [(s, out_labels.index(s)) for s in record if s in out_labels and s not in ("theta", "w_tip")]
     x = np.zeros((N,) + ((nb,) if nb > 1 else ()))
     bad = np.zeros(nb, dtype=bool)
     n_sub = ctx.n_sub
@@ -46,14 +55,13 @@ def run_fuzzy(ctx: EngineInput, dt: float, out: SeriesRecorder):
             st_v, u_v = fuzzy_pid_step(st_v, 0.0, w, *g["vib"], dt, umax["vib"])
             u_f = s_vib * u_v
             tau = u_r + u_f
-            if link_rec:
+            signals = {"theta": th, "w_tip": w, "tau": tau, "u_r": u_r, "u_f": u_f}
+            if y_rec:
                 y = link_output(x, pa)
-                for s in link_rec:
-                    out.write(k, s, y[out_labels.index(s)])
-            extra = {"tau": tau, "u_r": u_r, "u_f": u_f, "theta_error": ref - th}
+                for s, i in y_rec:
+                    signals[s] = y[i]
             for s in record:
-                if s in extra:
-                    out.write(k, s, extra[s])
+                out.write(k, s, signals[s] if s != "theta_error" else ref - th)
             if k == nT - 1:
                 break
             t = T[k]
@@ -65,7 +73,8 @@ def run_fuzzy(ctx: EngineInput, dt: float, out: SeriesRecorder):
 
                 for i in range(n_sub):
                     x = rk4_step(f, t + i * h, x, h)
-            if freeze_diverged(x, bad, ctx.max_state, nb):
+            # one reduction per sample while every run is inside the bounds (NaN fails it)
+            if not np.abs(x).max() <= ctx.max_state and freeze_diverged(x, bad, ctx.max_state, nb):
                 st_h = tuple(np.where(bad, 0.0, v) if isinstance(v, np.ndarray) else v for v in st_h)
                 st_v = tuple(np.where(bad, 0.0, v) if isinstance(v, np.ndarray) else v for v in st_v)
     return out.result(), bad

@@ -143,7 +143,7 @@ class MetricsRecorder:
     names = ("theta", "tau", "w_tip")
 
     def __init__(self, t, nb: int, reference=1.0, band=0.02, *, residual_after=None,
-                 settle_about="reference", block: int = 256):
+                 settle_about="reference", block: int = 64):
         t = np.asarray(t, dtype=float)
         self.t, self.nb = t, nb
         nT = t.size
@@ -168,9 +168,9 @@ class MetricsRecorder:
         self._kr = int(np.argmax(t >= residual_after)) if np.any(t >= residual_after) else nT
 
     @staticmethod
-    def bytes_per_run(nT: int, block: int = 256) -> int:
-        """Bytes held per run: the θ series and the two buffers (plus O(1) sums)."""
-        return 8 * (nT + 2 * block + 16)
+    def bytes_per_run(nT: int, block: int = 64) -> int:
+        """Bytes held per run: the θ series, the two buffers and the temporaries of one reduction."""
+        return 8 * (nT + 8 * (block + 1) + 16)
 
     def write(self, k: int, name: str, value) -> None:
         """Take the value (float or (nb,)) of ``name`` at output index ``k`` (k = 0, 1, ... in order)."""
@@ -193,7 +193,9 @@ class MetricsRecorder:
             return
         self._flush(name)
         self._check_order(name, k0, self._next[name])
-        self._reduce(name, k0, np.asarray(values, dtype=float).reshape(len(values), self.nb))
+        values = np.asarray(values, dtype=float).reshape(len(values), self.nb)
+        for i in range(0, len(values), self.block):        # temporaries of ``block`` rows
+            self._reduce(name, k0 + i, values[i:i + self.block])
 
     def _check_order(self, name, k, expected):
         if k != expected:

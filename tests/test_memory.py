@@ -1,0 +1,173 @@
+"""Metrics accumulated as the runs go (:class:`flexctl.sim.engines.MetricsRecorder`) and the
+memory of metrics-only batches.
+
+The independent truth for the recorder is :func:`flexctl.sim.metrics.step_metrics_arrays` on
+the whole recorded series (the metrics' one definition): every field, to rounding.
+
+Memory is measured with ``tracemalloc`` (numpy's allocations are traced). A metrics-only run
+holds its θ series (8 bytes per sample: the settling time about the final value θ(t_f) needs
+the past, see MetricsRecorder) and O(1) sums for τ and w_tip —
+``MetricsRecorder.bytes_per_run(nT)`` ≈ 20 kB at tf = 10 s, 5 ms output, against ~96 kB per
+run before (three series and their transposed copy). Measured: 10 000 PD runs, tf = 10 s,
+metrics only: peak 190 MB (1.06 GB before this change).
+"""
+
+import tracemalloc
+
+import numpy as np
+import pytest
+
+import flexctl.sim.batch as batch_module
+from flexctl import TABLE1, FlexibleLink
+from flexctl.sim.batch import simulate_batch
+from flexctl.sim.engines import MetricsRecorder, SeriesRecorder
+from flexctl.sim.metrics import METRIC_FIELDS, step_metrics_arrays
+
+MB = 2 ** 20
+#: Peak bound of the 10 000-run metrics-only sweep (measured 190 MB).
+PEAK_10K = 230 * MB
+#: Allocations beside the recorders (models, eigenvalue blocks of the step rule, parameter table).
+OVERHEAD = 16 * MB
+#: Beside a chunk's recorder: the temporaries of step_metrics_arrays (row blocks of ~1 MB per
+#: array) and the engine's state arrays, independent of B (measured 5.3 MB).
+FIXED = 8 * MB
+
+
+def _responses(rng, nb, nT):
+    t = np.linspace(0.0, 10.0, nT)
+    ref = rng.uniform(0.5, 2.0, nb) * rng.choice([-1.0, 1.0], nb)
+    rate = rng.uniform(0.3, 3.0, (nb, 1))
+    wd = rng.uniform(0.5, 6.0, (nb, 1))
+    th = ref[:, None] * (1 - np.exp(-rate * t) * np.cos(wd * t)) + 0.01 * rng.standard_normal((nb, nT))
+    if nb > 2:
+        th[1] = ref[1] * (1 - np.exp(-0.3 * t))           # monotone, slow: settles late or never
+        th[2, -40:] = th[2, -41]                           # flat tail
+    tau = rng.standard_normal((nb, nT)) * np.exp(-t)
+    w = 0.01 * rng.standard_normal((nb, nT))
+    return t, th, ref, tau, w
+
+
+def _feed(rec, th, tau, w, by_block):
+    nb, nT = th.shape
+    if by_block:
+        for k0 in range(0, nT, 37):
+            for s, v in (("theta", th), ("tau", tau), ("w_tip", w)):
+                rec.write_block(k0, s, v[:, k0:k0 + 37].T)
+    else:
+        for k in range(nT):
+            for s, v in (("theta", th), ("tau", tau), ("w_tip", w)):
+                rec.write(k, s, v[:, k] if nb > 1 else float(v[0, k]))
+    return rec.result()
+
+
+def _assert_same_metrics(got, want, rtol=1e-12):
+    assert set(got) == set(METRIC_FIELDS) == set(want)
+    for k in METRIC_FIELDS:
+        if isinstance(want[k], str):
+            assert got[k] == want[k]
+        else:
+            np.testing.assert_allclose(got[k], want[k], rtol=rtol, atol=0.0, equal_nan=True, err_msg=k)
+
+
+@pytest.mark.parametrize("nb, nT, block, band, about, residual_after, by_block", [
+    (40, 2001, 64, 0.02, "reference", None, False),
+    (40, 2001, 64, 0.03, "final", 2.5, True),
+    (7, 700, 5, 0.05, "reference", 0.0, False),
+    (1, 300, 2, 0.02, "final", None, False),          # one run: plain floats are written
+    (5, 401, 64, 0.1, "reference", 9.99, True),       # the residual window holds the last sample only
+])
+def test_recorder_equals_step_metrics_arrays(nb, nT, block, band, about, residual_after, by_block):
+    rng = np.random.default_rng(nb + nT)
+    t, th, ref, tau, w = _responses(rng, nb, nT)
+    want = step_metrics_arrays(t, th, ref, band, tau=tau, w_tip=w, residual_after=residual_after,
+                               settle_about=about)
+    rec = MetricsRecorder(t, nb, ref, band, residual_after=residual_after, settle_about=about, block=block)
+    _assert_same_metrics(_feed(rec, th, tau, w, by_block), want)
+
+
+def test_recorder_wants_the_samples_in_order():
+    rec = MetricsRecorder(np.linspace(0, 1, 11), 2)
+    rec.write(0, "tau", np.zeros(2))
+    with pytest.raises(ValueError, match="index 2, expected 1"):
+        rec.write(2, "tau", np.zeros(2))
+
+
+@pytest.fixture(scope="module")
+def link1():
+    return FlexibleLink(TABLE1, 1)
+
+
+@pytest.mark.parametrize("loop, params, kw", [
+    ("pd", {"kp": [3.0, 5.0, 7.0], "reference": [1.0, -0.5, 2.0]}, {}),
+    ("hybrid", {"ks": [3.0, 4.0, 5.0], "link_payload_mass": [0.0, 0.2, 0.5]}, {"settle_about": "final"}),
+    ("fuzzy", {"vib_kud": [0.1, 0.12, 0.14], "reference": [1.0, 0.5, -1.5]}, {"band": 0.05}),
+    ("fuzzy", {"hub_kupi": [1.5e-5, 5e-2, 1.0]}, {"max_state": 50.0}),     # diverging runs
+], ids=["pd", "hybrid-final", "fuzzy-5pct", "fuzzy-diverged"])
+def test_metrics_only_batch_equals_the_series_path(link1, loop, params, kw):
+    series = simulate_batch(loop, params, link=link1, tf=2.0, outputs=("theta", "tau", "w_tip"), **kw)
+    only = simulate_batch(loop, params, link=link1, tf=2.0, outputs=(), **kw)
+    assert only.outputs == {}
+    np.testing.assert_array_equal(only.diverged, series.diverged)
+    if "max_state" in kw:
+        assert series.diverged.any() and not series.diverged.all()
+    # and the series path is step_metrics_arrays of its own series
+    want = step_metrics_arrays(series.time, series.outputs["theta"], series.params["reference"],
+                               kw.get("band", 0.02), tau=series.outputs["tau"], w_tip=series.outputs["w_tip"],
+                               residual_after=series.metrics["residual_after"][0],
+                               settle_about=kw.get("settle_about", "reference"))
+    _assert_same_metrics(series.metrics, want, rtol=0)
+    _assert_same_metrics(only.metrics, want)
+
+
+def test_metrics_only_checks_its_arguments_before_running(link1):
+    with pytest.raises(ValueError, match="band"):
+        simulate_batch("pd", {"kp": [4.0]}, link=link1, tf=1.0, outputs=(), band=1.5)
+
+
+def _peak(f):
+    tracemalloc.start()
+    try:
+        res = f()
+        return res, tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def _metrics_only_peak(link, B, tf):
+    simulate_batch("pd", {"kp": [4.0, 5.0]}, link=link, tf=0.5, outputs=())    # imports, caches
+    res, peak = _peak(lambda: simulate_batch("pd", {"kp": np.linspace(3, 7, B)}, link=link, tf=tf,
+                                             outputs=()))
+    nT = res.time.size
+    assert res.info["chunk_size"] == B and np.all(np.isfinite(res.metrics["settling_time"]))
+    return peak, nT
+
+
+def test_metrics_only_memory_per_run_is_the_theta_series(link1):
+    B = 1000
+    peak, nT = _metrics_only_peak(link1, B, 10.0)
+    assert peak <= B * MetricsRecorder.bytes_per_run(nT) + OVERHEAD, peak / MB
+    assert peak <= B * 30e3, peak / MB                 # ~20 kB per run (96 kB before)
+
+
+@pytest.mark.slow
+def test_10000_run_metrics_only_sweep_stays_under_the_stated_peak(link1):
+    B = 10_000
+    peak, nT = _metrics_only_peak(link1, B, 10.0)
+    assert peak <= PEAK_10K, peak / MB
+    assert peak <= B * MetricsRecorder.bytes_per_run(nT) + OVERHEAD, peak / MB
+
+
+@pytest.mark.parametrize("outputs", [(), ("theta",)])
+def test_chunk_rule_counts_what_a_chunk_holds(monkeypatch, link1, outputs):
+    budget = 3 * MB
+    monkeypatch.setattr(batch_module, "MEMORY_BUDGET", budget)
+    B, tf = 300, 4.0
+    simulate_batch("pd", {"kp": [4.0, 5.0]}, link=link1, tf=0.5, outputs=outputs)
+    res, peak = _peak(lambda: simulate_batch("pd", {"kp": np.linspace(3, 7, B)}, link=link1, tf=tf,
+                                             outputs=outputs))
+    nT = res.time.size
+    per_run = (MetricsRecorder.bytes_per_run(nT) if not outputs else
+               SeriesRecorder.bytes_per_run(list(outputs) + ["tau", "w_tip"], nT))
+    assert res.info["chunk_size"] == budget // per_run < B
+    kept = B * nT * 8 * len(outputs)                   # the returned series themselves
+    assert peak <= budget + kept + FIXED, (peak / MB, kept / MB)
