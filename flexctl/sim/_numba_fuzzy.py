@@ -26,18 +26,18 @@ __all__ = ["run_fuzzy_numba"]
 #: Samples computed per kernel call (the recorder is fed block by block).
 BLOCK = 256
 #: Runs advanced together through a block of samples (their scratch stays in cache).
-TILE = 128
+TILE = 1024
 
 # codes of the recorded signals
 _LINK, _TAU, _UR, _UF, _ERR = 0, 1, 2, 3, 4
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _clip(v, lo, hi):
     return lo if v < lo else (hi if v > hi else v)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _block(x, z, L):
     """fuzzy_block(x, z, L) on floats."""
     xb = _clip(x, -L, L)
@@ -46,15 +46,15 @@ def _block(x, z, L):
     return L * (xb + zb) / (2.0 * (2.0 * L - m))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _pid(e_prev, u_pi, y_prev, v_prev, u_d, started, ref, y, kp, ki, kd, kupi, kud, L, L_d, dt, u_max):
     """fuzzy_pid_step on floats: (new state (e, u_pi, y, v, u_d, 1.0), output)."""
     e = ref - y
     u_pi = u_pi + kupi * _block(ki * e, kp * (e - e_prev) / dt, L)
-    if started < 0.5:
-        y_prev = y
-        v_prev = 0.0
-        u_d = 0.0
+    first = started < 0.5                 # first sample: at rest, y(-T) = y(-2T) = y(0)
+    y_prev = y if first else y_prev
+    v_prev = 0.0 if first else v_prev
+    u_d = 0.0 if first else u_d
     v = (y - y_prev) / dt
     u_d = -u_d + kud * _block(kd * v, kd * v_prev, L_d)
     u_pi = _clip(u_pi, -u_max, u_max)
@@ -62,7 +62,7 @@ def _pid(e_prev, u_pi, y_prev, v_prev, u_d, started, ref, y, kp, ki, kd, kupi, k
     return e, u_pi, y, v, u_d, 1.0, out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rhs(x, tau, Al, u, u00, M0, G, nonlinear, b0, b1, xd, Gd, c):
     """link_state_derivative(x, tau) of the runs b0..b1-1 into xd; every array (…, nb), runs last.
 
@@ -121,7 +121,7 @@ def _rhs(x, tau, Al, u, u00, M0, G, nonlinear, b0, b1, xd, Gd, c):
                 a[b] = a[b] - gdd[b] * ui[b]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _axpy(out, x, a, k, b0, b1):
     """out = x + a k on the runs b0..b1-1 (rows of (N, nb) arrays)."""
     for i in range(x.shape[0]):
@@ -130,14 +130,15 @@ def _axpy(out, x, a, k, b0, b1):
             o[b] = xi[b] + a * ki[b]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _kernel(k0, m, nT, X, S_h, S_v, bad, ref, vsign, gh, gv, dt, Al, u, u00, M0, G, Cw, Cr, Ad, Bd,
-            zoh, n_sub, nonlinear, max_state, kind, row, buf, tau, XS, K1, K2, K3, K4, Gd, c, tile):
+            zoh, n_sub, nonlinear, max_state, kind, row, buf, tau, ur, uf, wv, XS, K1, K2, K3, K4, Gd, c,
+            tile):
     """Samples k0 .. k0+m-1 of every run, in tiles of ``tile`` runs.
 
     State X (N, nb), controller states S_h, S_v (6, nb), gains (8, nb), model arrays with the
     runs on the last axis; recorded signals into buf (nrec, m, nb) (time-major). Scratch:
-    tau (nb,), XS, K1..K4 (N, nb), Gd (n, nb), c (2, nb).
+    tau, ur, uf, wv (nb,), XS, K1..K4 (N, nb), Gd (n, nb), c (2, nb).
     """
     N, nb = X.shape
     nrec = kind.shape[0]
@@ -153,41 +154,48 @@ def _kernel(k0, m, nT, X, S_h, S_v, bad, ref, vsign, gh, gv, dt, Al, u, u00, M0,
         b1 = min(nb, b0 + tile)
         for kk in range(m):
             k = k0 + kk
+            for b in range(b0, b1):                 # w_tip = C_w x, summed in state order
+                wv[b] = 0.0
+            for i in range(N):
+                ci, xi = Cw[i], X[i]
+                for b in range(b0, b1):
+                    wv[b] += ci[b] * xi[b]
             for b in range(b0, b1):
-                th = x0[b]
-                w = 0.0
-                for i in range(N):
-                    w += Cw[i, b] * X[i, b]
-                h0, h1, h2, h3, h4, h5, u_r = _pid(sh0[b], sh1[b], sh2[b], sh3[b], sh4[b], sh5[b], ref[b], th,
-                                                   hkp[b], hki[b], hkd[b], hkupi[b], hkud[b], hL[b], hLd[b],
-                                                   dt, humax[b])
+                h0, h1, h2, h3, h4, h5, u_r = _pid(sh0[b], sh1[b], sh2[b], sh3[b], sh4[b], sh5[b], ref[b],
+                                                   x0[b], hkp[b], hki[b], hkd[b], hkupi[b], hkud[b], hL[b],
+                                                   hLd[b], dt, humax[b])
                 sh0[b], sh1[b], sh2[b], sh3[b], sh4[b], sh5[b] = h0, h1, h2, h3, h4, h5
-                v0, v1, v2, v3, v4, v5, u_v = _pid(sv0[b], sv1[b], sv2[b], sv3[b], sv4[b], sv5[b], 0.0, w,
-                                                   vkp[b], vki[b], vkd[b], vkupi[b], vkud[b], vL[b], vLd[b],
-                                                   dt, vumax[b])
+                v0, v1, v2, v3, v4, v5, u_v = _pid(sv0[b], sv1[b], sv2[b], sv3[b], sv4[b], sv5[b], 0.0,
+                                                   wv[b], vkp[b], vki[b], vkd[b], vkupi[b], vkud[b], vL[b],
+                                                   vLd[b], dt, vumax[b])
                 sv0[b], sv1[b], sv2[b], sv3[b], sv4[b], sv5[b] = v0, v1, v2, v3, v4, v5
                 u_f = vsign[b] * u_v
-                tb = u_r + u_f
-                tau[b] = tb
-                for j in range(nrec):
-                    q = kind[j]
-                    if q == _LINK:
-                        r = row[j]
-                        if r < 0:                   # theta: the state component
-                            val = th
-                        else:
-                            val = 0.0
-                            for i in range(N):
-                                val += Cr[r, i, b] * X[i, b]
-                    elif q == _TAU:
-                        val = tb
-                    elif q == _UR:
-                        val = u_r
-                    elif q == _UF:
-                        val = u_f
+                ur[b] = u_r
+                uf[b] = u_f
+                tau[b] = u_r + u_f
+            for j in range(nrec):
+                q = kind[j]
+                o = buf[j, kk]
+                if q == _LINK:
+                    r = row[j]
+                    if r < 0:                       # theta: the state component
+                        for b in range(b0, b1):
+                            o[b] = x0[b]
                     else:
-                        val = ref[b] - th
-                    buf[j, kk, b] = val
+                        for b in range(b0, b1):
+                            o[b] = 0.0
+                        for i in range(N):
+                            ci, xi = Cr[r, i], X[i]
+                            for b in range(b0, b1):
+                                o[b] += ci[b] * xi[b]
+                else:
+                    src = tau if q == _TAU else (ur if q == _UR else uf)
+                    if q == _ERR:
+                        for b in range(b0, b1):
+                            o[b] = ref[b] - x0[b]
+                    else:
+                        for b in range(b0, b1):
+                            o[b] = src[b]
             if k == nT - 1:
                 break
             if zoh:
@@ -297,7 +305,8 @@ def run_fuzzy_numba(ctx: EngineInput, dt: float, out):
     bad = np.zeros(nb, dtype=bool)
     K = min(BLOCK, nT)
     buf = np.empty((len(names), K, nb))                  # time-major, as the recorders store
-    scratch = [np.empty(nb)] + [np.empty((N, nb)) for _ in range(5)] + [np.empty((nm, nb)), np.empty((2, nb))]
+    scratch = ([np.empty(nb) for _ in range(4)] + [np.empty((N, nb)) for _ in range(5)]
+               + [np.empty((nm, nb)), np.empty((2, nb))])
     block = getattr(out, "write_block", None)
     for k0 in range(0, nT, K):
         m = min(K, nT - k0)

@@ -153,7 +153,7 @@ class MetricsRecorder:
         self.residual_after, self.settle_about = residual_after, settle_about
         self.theta = np.empty((nT, nb))
         self.block = max(2, int(block))
-        # buffers: row 0 holds the previous block's last sample (the trapezoid across blocks)
+        # tau and w_tip are buffered per ``block`` samples, then folded into per-run sums
         self._buf = {s: np.empty((self.block, nb)) for s in ("tau", "w_tip")}
         self._k0 = {s: 0 for s in self._buf}          # time index of buffer row 0
         self._n = {s: 0 for s in self._buf}           # rows filled
@@ -178,9 +178,9 @@ class MetricsRecorder:
             self.theta[k] = value
             return
         buf, n = self._buf[name], self._n[name]
+        self._check_order(name, k, self._next[name] + n)
         if n == 0:
             self._k0[name] = k
-        self._check_order(name, k, self._k0[name] + n)
         buf[n] = value
         self._n[name] = n + 1
         if n + 1 == buf.shape[0]:
@@ -220,18 +220,20 @@ class MetricsRecorder:
         else:
             v_ext, j0 = v, k0
         t = self.t[j0:k0 + m]
-        with np.errstate(invalid="ignore"):
-            a = np.abs(v)
-            self._peak[name] = np.maximum(self._peak[name], np.max(a, axis=0))
+        with np.errstate(invalid="ignore", over="ignore"):
             if name == "tau":
-                if v_ext.shape[0] > 1:
-                    self._tau_int += np.trapezoid(np.abs(v_ext), t, axis=0)
+                a = np.abs(v_ext)
+                if a.shape[0] > 1:
+                    self._tau_int += np.trapezoid(a, t, axis=0)
             else:
+                a = np.abs(v_ext)
                 j = max(0, self._kr - j0)              # first row with t >= residual_after
-                if v_ext.shape[0] - j > 1:
-                    self._w2_int += np.trapezoid(v_ext[j:] ** 2, t[j:], axis=0)
+                if a.shape[0] - j > 1:
+                    self._w2_int += np.trapezoid(a[j:] ** 2, t[j:], axis=0)
                 if k0 <= self._kr < k0 + m:
-                    self._w_at_kr = a[self._kr - k0].copy()
+                    self._w_at_kr = a[self._kr - j0].copy()
+            new = a[k0 - j0:]                          # the samples not counted yet
+            self._peak[name] = np.maximum(self._peak[name], np.max(new, axis=0))
         self._last[name] = v[-1].copy()
         self._next[name] = k0 + m
 
@@ -241,10 +243,10 @@ class MetricsRecorder:
             self._flush(s)
         t, nT, nb = self.t, self.t.size, self.nb
         ref = np.broadcast_to(np.asarray(self.reference, dtype=float), (nb,))
-        cols = max(1, 2 ** 20 // nT)                 # ~8 MB blocks of transposed θ
+        cols = max(1, 2 ** 17 // nT)                 # runs per ~1 MB contiguous copy of θ (cols, nT)
         parts = []
         for j in range(0, nb, cols):
-            parts.append(step_metrics_arrays(t, self.theta[:, j:j + cols].T, ref[j:j + cols], self.band,
+            parts.append(step_metrics_arrays(t, rows(self.theta[:, j:j + cols]), ref[j:j + cols], self.band,
                                              residual_after=self.residual_after,
                                              settle_about=self.settle_about))
         out = {k: (parts[0][k] if isinstance(parts[0][k], str) else np.concatenate([p[k] for p in parts]))
