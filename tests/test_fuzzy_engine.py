@@ -9,7 +9,8 @@ functions of the IO systems. The numba kernel is the one second implementation o
 Stated agreement (max over the run of |numba − numpy| / max(1, max |numpy|)), from the sums
 of the matrix products (fixed order there, BLAS here): 1e-12 for θ and the link outputs,
 1e-10 for the torques, whose PI+D amplifies the states' rounding by K/dt. Measured on the
-cases below: 0 (nonlinear, one run: bit-identical), ≤ 6e-15 for θ and ≤ 2e-12 for τ.
+cases below: 0 (nonlinear, one run: bit-identical), ≤ 2e-14 for θ and the link outputs,
+≤ 9.1e-13 for the torques.
 """
 
 import numpy as np

@@ -4,12 +4,18 @@ The same algorithm as :func:`flexctl.sim.engine_fuzzy.run_fuzzy` — the control
 (:func:`~flexctl.controllers.fuzzy_pid.fuzzy_pid_step` with the closed-form block
 :func:`~flexctl.controllers.fuzzy.fuzzy_block`) at every sample nT, τ held over the period,
 the link by ``n_sub`` RK4 substeps of :func:`~flexctl.plant.model.link_state_derivative`
-(or the exact ZOH map for the linear plant) — written once more, in scalar loops over the
-runs, for numba (``@njit(cache=True)``). This is the one allowed second implementation of
-that math; ``tests/test_fuzzy_engine.py`` checks it against the numpy engine.
+(or the exact ZOH map for the linear plant) — written once more, as loops for numba
+(``@njit(cache=True, error_model="numpy")``): every array has the runs on its last axis,
+and each step (the controllers, each RHS sum, each RK4 stage) is a loop over a tile of
+:data:`TILE` runs, advanced together through a block of :data:`BLOCK` samples; the
+recorded signals leave block by block (``out.write_block``). This is the one allowed second
+implementation of that math; ``tests/test_fuzzy_engine.py`` checks it against the numpy
+engine.
 
-It differs from the numpy engine by rounding only: the matrix products are summed in a
-fixed order here and by BLAS (possibly with fused multiply-adds) there.
+It differs from the numpy engine by rounding only: the sums of the matrix products run in
+state order here and in BLAS there (a single nonlinear run is bit-identical). Stated
+agreement: 1e-12 for θ and the link outputs, 1e-10 for the torques (relative to
+max(1, max|signal|)); measured 2e-14 and 9e-13.
 
 Import fails with ``ImportError`` when numba is not installed (``pip install flexctl[fast]``).
 """

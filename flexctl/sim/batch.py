@@ -24,6 +24,8 @@ fuzzy PI+D             :func:`flexctl.fuzzy_controller.fuzzy_pid_step`
 integration            :func:`flexctl.sampling.rk4_step`,
                        :func:`flexctl.sampling.zoh_step`
 metrics                :func:`flexctl.metrics.step_metrics_arrays`
+                       (metrics-only runs: accumulated by
+                       :class:`flexctl.sim.engines.MetricsRecorder`)
 =====================  ==================================================
 
 Only the wiring is written here, and it is that of
@@ -416,7 +418,11 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         its own plant, as ``hybrid_loop(FlexibleLink(p_i))``.
     outputs : "all" or sequence of str, optional
         Time series to keep (default the metric signals theta, tau, w_tip;
-        ``()`` keeps none, ``"all"`` every output of the loop).
+        ``()`` keeps none, ``"all"`` every output of the loop). With ``()``
+        the metrics are accumulated as the runs go
+        (:class:`~flexctl.sim.engines.MetricsRecorder`: only the θ series is
+        held, 8 bytes per output sample and run, for the settling times about
+        θ(t_f)); the same metrics as with the series, to rounding.
     band, residual_after, settle_about : optional
         Passed to :func:`flexctl.metrics.step_metrics_arrays` (2 %,
         min(3 s, tf/2) as in :func:`flexctl.compare`, "reference").
