@@ -17,17 +17,27 @@ state order here and in BLAS there (a single nonlinear run is bit-identical). St
 agreement: 1e-12 for θ and the link outputs, 1e-10 for the torques (relative to
 max(1, max|signal|)); measured 2e-14 and 9e-13.
 
-Import fails with ``ImportError`` when numba is not installed (``pip install flexctl[fast]``).
+Without numba (``pip install flexctl[fast]``) the module imports but defines no
+``run_fuzzy_numba`` (``from flexctl.sim._numba_fuzzy import run_fuzzy_numba`` raises
+``ImportError``; :data:`HAVE_NUMBA` is False): the numpy engine is then the only one.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from .engines import EngineInput, check_unit_rows, link_output_labels
 
-__all__ = ["run_fuzzy_numba"]
+try:
+    from numba import njit
+    HAVE_NUMBA = True
+except ImportError:                      # the kernels stay plain functions, run_fuzzy_numba undefined
+    HAVE_NUMBA = False
+
+    def njit(*args, **kwargs):
+        return lambda f: f
+
+__all__ = ["run_fuzzy_numba", "HAVE_NUMBA"] if HAVE_NUMBA else ["HAVE_NUMBA"]
 
 #: Samples computed per kernel call (the recorder is fed block by block).
 BLOCK = 256
@@ -327,3 +337,7 @@ def run_fuzzy_numba(ctx: EngineInput, dt: float, out):
                 for kk in range(m):
                     out.write(k0 + kk, s, buf[j, kk])
     return out.result(), bad
+
+
+if not HAVE_NUMBA:
+    del run_fuzzy_numba
