@@ -8,8 +8,10 @@ Memory is measured with ``tracemalloc`` (numpy's allocations are traced). A metr
 holds its θ series (8 bytes per sample: the settling time about the final value θ(t_f) needs
 the past, see MetricsRecorder) and O(1) sums for τ and w_tip —
 ``MetricsRecorder.bytes_per_run(nT)`` ≈ 20 kB at tf = 10 s, 5 ms output, against ~96 kB per
-run before (three series and their transposed copy). Measured: 10 000 PD runs, tf = 10 s,
-metrics only: peak 190 MB (1.06 GB before this change).
+run before (three series and their transposed copy) — in chunks of at most
+``METRICS_CHUNK`` (1024) runs, so the peak does not grow with B. Measured: 10 000 PD runs,
+tf = 10 s, metrics only: peak 26 MB (918 MB before this change; 190 MB in one
+chunk of 10 000).
 """
 
 import tracemalloc
@@ -19,13 +21,13 @@ import pytest
 
 import flexctl.sim.batch as batch_module
 from flexctl import TABLE1, FlexibleLink
-from flexctl.sim.batch import simulate_batch
+from flexctl.sim.batch import METRICS_CHUNK, simulate_batch
 from flexctl.sim.engines import MetricsRecorder, SeriesRecorder
 from flexctl.sim.metrics import METRIC_FIELDS, step_metrics_arrays
 
 MB = 2 ** 20
-#: Peak bound of the 10 000-run metrics-only sweep (measured 190 MB).
-PEAK_10K = 230 * MB
+#: Peak bound of the 10 000-run metrics-only sweep (measured 26 MB).
+PEAK_10K = 40 * MB
 #: Allocations beside the recorders (models, eigenvalue blocks of the step rule, parameter table).
 OVERHEAD = 16 * MB
 #: Beside a chunk's recorder: the temporaries of step_metrics_arrays (row blocks of ~1 MB per
@@ -138,7 +140,8 @@ def _metrics_only_peak(link, B, tf):
     res, peak = _peak(lambda: simulate_batch("pd", {"kp": np.linspace(3, 7, B)}, link=link, tf=tf,
                                              outputs=()))
     nT = res.time.size
-    assert res.info["chunk_size"] == B and np.all(np.isfinite(res.metrics["settling_time"]))
+    assert res.info["chunk_size"] == min(B, METRICS_CHUNK)
+    assert np.all(np.isfinite(res.metrics["settling_time"]))
     return peak, nT
 
 
@@ -154,7 +157,8 @@ def test_10000_run_metrics_only_sweep_stays_under_the_stated_peak(link1):
     B = 10_000
     peak, nT = _metrics_only_peak(link1, B, 10.0)
     assert peak <= PEAK_10K, peak / MB
-    assert peak <= B * MetricsRecorder.bytes_per_run(nT) + OVERHEAD, peak / MB
+    # constant in B: one chunk's recorder (and the (B,) parameter and metric arrays)
+    assert peak <= METRICS_CHUNK * MetricsRecorder.bytes_per_run(nT) + OVERHEAD, peak / MB
 
 
 @pytest.mark.parametrize("outputs", [(), ("theta",)])

@@ -39,8 +39,9 @@ except ImportError:                      # the kernels stay plain functions, run
 
 __all__ = ["run_fuzzy_numba", "HAVE_NUMBA"] if HAVE_NUMBA else ["HAVE_NUMBA"]
 
-#: Samples computed per kernel call (the recorder is fed block by block).
-BLOCK = 256
+#: Samples computed per kernel call (the recorder is fed block by block; the buffer holds
+#: 8·BLOCK bytes per recorded signal and run).
+BLOCK = 64
 #: Runs advanced together through a block of samples (their scratch stays in cache).
 TILE = 1024
 

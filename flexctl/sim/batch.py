@@ -100,13 +100,19 @@ from .engine_fuzzy import run_fuzzy
 from .engines import EngineInput, MetricsRecorder, SeriesRecorder
 
 __all__ = ["simulate_batch", "BatchResult", "batch_params", "LOOPS", "CONTROLLER_MODELS",
-           "METRIC_SIGNALS", "MEMORY_BUDGET"]
+           "METRIC_SIGNALS", "MEMORY_BUDGET", "METRICS_CHUNK"]
 
 #: Outputs the metrics are computed from (always recorded).
 METRIC_SIGNALS = ("theta", "tau", "w_tip")
 #: Bytes of recorded data (series, their transposed copy, metric accumulators) per chunk of
 #: runs when ``chunk_size`` is None.
 MEMORY_BUDGET = 512 * 2**20
+#: Most runs per chunk of a metrics-only batch (``outputs=()``) when ``chunk_size`` is None:
+#: memory then stays constant in B, the chunks' buffers are reused instead of fresh memory
+#: (first touches dominated the larger chunks: 2000 runs took 1.5x the time per run of 1000
+#: with the numba fuzzy engine), and the numpy engines' per-call cost is still amortized
+#: (1000 and 2000 runs per chunk equally fast).
+METRICS_CHUNK = 1024
 
 _PLANT = tuple(PARAM_PREFIX + f for f in _FIELDS)
 _PLANT_POSITIVE = {PARAM_PREFIX + f for f in ("length", "rho", "EI", "hub_inertia")}
@@ -435,7 +441,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         the recorded series and their transposed copy
         (:meth:`~flexctl.sim.engines.SeriesRecorder.bytes_per_run`), metrics-only
         (``outputs=()``) the θ series alone, the other metrics being
-        accumulated as the runs go (:class:`~flexctl.sim.engines.MetricsRecorder`).
+        accumulated as the runs go (:class:`~flexctl.sim.engines.MetricsRecorder`),
+        and at most :data:`METRICS_CHUNK` (1024) runs.
     actuation : {"hub", "modal"}, optional
         As in :func:`flexctl.hybrid.hybrid_loop`: ``"modal"`` applies u_f as a
         generalized force on the modal equations (the paper's simulation,
@@ -638,7 +645,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     else:
         per_run = SeriesRecorder.bytes_per_run(record, nT)
     if chunk_size is None:
-        chunk_size = max(1, min(B, MEMORY_BUDGET // per_run))
+        chunk_size = max(1, min(B, MEMORY_BUDGET // per_run, METRICS_CHUNK if metrics_only else B))
     chunk_size = check_int("chunk_size", chunk_size, lo=1)
 
     def recorder(nb, reference):

@@ -243,7 +243,8 @@ class MetricsRecorder:
             self._flush(s)
         t, nT, nb = self.t, self.t.size, self.nb
         ref = np.broadcast_to(np.asarray(self.reference, dtype=float), (nb,))
-        cols = max(1, 2 ** 17 // nT)                 # runs per ~1 MB contiguous copy of θ (cols, nT)
+        cols = max(64, 2 ** 17 // nT)                # runs per contiguous copy of θ (cols, nT): whole
+        #                                              cache lines of the time-major rows
         parts = []
         for j in range(0, nb, cols):
             parts.append(step_metrics_arrays(t, rows(self.theta[:, j:j + cols]), ref[j:j + cols], self.band,
