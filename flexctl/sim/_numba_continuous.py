@@ -476,17 +476,23 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
     data = getattr(out, "data", None)
     direct = isinstance(data, dict) and all(s in data for s in names)   # a SeriesRecorder (nT, nb)
     rec = np.zeros((min(nb, _BLOCK), keep.size, T.size))          # run-major: the kernel's order
+    # Another recorder (e.g. MetricsRecorder) takes whole samples in time order: the chunk's
+    # series are gathered time-major here (bounded by the chunk size) and handed over once.
+    full = None if direct else {s: np.empty((T.size, nb)) for s in names}
     for b0 in range(0, nb, _BLOCK):
         b1 = min(nb, b0 + _BLOCK)
         kernel(P, pr, arrs, C, flags, T, int(m_sub), float(ctx.max_state), keep, rec, bad, rhs, work,
                b0, b1)
         for j, s in enumerate(names):
             block = rec[:b1 - b0, j, :]                                # (runs, nT)
-            if direct:
-                data[s][:, b0:b1] = block.T
+            (data if direct else full)[s][:, b0:b1] = block.T
+    if full is not None:
+        for s in names:
+            if hasattr(out, "write_block"):
+                out.write_block(0, s, full[s])
             else:
                 for k in range(T.size):
-                    out.write(k, s, block[:, k] if nb > 1 else block[0, k])
+                    out.write(k, s, full[s][k] if nb > 1 else full[s][k, 0])
     if stats is not None:
         stats["rhs"] = stats.get("rhs", 0) + int(rhs.sum())
         stats["rhs_per_run"] = float(rhs.mean())

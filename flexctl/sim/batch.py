@@ -24,6 +24,8 @@ fuzzy PI+D             :func:`flexctl.controllers.fuzzy_pid.fuzzy_pid_step`
 integration            :func:`flexctl.sampling.rk4_step`,
                        :func:`flexctl.sampling.zoh_step`
 metrics                :func:`flexctl.step_metrics_arrays`
+                       (metrics-only runs: accumulated by
+                       :class:`flexctl.sim.engines.MetricsRecorder`)
 =====================  ==================================================
 
 Only the wiring is written here, and it is that of
@@ -112,10 +114,10 @@ from ..vocabulary import (
 )
 from .engine_continuous import CONTINUOUS_SOLVERS, run_continuous
 from .engine_fuzzy import run_fuzzy
-from .engines import EngineInput, SeriesRecorder
+from .engines import EngineInput, MetricsRecorder, SeriesRecorder
 
 __all__ = ["simulate_batch", "BatchResult", "batch_params", "LOOPS", "CONTROLLER_MODELS",
-           "METRIC_SIGNALS", "MEMORY_BUDGET"]
+           "METRIC_SIGNALS", "MEMORY_BUDGET", "METRICS_CHUNK"]
 
 #: Outputs the metrics are computed from (always recorded).
 METRIC_SIGNALS = ("theta", "tau", "w_tip")
@@ -132,8 +134,15 @@ SWITCHING_STEP = 2.5e-3
 NUMBA_AUTO_MIN_RUNS = 64
 #: ... and, before the first compilation (6–20 s per loop structure), from this many runs on.
 NUMBA_AUTO_COLD_RUNS = 5000
-#: Bytes of recorded time series per chunk of runs when ``chunk_size`` is None.
+#: Bytes of recorded data (series, their transposed copy, metric accumulators) per chunk of
+#: runs when ``chunk_size`` is None.
 MEMORY_BUDGET = 512 * 2**20
+#: Most runs per chunk of a metrics-only batch (``outputs=()``) when ``chunk_size`` is None:
+#: memory then stays constant in B, the chunks' buffers are reused instead of fresh memory
+#: (first touches dominated the larger chunks: 2000 runs took 1.5x the time per run of 1000
+#: with the numba fuzzy engine), and the numpy engines' per-call cost is still amortized
+#: (1000 and 2000 runs per chunk equally fast).
+METRICS_CHUNK = 1024
 
 _PLANT = tuple(PARAM_PREFIX + f for f in _FIELDS)
 _PLANT_POSITIVE = {PARAM_PREFIX + f for f in ("length", "rho", "EI", "hub_inertia")}
@@ -142,6 +151,9 @@ _SMC_PI = ("lam", "phi", "ki", "ks", "washout", "reset_time")
 _SMC_SIGN = ("lam", "phi", "ks")
 _FUZZY_FIELDS = ("kp", "ki", "kd", "kupi", "kud", "L", "L_d", "u_max")
 _FUZZY = tuple(f"{b}_{f}" for b in ("hub", "vib") for f in _FUZZY_FIELDS)
+#: Metric fields that depend on the run (NaN for a diverged run).
+_RUN_METRICS = tuple(k for k in METRIC_FIELDS
+                     if k not in ("reference", "band", "settle_about", "residual_after", "final_time"))
 
 
 def _defaults(func, names):
@@ -428,7 +440,11 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         its own plant, as ``hybrid_loop(FlexibleLink(p_i))``.
     outputs : "all" or sequence of str, optional
         Time series to keep (default the metric signals theta, tau, w_tip;
-        ``()`` keeps none, ``"all"`` every output of the loop).
+        ``()`` keeps none, ``"all"`` every output of the loop). With ``()``
+        the metrics are accumulated as the runs go
+        (:class:`~flexctl.sim.engines.MetricsRecorder`: only the θ series is
+        held, 8 bytes per output sample and run, for the settling times about
+        θ(t_f)); the same metrics as with the series, to rounding.
     band, residual_after, settle_about : optional
         Passed to :func:`flexctl.step_metrics_arrays` (2 %,
         min(3 s, tf/2) as in :func:`flexctl.compare`, "reference").
@@ -436,8 +452,13 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         A run whose |state| exceeds this (or is non-finite) is marked
         diverged; its outputs and metrics become NaN (the others go on).
     chunk_size : int, optional
-        Runs simulated together; default: as many as keep the recorded
-        series of a chunk within :data:`MEMORY_BUDGET` (512 MB).
+        Runs simulated together; default: as many as keep what a chunk
+        holds within :data:`MEMORY_BUDGET` (512 MB): with kept ``outputs``
+        the recorded series and their transposed copy
+        (:meth:`~flexctl.sim.engines.SeriesRecorder.bytes_per_run`), metrics-only
+        (``outputs=()``) the θ series alone, the other metrics being
+        accumulated as the runs go (:class:`~flexctl.sim.engines.MetricsRecorder`),
+        and at most :data:`METRICS_CHUNK` (1024) runs.
     actuation : {"hub", "modal"}, optional
         As in :func:`flexctl.hybrid_loop`: ``"modal"`` applies u_f as a
         generalized force on the modal equations (the paper's simulation,
@@ -669,9 +690,23 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                              f"are {labels}.")
     record = list(dict.fromkeys(keep + list(METRIC_SIGNALS)))
     nT = T.size
+    metrics_only = not keep
+    if metrics_only:
+        # the metrics' arguments are checked before anything runs (as the series path does per chunk)
+        step_metrics_arrays(T, np.ones(nT), 1.0, band, residual_after=residual_after,
+                            settle_about=settle_about)
+        per_run = MetricsRecorder.bytes_per_run(nT)
+    else:
+        per_run = SeriesRecorder.bytes_per_run(record, nT)
     if chunk_size is None:
-        chunk_size = max(1, min(B, MEMORY_BUDGET // (nT * len(record) * 8)))
+        chunk_size = max(1, min(B, MEMORY_BUDGET // per_run, METRICS_CHUNK if metrics_only else B))
     chunk_size = check_int("chunk_size", chunk_size, lo=1)
+
+    def recorder(nb, reference):
+        if metrics_only:
+            return MetricsRecorder(T, nb, reference, band, residual_after=residual_after,
+                                   settle_about=settle_about)
+        return SeriesRecorder(record, nT, nb)
 
     series = {s: np.empty((B, nT)) for s in keep}
     metrics = {}
@@ -718,7 +753,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
             if zoh is not None:
                 z = zoh[midx[b0]] if nb == 1 else _stack_zoh(zoh, midx[rows])
             ctx = EngineInput(**common, vsign=_stack_scalars(vsigns, cidx, rows), zoh=z, n_sub=n_sub)
-            rec, bad = run_fz(ctx, dt, SeriesRecorder(record, T.size, nb))
+            rec, bad = run_fz(ctx, dt, recorder(nb, p["reference"]))
         else:
             sg = np.asarray(csigns)[cidx[rows]]           # (nb, n)
             pi_terms = {}
@@ -730,17 +765,24 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                               modal=actuation == "modal",
                               signs=tuple(float(sg[0, i]) if np.all(sg[:, i] == sg[0, i]) else sg[:, i].copy()
                                           for i in range(n)), **pi_terms)
-            rec, bad = run_cont(ctx, m_sub, SeriesRecorder(record, T.size, nb), solver=solver,
+            rec, bad = run_cont(ctx, m_sub, recorder(nb, p["reference"]), solver=solver,
                                 stats=stats)
         diverged[rows] = bad
-        for s in keep:
-            series[s][rows] = rec[s]
-        for s in record:
-            if bad.any():
-                rec[s][bad] = np.nan
-        m = step_metrics_arrays(T, rec["theta"], p["reference"], band, tau=rec["tau"],
-                                w_tip=rec["w_tip"], residual_after=residual_after,
-                                settle_about=settle_about)
+        if metrics_only:
+            m = rec
+            if bad.any():          # as the series path: a diverged run's metrics are NaN
+                for k in _RUN_METRICS:
+                    m[k] = np.where(bad, np.nan, m[k])
+        else:
+            for s in keep:
+                series[s][rows] = rec[s]
+            for s in record:
+                if bad.any():
+                    rec[s][bad] = np.nan
+            m = step_metrics_arrays(T, rec["theta"], p["reference"], band, tau=rec["tau"],
+                                    w_tip=rec["w_tip"], residual_after=residual_after,
+                                    settle_about=settle_about)
+        del rec
         for k, v in m.items():
             if isinstance(v, str):
                 metrics[k] = v

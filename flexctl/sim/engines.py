@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..plant.model import LinkArrays
+from ..vocabulary import residual_window
+from .metrics import METRIC_FIELDS, step_metrics_arrays
 
 
 @dataclass(frozen=True)
@@ -88,9 +90,185 @@ class SeriesRecorder:
         """Store ``value`` (float or (nb,)) of signal ``name`` at output index ``k``."""
         self.data[name][k] = value
 
+    def write_block(self, k0: int, name: str, values) -> None:
+        """Store the rows ``values`` (m, nb) of ``name`` at output indices k0 .. k0+m-1."""
+        self.data[name][k0:k0 + len(values)] = values
+
     def result(self) -> dict:
-        """Signal name → ndarray (nb, nT)."""
-        return {s: rows(v) for s, v in self.data.items()}
+        """Signal name → ndarray (nb, nT); each time-major array is released once transposed."""
+        return {s: rows(self.data.pop(s)) for s in self.names}
+
+    @staticmethod
+    def bytes_per_run(names, nT: int) -> int:
+        """Bytes held per run at the peak (in :meth:`result`): every series plus one transposed copy."""
+        return 8 * nT * (len(tuple(names)) + 1)
+
+
+class MetricsRecorder:
+    """A recorder that reduces the signals to the step metrics as they are written.
+
+    Same members as :class:`SeriesRecorder` (:attr:`names`, :meth:`write`, :meth:`result`);
+    :meth:`result` returns the metrics of :func:`flexctl.sim.metrics.step_metrics_arrays`
+    (field → ndarray (nb,)) instead of the series.
+
+    Parameters
+    ----------
+    t : ndarray, shape (nT,)
+        Output times, s (those of the engine's index ``k``).
+    nb : int
+        Runs in the chunk.
+    reference, band, residual_after, settle_about
+        As in :func:`~flexctl.sim.metrics.step_metrics_arrays`.
+    block : int, optional
+        Samples of ``tau`` and ``w_tip`` buffered before they are reduced.
+
+    Notes
+    -----
+    What is accumulated, per run (O(nb) memory for ``tau`` and ``w_tip``):
+    max |τ| and the trapezoidal ∫|τ| dt (peak and mean torque), max |w_tip|
+    and the trapezoidal ∫w_tip² dt over t ≥ ``residual_after`` (residual
+    vibration), in blocks of ``block`` samples (partial sums of the same
+    trapezoidal terms: equal to the one-pass rule to rounding).
+
+    The angle θ is kept as a series (8 bytes per sample and run, time-major):
+    ``settling_time_final_2pct``/``_5pct`` are the last exit from a band about
+    θ(t_f), which is known only at the final time, and no bounded summary of the
+    past answers "last time with |θ − c| ≥ b|c|" for a ``c`` given later (a
+    monotone approach keeps every sample a candidate). The θ fields are then
+    :func:`step_metrics_arrays` itself, on blocks of runs, at :meth:`result`:
+    identical to the series path. Memory per run: 8·nT bytes instead of the
+    3 series and their transposed copy (48·nT).
+    """
+
+    names = ("theta", "tau", "w_tip")
+
+    def __init__(self, t, nb: int, reference=1.0, band=0.02, *, residual_after=None,
+                 settle_about="reference", block: int = 64):
+        t = np.asarray(t, dtype=float)
+        self.t, self.nb = t, nb
+        nT = t.size
+        if residual_after is None and nT >= 2:
+            residual_after = t[0] + residual_window(t[-1] - t[0])
+        self.reference, self.band = reference, band
+        self.residual_after, self.settle_about = residual_after, settle_about
+        self.theta = np.empty((nT, nb))
+        self.block = max(2, int(block))
+        # tau and w_tip are buffered per ``block`` samples, then folded into per-run sums
+        self._buf = {s: np.empty((self.block, nb)) for s in ("tau", "w_tip")}
+        self._k0 = {s: 0 for s in self._buf}          # time index of buffer row 0
+        self._n = {s: 0 for s in self._buf}           # rows filled
+        self._next = {s: 0 for s in self._buf}        # next index to reduce
+        self._last = {s: None for s in self._buf}     # the last reduced sample (nb,)
+        zero = np.zeros(nb)
+        self._peak = {s: zero.copy() for s in self._buf}
+        self._w_at_kr = np.full(nb, np.nan)
+        self._tau_int = zero.copy()
+        self._w2_int = zero.copy()
+        # first index inside the residual window t >= residual_after
+        self._kr = int(np.argmax(t >= residual_after)) if np.any(t >= residual_after) else nT
+
+    @staticmethod
+    def bytes_per_run(nT: int, block: int = 64) -> int:
+        """Bytes held per run: the θ series, the two buffers and the temporaries of one reduction."""
+        return 8 * (nT + 8 * (block + 1) + 16)
+
+    def write(self, k: int, name: str, value) -> None:
+        """Take the value (float or (nb,)) of ``name`` at output index ``k`` (k = 0, 1, ... in order)."""
+        if name == "theta":
+            self.theta[k] = value
+            return
+        buf, n = self._buf[name], self._n[name]
+        self._check_order(name, k, self._next[name] + n)
+        if n == 0:
+            self._k0[name] = k
+        buf[n] = value
+        self._n[name] = n + 1
+        if n + 1 == buf.shape[0]:
+            self._flush(name)
+
+    def write_block(self, k0: int, name: str, values) -> None:
+        """Take the rows ``values`` (m, nb) of ``name`` at output indices k0 .. k0+m-1."""
+        if name == "theta":
+            self.theta[k0:k0 + len(values)] = values
+            return
+        self._flush(name)
+        self._check_order(name, k0, self._next[name])
+        values = np.asarray(values, dtype=float).reshape(len(values), self.nb)
+        for i in range(0, len(values), self.block):        # temporaries of ``block`` rows
+            self._reduce(name, k0 + i, values[i:i + self.block])
+
+    def _check_order(self, name, k, expected):
+        if k != expected:
+            raise ValueError(f"MetricsRecorder: {name!r} written at index {k}, expected {expected} "
+                             "(the samples must come in order).")
+
+    def _flush(self, name) -> None:
+        n = self._n[name]
+        if n:
+            self._reduce(name, self._k0[name], self._buf[name][:n])
+            self._n[name] = 0
+
+    def _reduce(self, name, k0, v) -> None:
+        """Fold the samples v (m, nb) at indices k0 .. k0+m-1 into the sums (after those before k0)."""
+        m = v.shape[0]
+        if m == 0:
+            return
+        last = self._last[name]
+        if last is not None:                           # the trapezoid across the junction k0-1, k0
+            v_ext = np.concatenate([last[None], v])
+            j0 = k0 - 1
+        else:
+            v_ext, j0 = v, k0
+        t = self.t[j0:k0 + m]
+        with np.errstate(invalid="ignore", over="ignore"):
+            if name == "tau":
+                a = np.abs(v_ext)
+                if a.shape[0] > 1:
+                    self._tau_int += np.trapezoid(a, t, axis=0)
+            else:
+                a = np.abs(v_ext)
+                j = max(0, self._kr - j0)              # first row with t >= residual_after
+                if a.shape[0] - j > 1:
+                    self._w2_int += np.trapezoid(a[j:] ** 2, t[j:], axis=0)
+                if k0 <= self._kr < k0 + m:
+                    self._w_at_kr = a[self._kr - j0].copy()
+            new = a[k0 - j0:]                          # the samples not counted yet
+            self._peak[name] = np.maximum(self._peak[name], np.max(new, axis=0))
+        self._last[name] = v[-1].copy()
+        self._next[name] = k0 + m
+
+    def result(self) -> dict:
+        """The metrics, field → ndarray (nb,) (``settle_about``: the string)."""
+        for s in self._buf:
+            self._flush(s)
+        t, nT, nb = self.t, self.t.size, self.nb
+        ref = np.broadcast_to(np.asarray(self.reference, dtype=float), (nb,))
+        cols = max(64, 2 ** 17 // nT)                # runs per contiguous copy of θ (cols, nT): whole
+        #                                              cache lines of the time-major rows
+        parts = []
+        for j in range(0, nb, cols):
+            parts.append(step_metrics_arrays(t, rows(self.theta[:, j:j + cols]), ref[j:j + cols], self.band,
+                                             residual_after=self.residual_after,
+                                             settle_about=self.settle_about))
+        out = {k: (parts[0][k] if isinstance(parts[0][k], str) else np.concatenate([p[k] for p in parts]))
+               for k in METRIC_FIELDS}
+        ok = np.all(np.isfinite(self.theta), axis=0)
+        tm = t[self._kr:]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            resid = (np.sqrt(self._w2_int / (tm[-1] - tm[0])) if tm.size > 1 else self._w_at_kr)
+            fields = {"peak_torque": (self._peak["tau"], "tau"),
+                      "mean_torque": (self._tau_int / (t[-1] - t[0]), "tau"),
+                      "peak_tip_deflection": (self._peak["w_tip"], "w_tip"),
+                      "residual_vibration": (resid, "w_tip")}
+        for key, (v, sig) in fields.items():
+            v = np.where(ok, v, np.nan)
+            rows_ok = ok & np.isfinite(self._peak[sig])      # the signal finite: its max |.| is
+            if not np.all(np.isfinite(v[rows_ok])):
+                raise ValueError(f"The metric {key!r} overflows (non-finite) for these values of {sig}: "
+                                 "they are too large in magnitude.")
+            out[key] = v
+        self.theta = None                              # released
+        return out
 
 
 def link_output_labels(n):
