@@ -138,7 +138,7 @@ def _peak(f):
 def _metrics_only_peak(link, B, tf):
     simulate_batch("pd", {"kp": [4.0, 5.0]}, link=link, tf=0.5, outputs=())    # imports, caches
     res, peak = _peak(lambda: simulate_batch("pd", {"kp": np.linspace(3, 7, B)}, link=link, tf=tf,
-                                             outputs=()))
+                                             outputs=(), engine="numpy"))   # its chunk rule
     nT = res.time.size
     assert res.info["chunk_size"] == min(B, METRICS_CHUNK)
     assert np.all(np.isfinite(res.metrics["settling_time"]))
@@ -168,10 +168,26 @@ def test_chunk_rule_counts_what_a_chunk_holds(monkeypatch, link1, outputs):
     B, tf = 300, 4.0
     simulate_batch("pd", {"kp": [4.0, 5.0]}, link=link1, tf=0.5, outputs=outputs)
     res, peak = _peak(lambda: simulate_batch("pd", {"kp": np.linspace(3, 7, B)}, link=link1, tf=tf,
-                                             outputs=outputs))
+                                             outputs=outputs, engine="numpy"))   # its chunk rule
     nT = res.time.size
     per_run = (MetricsRecorder.bytes_per_run(nT) if not outputs else
                SeriesRecorder.bytes_per_run(list(outputs) + ["tau", "w_tip"], nT))
     assert res.info["chunk_size"] == budget // per_run < B
     kept = B * nT * 8 * len(outputs)                   # the returned series themselves
     assert peak <= budget + kept + FIXED, (peak / MB, kept / MB)
+
+
+def test_numba_metrics_only_memory_stays_bounded(link1):
+    pytest.importorskip("numba", reason="numba not installed (pip install flexctl[fast])")
+    simulate_batch("pd", {"kp": [4.0, 5.0]}, link=link1, tf=0.5, outputs=(), engine="numba")
+    B = 2000
+    res, peak = _peak(lambda: simulate_batch("pd", {"kp": np.linspace(3, 7, B)}, link=link1, tf=10.0,
+                                             outputs=(), engine="numba"))
+    # one kernel block (256 runs) per chunk: its run-major buffer and the metrics recorder
+    assert res.info["engine"] == "numba" and res.info["chunk_size"] == 256
+    assert peak <= 40 * MB, peak / MB                   # 25 MB measured at B = 10 000
+    ref = simulate_batch("pd", {"kp": np.linspace(3, 7, B)}, link=link1, tf=10.0, outputs=(),
+                         engine="numpy")
+    for k in ("settling_time", "overshoot", "peak_torque", "residual_vibration"):
+        # same series to rounding (overshoot in %: 2e-14 % measured on 6 runs of 2000, i.e. 2e-16 rad)
+        np.testing.assert_allclose(res.metrics[k], ref.metrics[k], rtol=1e-12, atol=1e-9)

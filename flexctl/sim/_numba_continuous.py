@@ -478,14 +478,19 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
     rec = np.zeros((min(nb, _BLOCK), keep.size, T.size))          # run-major: the kernel's order
     # Another recorder (e.g. MetricsRecorder) takes whole samples in time order: the chunk's
     # series are gathered time-major here (bounded by the chunk size) and handed over once.
-    full = None if direct else {s: np.empty((T.size, nb)) for s in names}
+    full = None if direct or nb <= _BLOCK else {s: np.empty((T.size, nb)) for s in names}
     for b0 in range(0, nb, _BLOCK):
         b1 = min(nb, b0 + _BLOCK)
         kernel(P, pr, arrs, C, flags, T, int(m_sub), float(ctx.max_state), keep, rec, bad, rhs, work,
                b0, b1)
         for j, s in enumerate(names):
             block = rec[:b1 - b0, j, :]                                # (runs, nT)
-            (data if direct else full)[s][:, b0:b1] = block.T
+            if direct:
+                data[s][:, b0:b1] = block.T
+            elif full is not None:
+                full[s][:, b0:b1] = block.T
+            else:                                                      # the whole chunk: hand over
+                out.write_block(0, s, block.T)
     if full is not None:
         for s in names:
             if hasattr(out, "write_block"):

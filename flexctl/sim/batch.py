@@ -698,8 +698,18 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         per_run = MetricsRecorder.bytes_per_run(nT)
     else:
         per_run = SeriesRecorder.bytes_per_run(record, nT)
+    if engine_used == "auto":            # numba when installed and the batch is large enough
+        engine_used = "numba" if B >= (NUMBA_AUTO_MIN_RUNS if _numba_cache_warm() else
+                                       NUMBA_AUTO_COLD_RUNS) else "numpy"
+        run_cont, run_fz, engine_used = _engines(engine_used, loop)
     if chunk_size is None:
         chunk_size = max(1, min(B, MEMORY_BUDGET // per_run, METRICS_CHUNK if metrics_only else B))
+        if metrics_only and engine_used == "numba" and loop != "fuzzy":
+            # the continuous kernel runs blocks of NUMBA_BLOCK runs: one block per chunk hands
+            # the metrics recorder whole samples without a second copy of the series
+            from ._numba_continuous import _BLOCK as NUMBA_BLOCK
+
+            chunk_size = min(chunk_size, NUMBA_BLOCK)
     chunk_size = check_int("chunk_size", chunk_size, lo=1)
 
     def recorder(nb, reference):
@@ -728,10 +738,6 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         csigns = [coupling_signs(m).astype(float) for m in cmodels]
 
     stats = {}
-    if engine_used == "auto":            # numba when installed and the batch is large enough
-        engine_used = "numba" if B >= (NUMBA_AUTO_MIN_RUNS if _numba_cache_warm() else
-                                       NUMBA_AUTO_COLD_RUNS) else "numpy"
-        run_cont, run_fz, engine_used = _engines(engine_used, loop)
     pbar = bar(B, f"simulate_batch {loop}", bool(progress) and B > chunk_size, unit="run")
     for b0 in range(0, B, chunk_size):
         rows = slice(b0, min(B, b0 + chunk_size))
