@@ -84,6 +84,7 @@ from ..controllers.hybrid import (
 )
 from ..controllers.presets import PAPER_FUZZY, FuzzyPreset, vibration_sign
 from ..guards import warn_reference
+from ..loops import loop_outputs, undamped_step_bound
 from ..plant.model import (
     _FIELDS,
     PARAM_PREFIX,
@@ -91,7 +92,6 @@ from ..plant.model import (
     cached_link,
     check_link,
     default_link,
-    modal_force_labels,
     stack_link_arrays,
 )
 from ..progress import bar
@@ -528,54 +528,14 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     actuation = check_choice("actuation", actuation, ACTUATIONS)
     if actuation == "modal" and loop != "hybrid":
         raise ValueError(f"actuation='modal' applies to the 'hybrid' loop only, got loop={loop!r}.")
-    # law(s)
-    laws = None
-    pi_laws = PI_LAWS
-    if loop == "hybrid":
-        if isinstance(law, str):
-            law = check_choice("law", law, SMC_LAWS)
-        else:
-            laws = tuple(law) if isinstance(law, Sequence) else None
-            if not laws:
-                raise ValueError(f"law must be one of {SMC_LAWS} or a non-empty sequence of "
-                                 f"{pi_laws}, got {show(law)}.")
-            for item in laws:
-                check_choice("law", item, pi_laws)
-            law = "pi"
-    else:
-        law = None
-    pi_structure = loop == "hybrid" and law != "sign"
-    if solver is None:
-        solver = "switching" if pi_structure else "fixed-step"
-    elif loop == "fuzzy":
-        raise ValueError(f"solver applies to the continuous loops ('hybrid', 'pd'); the fuzzy loop "
-                         f"is sampled, got solver={solver!r}.")
-    else:
-        solver = check_choice("solver", solver, CONTINUOUS_SOLVERS)
-        if solver == "switching" and not pi_structure:
-            raise ValueError(f"solver='switching' is for the PI laws {PI_LAWS} of the 'hybrid' loop, "
-                             f"got loop={loop!r}" + (f", law={law!r}" if loop == "hybrid" else "")
-                             + "; use solver='fixed-step'.")
+    law, laws = _resolve_laws(loop, law)
+    solver = _resolve_solver(loop, law, solver)
     engine = check_choice("engine", engine, BATCH_ENGINES)
     run_cont, run_fz, engine_used = _engines(engine, loop)
     allowed = batch_params(loop, "sign" if law == "sign" else "zero-offset")
     values, n_par = _check_params(params, allowed, loop, law)
 
-    # link(s)
-    if link is None:
-        templates = [default_link()]
-    elif isinstance(link, FlexibleLink):
-        templates = [link]
-    elif isinstance(link, Sequence) and not isinstance(link, str):
-        templates = [check_link(lk, sequence=True) for lk in link]
-        if not templates:
-            raise ValueError("link must be a FlexibleLink or a non-empty sequence of them.")
-    else:
-        raise TypeError(f"link must be a flexctl.FlexibleLink (or a sequence of them), got "
-                        f"{type(link).__name__}.")
-    if len({lk.n_modes for lk in templates}) != 1:
-        raise ValueError("every link of a batch must have the same number of modes, got "
-                         f"{sorted({lk.n_modes for lk in templates})}.")
+    templates = _templates(link)
     B = _batch_size({"params": n_par, "link": len(templates) if len(templates) > 1 else None,
                      "law": len(laws) if laws else None})
     n = templates[0].n_modes
@@ -605,89 +565,22 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                 table[f"{b}_{f}"] = values.get(f"{b}_{f}", np.asarray(math.inf if v is None else v))
     plant_keys = [k for k in _PLANT if k in values]
 
-    # distinct plants and controller models
-    models, model_of = [], {}
-    midx = np.empty(B, dtype=int)
-    pv = [np.broadcast_to(values[k], (B,)) for k in plant_keys]
-    for b in range(B):
-        key = (int(tidx[b]),) + tuple(float(a[b]) for a in pv)
-        j = model_of.get(key)
-        if j is None:
-            j = model_of[key] = len(models)
-            models.append(_model(templates[key[0]], dict(zip(plant_keys, key[1:], strict=True))))
-        midx[b] = j
+    models, midx, cmodels, cidx = _plants(values, plant_keys, templates, tidx, B, controller_model)
     for k in plant_keys:
         table[k] = values[k]
-    if controller_model == "nominal":
-        cmodels, cidx = templates, tidx
-    else:
-        cmodels, cidx = models, midx
 
     # integration settings
     if loop == "fuzzy":
-        T = np.arange(0.0, tf + dt / 2, dt)
-        if plant == "nonlinear":
-            steppers = cmodels if controller_model == "plant" else templates
-            n_sub = max(rk4_substeps(m.nonlinear(), dt) for m in list(steppers) + models)
-            check_step_count((T.size - 1) * n_sub, MAX_BATCH_STEPS,
-                             f"tf = {tf:g} s at dt = {dt:g} s with {n_sub} RK4 substeps per sample",
-                             name="dt")
-        else:
-            n_sub = None
-        info = {"solver": "sampled", "dt": dt, "substeps": n_sub,
-                "integrator": "RK4 over each period, tau held" if n_sub else "exact ZOH"}
+        T, n_sub, info = _fuzzy_grid(tf, dt, plant, controller_model, templates, cmodels, models)
+        m_sub = None
     else:
-        output_step = OUTPUT_STEP if output_step is None else check_positive("output_step", output_step)
-        if output_step > tf:
-            raise ValueError(f"output_step must not exceed tf = {tf:g} s, got {output_step!r}.")
-        T = _grid(tf, output_step, "output_step")
-        dt_out = T[1] - T[0]
-        freq_models = cmodels if controller_model == "plant" else templates
-        max_step = min(0.5 / float(np.max(m.frequencies())) for m in freq_models)
-        max_step = min(max_step, stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B,
-                                                   actuation=actuation))
-        given = step is not None
-        if step is None:
-            if not max_step > 0.0:
-                raise ValueError("step: the closed loop's fastest eigenvalue is not finite (gains such "
-                                 "as kp, kd, ks/phi or link parameters too large), so no stable RK4 "
-                                 "step exists; check params.")
-            step = min(FIXED_STEP, max_step)
-            if solver == "fixed-step" and loop == "hybrid" and law != "sign":
-                step = min(step, float(np.min(table["reset_time"])))
-            elif solver == "switching":
-                # accuracy, not stability: |lambda h| <= 0.25 (RK4's per-step error on the
-                # fastest closed-loop mode ~ (lambda h)^5/120 <= 8e-6 of it), and <= 2.5 ms
-                step = min(SWITCHING_STEP, SWITCHING_STEP_FACTOR * max_step)
-        step = check_positive("step", step)
-        n_steps = (T.size - 1) * (dt_out / step)
-        check_step_count(n_steps, MAX_BATCH_STEPS, f"tf = {tf:g} s at step = {step:.3g} s" + (
-            "" if given else f" (the step rule 0.5/|lambda|max of the closed loop: |lambda|max = "
-            f"{0.5 / max_step:.3g} 1/s)"), name="step")
-        m_sub = max(1, int(math.ceil(dt_out / step - 1e-9)))
-        info = {"solver": solver, "method": "RK4" if solver == "fixed-step" else
-                "switching-aware RK4 (flexctl.sim.switching)", "step": float(dt_out / m_sub),
-                "substeps_per_output": m_sub, "output_step": float(dt_out)}
+        T, m_sub, info = _continuous_grid(tf, output_step, step, solver, loop, law, laws, table,
+                                          templates, models, midx, cmodels, cidx, B,
+                                          controller_model, actuation)
+        n_sub = None
 
-    # outputs
-    labels = list(templates[0].output_labels) + ["tau", "u_r", "u_f", "theta_error"]
-    if loop == "hybrid":
-        labels += (modal_force_labels(n) if actuation == "modal" else []) + [
-            f"sigma_{i + 1}" for i in range(n)]
-    if isinstance(outputs, str):
-        if outputs != "all":
-            raise ValueError(f"outputs must be 'all' or a sequence of output names, got {outputs!r}.")
-        keep = list(labels)
-    else:
-        if not isinstance(outputs, (Sequence, set, frozenset)) or not all(
-                isinstance(o, str) for o in outputs):
-            raise TypeError(f"outputs must be 'all' or a sequence of output names (str), got "
-                            f"{show(outputs)}.")
-        keep = list(outputs)
-        unknown = [s for s in keep if s not in labels]
-        if unknown:
-            raise ValueError(f"outputs {unknown} are not outputs of the {loop!r} loop; its outputs "
-                             f"are {labels}.")
+    labels = loop_outputs(templates[0], loop, actuation)
+    keep = _kept_outputs(outputs, labels, loop)
     record = list(dict.fromkeys(keep + list(METRIC_SIGNALS)))
     nT = T.size
     metrics_only = not keep
@@ -844,6 +737,154 @@ def _engines(engine, loop):
     from ._numba_continuous import run_continuous_numba
 
     return run_continuous_numba, run_fuzzy, "numba"
+
+
+# --------------------------------------------------------------------------
+# The phases of simulate_batch
+# --------------------------------------------------------------------------
+def _resolve_laws(loop, law):
+    """(law, laws): the law (``"pi"`` for a per-run sequence; None off the hybrid loop), the per-run laws."""
+    if loop != "hybrid":
+        return None, None
+    if isinstance(law, str):
+        return check_choice("law", law, SMC_LAWS), None
+    laws = tuple(law) if isinstance(law, Sequence) else None
+    if not laws:
+        raise ValueError(f"law must be one of {SMC_LAWS} or a non-empty sequence of "
+                         f"{PI_LAWS}, got {show(law)}.")
+    for item in laws:
+        check_choice("law", item, PI_LAWS)
+    return "pi", laws
+
+
+def _resolve_solver(loop, law, solver):
+    """The continuous loops' integrator: ``"switching"`` for the PI laws, else ``"fixed-step"``."""
+    pi_structure = loop == "hybrid" and law != "sign"
+    if solver is None:
+        return "switching" if pi_structure else "fixed-step"
+    if loop == "fuzzy":
+        raise ValueError(f"solver applies to the continuous loops ('hybrid', 'pd'); the fuzzy loop "
+                         f"is sampled, got solver={solver!r}.")
+    solver = check_choice("solver", solver, CONTINUOUS_SOLVERS)
+    if solver == "switching" and not pi_structure:
+        raise ValueError(f"solver='switching' is for the PI laws {PI_LAWS} of the 'hybrid' loop, "
+                         f"got loop={loop!r}" + (f", law={law!r}" if loop == "hybrid" else "")
+                         + "; use solver='fixed-step'.")
+    return solver
+
+
+def _templates(link):
+    """The nominal link of each run: one, or one per run (same number of modes)."""
+    if link is None:
+        templates = [default_link()]
+    elif isinstance(link, FlexibleLink):
+        templates = [link]
+    elif isinstance(link, Sequence) and not isinstance(link, str):
+        templates = [check_link(lk, sequence=True) for lk in link]
+        if not templates:
+            raise ValueError("link must be a FlexibleLink or a non-empty sequence of them.")
+    else:
+        raise TypeError(f"link must be a flexctl.FlexibleLink (or a sequence of them), got "
+                        f"{type(link).__name__}.")
+    if len({lk.n_modes for lk in templates}) != 1:
+        raise ValueError("every link of a batch must have the same number of modes, got "
+                         f"{sorted({lk.n_modes for lk in templates})}.")
+    return templates
+
+
+def _plants(values, plant_keys, templates, tidx, B, controller_model):
+    """The distinct plants (one FlexibleLink per parameter set) and the controllers' models.
+
+    Returns ``models, midx, cmodels, cidx``: the plants and the plant of each run, the models the
+    controllers use (the nominal ``templates`` or the plants, by ``controller_model``) and each
+    run's.
+    """
+    models, model_of = [], {}
+    midx = np.empty(B, dtype=int)
+    pv = [np.broadcast_to(values[k], (B,)) for k in plant_keys]
+    for b in range(B):
+        key = (int(tidx[b]),) + tuple(float(a[b]) for a in pv)
+        j = model_of.get(key)
+        if j is None:
+            j = model_of[key] = len(models)
+            models.append(_model(templates[key[0]], dict(zip(plant_keys, key[1:], strict=True))))
+        midx[b] = j
+    if controller_model == "nominal":
+        return models, midx, templates, tidx
+    return models, midx, models, midx
+
+
+def _fuzzy_grid(tf, dt, plant, controller_model, templates, cmodels, models):
+    """The fuzzy loop's sample grid and plant substeps: ``(T, n_sub, info)`` (n_sub None: exact ZOH)."""
+    T = np.arange(0.0, tf + dt / 2, dt)
+    if plant == "nonlinear":
+        steppers = cmodels if controller_model == "plant" else templates
+        n_sub = max(rk4_substeps(m.nonlinear(), dt) for m in list(steppers) + models)
+        check_step_count((T.size - 1) * n_sub, MAX_BATCH_STEPS,
+                         f"tf = {tf:g} s at dt = {dt:g} s with {n_sub} RK4 substeps per sample",
+                         name="dt")
+    else:
+        n_sub = None
+    info = {"solver": "sampled", "dt": dt, "substeps": n_sub,
+            "integrator": "RK4 over each period, tau held" if n_sub else "exact ZOH"}
+    return T, n_sub, info
+
+
+def _continuous_grid(tf, output_step, step, solver, loop, law, laws, table, templates, models, midx,
+                     cmodels, cidx, B, controller_model, actuation):
+    """The continuous loops' output grid and RK4 step: ``(T, m_sub, info)`` (the step rule of the
+    module notes; a given ``step`` is honoured)."""
+    output_step = OUTPUT_STEP if output_step is None else check_positive("output_step", output_step)
+    if output_step > tf:
+        raise ValueError(f"output_step must not exceed tf = {tf:g} s, got {output_step!r}.")
+    T = _grid(tf, output_step, "output_step")
+    dt_out = T[1] - T[0]
+    freq_models = cmodels if controller_model == "plant" else templates
+    max_step = min(undamped_step_bound(m) for m in freq_models)
+    max_step = min(max_step, stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B,
+                                               actuation=actuation))
+    given = step is not None
+    if step is None:
+        if not max_step > 0.0:
+            raise ValueError("step: the closed loop's fastest eigenvalue is not finite (gains such "
+                             "as kp, kd, ks/phi or link parameters too large), so no stable RK4 "
+                             "step exists; check params.")
+        step = min(FIXED_STEP, max_step)
+        if solver == "fixed-step" and loop == "hybrid" and law != "sign":
+            step = min(step, float(np.min(table["reset_time"])))
+        elif solver == "switching":
+            # accuracy, not stability: |lambda h| <= 0.25 (RK4's per-step error on the
+            # fastest closed-loop mode ~ (lambda h)^5/120 <= 8e-6 of it), and <= 2.5 ms
+            step = min(SWITCHING_STEP, SWITCHING_STEP_FACTOR * max_step)
+    step = check_positive("step", step)
+    n_steps = (T.size - 1) * (dt_out / step)
+    check_step_count(n_steps, MAX_BATCH_STEPS, f"tf = {tf:g} s at step = {step:.3g} s" + (
+        "" if given else f" (the step rule 0.5/|lambda|max of the closed loop: |lambda|max = "
+        f"{0.5 / max_step:.3g} 1/s)"), name="step")
+    m_sub = max(1, int(math.ceil(dt_out / step - 1e-9)))
+    info = {"solver": solver, "method": "RK4" if solver == "fixed-step" else
+            "switching-aware RK4 (flexctl.sim.switching)", "step": float(dt_out / m_sub),
+            "substeps_per_output": m_sub, "output_step": float(dt_out)}
+
+    return T, m_sub, info
+
+
+def _kept_outputs(outputs, labels, loop):
+    """The outputs to keep as series: ``"all"``, or a sequence of names among ``labels``."""
+    if isinstance(outputs, str):
+        if outputs != "all":
+            raise ValueError(f"outputs must be 'all' or a sequence of output names, got {outputs!r}.")
+        return list(labels)
+    if not isinstance(outputs, (Sequence, set, frozenset)) or not all(
+            isinstance(o, str) for o in outputs):
+        raise TypeError(f"outputs must be 'all' or a sequence of output names (str), got "
+                        f"{show(outputs)}.")
+    keep = list(outputs)
+    unknown = [s for s in keep if s not in labels]
+    if unknown:
+        raise ValueError(f"outputs {unknown} are not outputs of the {loop!r} loop; its outputs "
+                         f"are {labels}.")
+    return keep
 
 
 def stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B, block=4096, actuation="hub"):
