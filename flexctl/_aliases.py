@@ -90,6 +90,20 @@ class _AliasFinder(importlib.abc.MetaPathFinder, importlib.abc.Loader):
         self._real_spec = None
 
 
+def submodule_getattr(package: str):
+    """A PEP 562 ``__getattr__`` for ``package`` that imports its submodules on first use.
+
+    ``flexctl.studies.tuning`` then works without an import of its own (as scipy's subpackages do);
+    any other name raises AttributeError.
+    """
+    def __getattr__(name):
+        if not name.startswith("_") and importlib.util.find_spec(f"{package}.{name}") is not None:
+            return importlib.import_module(f"{package}.{name}")
+        raise AttributeError(f"module {package!r} has no attribute {name!r}")
+
+    return __getattr__
+
+
 def install() -> None:
     """Put the finder on ``sys.meta_path`` (once)."""
     if not any(isinstance(f, _AliasFinder) for f in sys.meta_path):

@@ -25,7 +25,7 @@ from __future__ import annotations
 __all__ = [
     "SHAPES", "PAYLOADS", "ACTUATIONS", "PLANTS", "MAX_MODES",
     "SMC_LAWS", "PI_LAWS", "LAW_DESCRIPTIONS", "LAW_STATES", "LAW_LEAKS", "LAW_SATURATES", "LAW_NO_INTEGRAL",
-    "LOOPS", "BATCH_ENGINES", "CONTROLLER_MODELS", "SWEEP_CONTROLLERS", "SWEEP_ALL",
+    "LOOPS", "BATCH_ENGINES", "CONTINUOUS_SOLVERS", "CONTROLLER_MODELS", "SWEEP_CONTROLLERS", "SWEEP_ALL",
     "COMPARE_CONTROLLERS", "CLAIM_HYBRIDS", "PLANT_CHOICES", "ENGINES", "FORMATS", "FIG_FORMATS",
     "SAMPLERS", "PARAMETER_LABELS", "residual_window",
 ]
@@ -68,6 +68,8 @@ LAW_NO_INTEGRAL = ("no-integral",)
 
 #: Loop structures of :func:`flexctl.simulate_batch`.
 LOOPS = ("hybrid", "pd", "fuzzy")
+#: Integrators of the batch's continuous loops (:func:`flexctl.simulate_batch` ``solver=``).
+CONTINUOUS_SOLVERS = ("fixed-step", "switching")
 #: Implementations of :func:`flexctl.simulate_batch` (``engine=``): numba only with ``flexctl[fast]``.
 BATCH_ENGINES = ("auto", "numpy", "numba")
 #: Which model the controllers use when the plant parameters vary.

@@ -5,11 +5,6 @@ its engines, :mod:`.shaped` (a loop driven by a shaped reference).
 Imports the loops, controllers, plant and base layer.
 """
 
+from .._aliases import submodule_getattr
 
-def __getattr__(name):        # submodules as attributes, imported on first use (as scipy does)
-    import importlib
-    import importlib.util
-
-    if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
-        return importlib.import_module(f"{__name__}.{name}")
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = submodule_getattr(__name__)     # submodules as attributes, imported on first use

@@ -101,6 +101,7 @@ from ..sim.simulation import FIXED_STEP, MAX_STATE, OUTPUT_STEP, _grid
 from ..vocabulary import (
     ACTUATIONS,
     BATCH_ENGINES,
+    CONTINUOUS_SOLVERS,
     CONTROLLER_MODELS,
     LAW_LEAKS,
     LAW_NO_INTEGRAL,
@@ -112,7 +113,7 @@ from ..vocabulary import (
     SMC_LAWS,
     residual_window,
 )
-from .engine_continuous import CONTINUOUS_SOLVERS, run_continuous
+from .engine_continuous import run_continuous
 from .engine_fuzzy import run_fuzzy
 from .engines import EngineInput, MetricsRecorder, SeriesRecorder
 

@@ -26,13 +26,12 @@ from ..controllers.hybrid import (
 )
 from ..plant.model import LinkArrays, hub_coriolis, link_output, link_state_derivative, rigid_inertia
 from ..sampling import rk4_step
+from ..vocabulary import CONTINUOUS_SOLVERS  # noqa: F401 - re-exported (its __all__)
 from .engines import EngineInput, SeriesRecorder, check_unit_rows, freeze_diverged, link_output_labels
 from .switching import switching_rk4_step
 
 __all__ = ["run_continuous", "CONTINUOUS_SOLVERS"]
 
-#: Integrators of :func:`run_continuous`.
-CONTINUOUS_SOLVERS = ("fixed-step", "switching")
 
 
 @dataclass(frozen=True)
