@@ -70,8 +70,9 @@ LAW_NO_INTEGRAL = ("no-integral",)
 LOOPS = ("hybrid", "pd", "fuzzy")
 #: Integrators of the batch's continuous loops (:func:`flexctl.simulate_batch` ``solver=``).
 CONTINUOUS_SOLVERS = ("fixed-step", "switching")
-#: Implementations of :func:`flexctl.simulate_batch` (``engine=``): numba only with ``flexctl[fast]``.
-BATCH_ENGINES = ("auto", "numpy", "numba")
+#: Implementations of :func:`flexctl.simulate_batch` (``engine=``): numba only with ``flexctl[fast]``;
+#: ``"scalar"``, the plain-float engine of small batches.
+BATCH_ENGINES = ("auto", "numpy", "numba", "scalar")
 #: Which model the controllers use when the plant parameters vary.
 CONTROLLER_MODELS = ("nominal", "plant")
 #: Controllers of a sweep: name → (loop, law) of :func:`flexctl.simulate_batch`.

@@ -105,7 +105,9 @@ def link1():
     ("fuzzy", {"vib_kud": [0.1, 0.12, 0.14], "reference": [1.0, 0.5, -1.5]}, {"band": 0.05}),
     ("fuzzy", {"hub_kupi": [1.5e-5, 5e-2, 1.0]}, {"max_state": 50.0}),     # diverging runs
 ], ids=["pd", "hybrid-final", "fuzzy-5pct", "fuzzy-diverged"])
-def test_metrics_only_batch_equals_the_series_path(link1, loop, params, kw):
+@pytest.mark.parametrize("engine", ["numpy", "scalar"])
+def test_metrics_only_batch_equals_the_series_path(link1, loop, params, kw, engine):
+    kw = {**kw, "engine": engine}
     series = simulate_batch(loop, params, link=link1, tf=2.0, outputs=("theta", "tau", "w_tip"), **kw)
     only = simulate_batch(loop, params, link=link1, tf=2.0, outputs=(), **kw)
     assert only.outputs == {}
@@ -117,7 +119,9 @@ def test_metrics_only_batch_equals_the_series_path(link1, loop, params, kw):
                                kw.get("band", 0.02), tau=series.outputs["tau"], w_tip=series.outputs["w_tip"],
                                residual_after=series.metrics["residual_after"][0],
                                settle_about=kw.get("settle_about", "reference"))
-    _assert_same_metrics(series.metrics, want, rtol=0)
+    # numpy: one chunk of 3 runs, the same reductions bit for bit; scalar: chunks of one run,
+    # whose per-run sums differ from the 3-run reductions in the last bit
+    _assert_same_metrics(series.metrics, want, rtol=0 if engine == "numpy" else 1e-15)
     _assert_same_metrics(only.metrics, want)
 
 

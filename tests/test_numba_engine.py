@@ -79,9 +79,10 @@ def test_numba_engine_two_modes_other_links_one_run_and_divergence(law):
 
 
 def test_auto_engine_and_numba_without_numba(monkeypatch, table1):
-    assert BATCH_ENGINES == ("auto", "numpy", "numba")
+    assert BATCH_ENGINES == ("auto", "numpy", "numba", "scalar")
     monkeypatch.setattr(batch_mod, "_numba_available", lambda: False)
-    res = simulate_batch("pd", link=table1, tf=0.5)
+    many = {"kp": np.linspace(4.0, 6.0, batch_mod.SCALAR_AUTO_MAX_RUNS + 1)}   # a few: "scalar"
+    res = simulate_batch("pd", many, link=table1, tf=0.5)
     assert res.info["engine"] == "numpy"
     with pytest.raises(ImportError, match=r"flexctl\[fast\]"):
         simulate_batch("pd", link=table1, tf=0.5, engine="numba")

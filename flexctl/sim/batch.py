@@ -35,10 +35,12 @@ delta_i_dot, w_tip; τ = u_r + u_f; u_f = s·u_vib with
 s = :func:`~flexctl.vibration_sign`; the sliding mode's signs
 from :func:`~flexctl.coupling_signs`).
 
-Engines (``engine=``): the numpy implementation above, or optional numba
-kernels of the continuous loops (:mod:`flexctl.sim._numba_continuous`,
-``pip install flexctl[fast]``), the one allowed second implementation of the
-math, tested against the numpy one.
+Engines (``engine=``): the numpy implementation above; optional numba
+kernels (:mod:`flexctl.sim._numba_continuous`, ``pip install flexctl[fast]``)
+for large batches; the plain-float engine (:mod:`flexctl.sim.engine_scalar`,
+the laws above on Python floats, the link and integrators transcribed) for a
+few runs. Both are second implementations of the loop math, tested against
+the numpy one.
 
 Integration (stated in ``BatchResult.info``):
 
@@ -115,6 +117,7 @@ from ..vocabulary import (
 )
 from .engine_continuous import run_continuous
 from .engine_fuzzy import run_fuzzy
+from .engine_scalar import run_continuous_scalar, run_fuzzy_scalar
 from .engines import EngineInput, MetricsRecorder, SeriesRecorder
 
 __all__ = ["simulate_batch", "BatchResult", "batch_params", "LOOPS", "CONTROLLER_MODELS",
@@ -129,7 +132,13 @@ SWITCHING_STEP_FACTOR = 0.5
 #: against solve_ivp at rtol 1e-10): worst |θ error| 1.5e-6 rad at 5 ms (the paper law, whose
 #: zero eigenvalue keeps every error), 9e-8 rad at 2.5 ms; the error is RK4's smooth h⁴ term.
 SWITCHING_STEP = 2.5e-3
-#: ``engine="auto"`` runs numba (when installed) from this many runs on, once its kernels are
+#: ``engine="auto"`` runs batches of at most this many runs on the plain-float engine
+#: (:mod:`flexctl.sim.engine_scalar`, one run at a time): measured on compare's loops
+#: (benchmarks/bench_scalar.py), its runs cost 0.05–0.15 s each where the numpy engine takes
+#: 0.2–1.3 s for one run and about 1.1 s for a batch of 8 (the numpy per-operation overhead
+#: dominates up to a few tens of runs).
+SCALAR_AUTO_MAX_RUNS = 8
+#: Above it, ``engine="auto"`` runs numba (when installed) from this many runs on, once its kernels are
 #: compiled and cached on this machine: below it the numpy engine finishes before numba is
 #: imported and its cached kernels loaded (~0.5 s) ...
 NUMBA_AUTO_MIN_RUNS = 64
@@ -472,17 +481,21 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         PI laws), the switching-aware RK4 of :mod:`flexctl.sim.switching`;
         ``"fixed-step"`` (default, and the only choice, for ``"pd"`` and the
         ``"sign"`` law), classical RK4 as ``simulate(..., solver="fixed-step")``.
-    engine : {"auto", "numpy", "numba"}, optional
-        Which implementation runs the continuous loops
+    engine : {"auto", "numpy", "numba", "scalar"}, optional
+        Which implementation runs the loops
         (:data:`flexctl.vocabulary.BATCH_ENGINES`): ``"numpy"``; ``"numba"``,
         compiled kernels (``pip install flexctl[fast]``; ImportError without
         numba; the same integrators, equal to the numpy engine to 1e-12 of each
-        signal, tests/test_numba_engine.py); ``"auto"`` (default): numba when
-        it is installed and the batch has at least :data:`NUMBA_AUTO_MIN_RUNS`
-        runs (:data:`NUMBA_AUTO_COLD_RUNS` before its kernels are first
-        compiled), else numpy. The fuzzy loop uses a compiled kernel only if
-        ``flexctl.sim._numba_fuzzy`` provides one. ``info["engine"]`` says
-        which ran.
+        signal, tests/test_numba_engine.py); ``"scalar"``, the plain-float
+        engine (:mod:`flexctl.sim.engine_scalar`: one run at a time, no numpy
+        per step, ``chunk_size`` 1; equal to the numpy engine to rounding,
+        tests/test_engine_scalar.py); ``"auto"`` (default), one rule:
+        ``"scalar"`` for at most :data:`SCALAR_AUTO_MAX_RUNS` runs, else numba
+        when it is installed and the batch has at least
+        :data:`NUMBA_AUTO_MIN_RUNS` runs (:data:`NUMBA_AUTO_COLD_RUNS` before
+        its kernels are first compiled), else numpy. The fuzzy loop uses a
+        compiled kernel only if ``flexctl.sim._numba_fuzzy`` provides one.
+        ``info["engine"]`` says which ran.
 
     Returns
     -------
@@ -592,10 +605,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         per_run = MetricsRecorder.bytes_per_run(nT)
     else:
         per_run = SeriesRecorder.bytes_per_run(record, nT)
-    if engine_used == "auto":            # numba when installed and the batch is large enough
-        engine_used = "numba" if B >= (NUMBA_AUTO_MIN_RUNS if _numba_cache_warm() else
-                                       NUMBA_AUTO_COLD_RUNS) else "numpy"
-        run_cont, run_fz, engine_used = _engines(engine_used, loop)
+    if engine == "auto":                 # a few runs: plain floats; many: numba if installed
+        run_cont, run_fz, engine_used = _engines(_auto_engine(B), loop)
     if chunk_size is None:
         chunk_size = max(1, min(B, MEMORY_BUDGET // per_run, METRICS_CHUNK if metrics_only else B))
         if metrics_only and engine_used == "numba" and loop != "fuzzy":
@@ -605,6 +616,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
 
             chunk_size = min(chunk_size, NUMBA_BLOCK)
     chunk_size = check_int("chunk_size", chunk_size, lo=1)
+    if engine_used == "scalar":          # the plain-float engine takes one run at a time
+        chunk_size = 1
 
     def recorder(nb, reference):
         if metrics_only:
@@ -720,8 +733,20 @@ def _numba_cache_warm() -> bool:
     return any(cache.glob("_numba_continuous.kernel-*.nbi"))
 
 
+def _auto_engine(B):
+    """The engine ``engine="auto"`` runs for B runs (the one rule, stated in :func:`simulate_batch`)."""
+    if B <= SCALAR_AUTO_MAX_RUNS:
+        return "scalar"
+    if not _numba_available():
+        return "numpy"
+    return "numba" if B >= (NUMBA_AUTO_MIN_RUNS if _numba_cache_warm() else
+                            NUMBA_AUTO_COLD_RUNS) else "numpy"
+
+
 def _engines(engine, loop):
     """(continuous runner, fuzzy runner, engine name) for ``engine``; "auto" is resolved later."""
+    if engine == "scalar":
+        return run_continuous_scalar, run_fuzzy_scalar, "scalar"
     if engine == "numpy" or (engine == "auto" and not _numba_available()):
         return run_continuous, run_fuzzy, "numpy"
     if engine == "auto":
