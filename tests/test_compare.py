@@ -186,22 +186,22 @@ def test_figures_fixed_layout_keeps_every_text_on_the_canvas(drawn):
                 assert not a.overlaps(b), (name, a.bounds, b.bounds)
 
 
-def test_numbers_do_not_depend_on_how_the_runs_are_grouped(monkeypatch):
-    """compare runs a small loop structure as B = 1 calls (the engines' plain-float path) and a
-    large one as one batch: the metrics are the same either way (checked against all-batched
-    and all-B = 1 runs of the same study)."""
-    import flexctl.studies.comparison as cmp
+def test_numbers_do_not_depend_on_the_engine(monkeypatch):
+    """compare's calls (2 to 8 runs) take the plain-float engine; the full study (10 s, both
+    plants, every controller) gives the numpy engine's numbers: every metric to 1e-9, the claims,
+    the verdict and its counts identical."""
+    import flexctl.sim.batch as batch_mod
 
-    kw = dict(plant="both", tf=TF, figures=False, workers=0,
-              controllers=["PD only", "hybrid (zero-offset)", "hybrid (sign law)", "fuzzy (PI+D)^2"])
-    runs = {}
-    for min_batch in (1, 1000):            # every structure batched / every run alone
-        monkeypatch.setattr(cmp, "MIN_BATCH", min_batch)
-        runs[min_batch] = compare(None, **kw).rows
-    for a, b in zip(runs[1], runs[1000], strict=True):
+    kw = dict(plant="both", figures=False, workers=0)
+    fast = compare(None, **kw)
+    monkeypatch.setattr(batch_mod, "SCALAR_AUTO_MAX_RUNS", 0)     # every call on the numpy engine
+    ref = compare(None, **kw)
+    assert fast.verdict == ref.verdict
+    assert fast.claims == ref.claims and fast.by_reading == ref.by_reading
+    for a, b in zip(fast.rows, ref.rows, strict=True):
         assert (a["plant"], a["controller"]) == (b["plant"], b["controller"])
-        for col, v in a.items():
+        for col, v in b.items():
             if isinstance(v, float):
-                assert b[col] == pytest.approx(v, rel=1e-12, abs=1e-15, nan_ok=True), (a["controller"], col)
+                assert a[col] == pytest.approx(v, rel=1e-9, abs=1e-15, nan_ok=True), (b["controller"], col)
             else:
-                assert b[col] == v, (a["controller"], col)
+                assert a[col] == v, (b["controller"], col)

@@ -219,35 +219,39 @@ class _Continuous:
     def evaluate(self, X, br=None):
         """Ẋ and the signals (u_r, u_f, τ, σ's, forces); ``br``: frozen branches (list)."""
         n, nq = self.n, self.pl.nq
-        N = 2 * nq
+        N = nq + nq
         th, thd = X[0], X[nq]
         if self.nonlinear:
             inertia, coriolis = self.cl.rigid(X)
             u_r = augmented_pd_torque(self.ref, th, thd, self.kp, self.kd, inertia, coriolis)
         else:
             u_r = augmented_pd_torque(self.ref, th, thd, self.kp, self.kd, self.m00)
+        if not self.has_smc:
+            return self.pl.rhs(X, u_r), (u_r, 0.0, u_r, (), ())
+        lam, phi, ki, ks, law, sat = self.lam, self.phi, self.ki, self.ks, self.law, self.sat
+        has_int = self.has_int
         sig, rates, forces = [], [], []
         u_f = 0.0
-        if self.has_smc:
-            for i in range(n):
-                s = smc_surface(X[1 + i], X[nq + 1 + i], self.lam, self.phi)
-                sig.append(s)
-                b = None if br is None else br[i]
-                c = None if br is None or len(br) == n else br[n + i]
-                term = pi_smc_torque(s, X[N + i] if self.has_int else 0.0, self.ki, self.ks,
-                                     self.signs[i], self.law, saturate=self.sat, branch=b,
-                                     clip_branch=c)
-                forces.append(term)
-                u_f = u_f + term
-                if self.has_int:
-                    rates.append(pi_smc_rate(s, X[N + i], self.leak, self.eps, branch=b))
+        for i in range(n):
+            s = smc_surface(X[1 + i], X[nq + 1 + i], lam, phi)
+            sig.append(s)
+            b = None if br is None else br[i]
+            c = None if br is None or len(br) == n else br[n + i]
+            term = pi_smc_torque(s, X[N + i] if has_int else 0.0, ki, ks, self.signs[i], law,
+                                 saturate=sat, branch=b, clip_branch=c)
+            forces.append(term)
+            u_f = u_f + term
+            if has_int:
+                rates.append(pi_smc_rate(s, X[N + i], self.leak, self.eps, branch=b))
         if self.modal:
             tau = u_r + 0.0 * u_f
             dX = self.pl.rhs(X, tau, forces)
         else:
             tau = u_r + u_f
             dX = self.pl.rhs(X, tau)
-        return dX + rates, (u_r, u_f, tau, sig, forces)
+        if rates:
+            dX += rates
+        return dX, (u_r, u_f, tau, sig, forces)
 
     # the switching functions and the exact decay of engine_continuous.run_continuous
     def sigma(self, X, dX, br):

@@ -436,24 +436,16 @@ def _batch_groups(ctrls):
     return groups
 
 
-#: A group of at least this many runs is simulated as one batch; a smaller one as separate B = 1
-#: calls, which take the engines' plain-float path (no batch axis). Measured on the engines of
-#: flexctl 0.1 (``benchmarks/bench.py``): one call with a batch axis costs about three B = 1 calls
-#: whatever B is up to ~10 (the per-step numpy overhead dominates such tiny batches), so batching
-#: pays from four runs on. The numbers do not depend on the grouping (tests/test_compare.py,
-#: test_numbers_do_not_depend_on_how_the_runs_are_grouped).
-MIN_BATCH = 4
-
-
 def _call_cost(key, n_runs, tf, dt):
     """Rough relative cost of one simulate_batch call, to start the longest calls first.
 
-    Steps of the run (the PI laws step at 1 ms, the sign law and PD only at 5 ms, the fuzzy loop
-    at ``dt``), times 3 for a call with a batch axis (see :data:`MIN_BATCH`). Only the order of
-    the calls depends on it, never a number.
+    Steps of a run (the PI laws step at 2.5 ms with their crossings, the sign law and PD only
+    at 5 ms, the fuzzy loop at ``dt`` with 4 link right-hand sides and two controllers per
+    sample) times the runs (compare's calls are small: the plain-float engine, one run at a
+    time). Only the order of the calls depends on it, never a number.
     """
-    step = {"hybrid": 1e-3, "modal": 1e-3, "fuzzy": dt}.get(key, 5e-3)
-    return tf / step * (3.0 if n_runs > 1 else 1.0)
+    step = {"hybrid": 2.5e-3, "modal": 2.5e-3, "fuzzy": dt / 2}.get(key, 5e-3)
+    return tf / step * n_runs
 
 
 def _run_group(job):
@@ -461,9 +453,6 @@ def _run_group(job):
     from ..sim.batch import simulate_batch
 
     key, laws, kw = job
-    if len(laws) == 1:                   # B = 1: the plain-float path, plain arguments
-        kw = {**kw, "link": kw["link"][0]}
-        laws = laws[0]
     t0 = time.perf_counter()
     if key in ("hybrid", "modal"):
         res = simulate_batch("hybrid", law=laws, actuation="modal" if key == "modal" else "hub", **kw)
@@ -478,10 +467,10 @@ def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, wor
                       show_bar=False):
     """Every (plant, controller) response by the batch path.
 
-    A loop structure with :data:`MIN_BATCH` runs or more (over all plants) is one
-    vectorized simulate_batch call; the runs of a smaller group are B = 1 calls. The
-    calls are independent: they run in ``workers`` processes, the longest first.
-    Returns the responses and the wall time of each group (the sum of its calls).
+    Each loop structure is one simulate_batch call over its controllers and plants; its
+    ``engine="auto"`` rule picks the engine (compare's calls, 2 to 8 runs, take the
+    plain-float engine). The calls are independent: they run in ``workers`` processes, the
+    longest first. Returns the responses and the wall time of each call.
     """
     from ..sim.batch import simulate_batch  # noqa: F401 - imported once, before the workers fork
 
@@ -489,19 +478,18 @@ def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, wor
     jobs, cases_of = [], []
     for key, members in groups.items():
         cases = [(pname, c) for c in members for pname in links]
-        calls = [cases] if len(cases) >= MIN_BATCH else [[case] for case in cases]
-        for part in calls:
-            kw = dict(link=[links[p] for p, _ in part], tf=tf, params={"reference": reference},
-                      outputs="all", band=band, residual_after=res_after)
-            if key == "fuzzy":
-                kw["dt"] = dt
-                kw["preset"] = preset
-            jobs.append((key, [CONTROLLERS[c][1] for _, c in part], kw))
-            cases_of.append(part)
+        laws = [CONTROLLERS[c][1] for _, c in cases]
+        kw = dict(link=[links[p] for p, _ in cases], tf=tf, params={"reference": reference},
+                  outputs="all", band=band, residual_after=res_after)
+        if key == "fuzzy":
+            kw["dt"] = dt
+            kw["preset"] = preset
+        jobs.append((key, laws, kw))
+        cases_of.append(cases)
     for k, members in enumerate(groups.values(), 1):
         n = len(members) * len(links)
-        how = f"batch of {n}" if n >= MIN_BATCH else plural(n, "run")
-        say(f"[{k}/{len(groups)}] {how}: {', '.join(members)} on the {' and '.join(links)} plant(s)")
+        say(f"[{k}/{len(groups)}] {plural(n, 'run')}: {', '.join(members)} on the "
+            f"{' and '.join(links)} plant(s)")
     # Longest first (list scheduling): the batch of the PI laws (1 ms steps) is the longest.
     order = sorted(range(len(jobs)), key=lambda i: -_call_cost(jobs[i][0], len(cases_of[i]), tf, dt))
     workers = min(len(jobs), os.cpu_count() or 1) if workers is None else workers
@@ -641,12 +629,12 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         stderr). None or False: quiet.
     engine : {"batch", "python-control"}, optional
         ``"batch"`` (default): :func:`flexctl.simulate_batch` by loop structure
-        over all plants — the PI laws of the hub motor together (fixed-step RK4,
-        1 ms), the modal reading (1 ms), the sign law (5 ms, the step of
+        over all plants — the PI laws of the hub motor together (switching-aware
+        RK4, 2.5 ms), the modal reading (2.5 ms), the sign law (5 ms, the step of
         ``simulate``'s fixed-step path), PD only (5 ms), the fuzzy loop (sampled,
-        ``dt``); a structure with :data:`MIN_BATCH` runs or more is one batch,
-        a smaller one runs as B = 1 calls (the engines' plain-float path; the
-        numbers are the same either way). ``"python-control"``:
+        ``dt``); one call per structure, whose ``engine="auto"`` rule picks the
+        engine (for these few runs the plain-float one; the numbers are those of
+        the numpy engine to rounding). ``"python-control"``:
         ``simulate(hybrid_loop(...))`` and ``simulate(fuzzy_loop(...))`` one by
         one (solve_ivp for the smooth laws). They agree to the tolerances of
         ``tests/test_batch.py``; the responses have the same output names either
