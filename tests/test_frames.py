@@ -37,6 +37,16 @@ def test_compare_csv_round_trips_to_the_frame(compared, table, name):
     assert len(md.splitlines()) == len(frame) + 2
 
 
+def test_compare_files_are_the_frames_written_out(compared, tmp_path):
+    """compare writes its tables from the rows (no pandas import): the same bytes as write_frame."""
+    from flexctl.studies.frames import COMPARE_FILES, write_frame
+
+    res, out = compared
+    for table, name in COMPARE_FILES.items():
+        for p in write_frame(res.to_frame(table), tmp_path, name, ("md", "csv", "json")):
+            assert (out / p.name).read_bytes() == p.read_bytes(), p.name
+
+
 def test_metrics_frame_holds_the_metrics(compared):
     res, _ = compared
     f = res.to_frame().set_index(["plant", "controller"])

@@ -137,7 +137,9 @@ class CompareResult:
         """A table as a ``pandas.DataFrame``: ``"metrics"`` (default), ``"claims"`` or ``"by_reading"``.
 
         The files ``metrics.csv``, ``claims.csv`` and ``claims_by_reading.csv`` are written from
-        these frames (:func:`flexctl.studies.frames.write_frame`): ``pandas.read_csv`` reads them back equal.
+        the same rows, byte for byte as :func:`flexctl.studies.frames.write_frame` writes these
+        frames (:func:`flexctl.studies.frames.write_compare_tables`): ``pandas.read_csv`` reads them
+        back equal.
         """
         from ..studies.frames import compare_frame
 
@@ -550,7 +552,7 @@ def _save_figures(figures, outdir, fig_formats, workers, side_task=None):
 
     Rendering Figs. 4–7 at 150 dpi is most of what the figures cost: with ``workers`` > 1
     (default: the number of cores) forked children, which inherit the drawn figures, save
-    most of them while this process runs ``side_task`` (the tables) and saves the rest.
+    equal shares of them while this process runs ``side_task`` (the tables) and saves its own.
     """
     names = list(figures)
     n = min(os.cpu_count() or 1, len(names)) if workers is None else min(workers, len(names))
@@ -560,7 +562,7 @@ def _save_figures(figures, outdir, fig_formats, workers, side_task=None):
     import multiprocessing as mp
 
     ctx = mp.get_context("fork")
-    own = names[:max(1, len(names) // n - (1 if side_task else 0))]    # the tables weigh ~1 figure
+    own = names[:max(1, len(names) // n)]      # an equal share (the tables cost ~20 ms)
     rest = names[len(own):]
     parts = [rest[i::n - 1] for i in range(n - 1)]
     children = []
@@ -736,12 +738,10 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         result.figures = _figures(responses, list(links), ctrls, reference, band,
                                   {p: lk.params.length for p, lk in links.items()})
     if outdir is not None:
-        from ..studies.frames import write_frame
+        from ..studies.frames import write_compare_tables
 
         def tables():
-            files = write_frame(result.to_frame("metrics"), outdir, "metrics", formats)
-            files += write_frame(result.to_frame("claims"), outdir, "claims", formats)
-            return files + write_frame(result.to_frame("by_reading"), outdir, "claims_by_reading", formats)
+            return write_compare_tables(result, outdir, formats)
 
         figs, table_files = _save_figures(result.figures, outdir, fig_formats, workers, tables)
         result.files += figs + table_files

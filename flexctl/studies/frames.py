@@ -1,12 +1,14 @@
 """Results as tables: pandas DataFrames (and xarray Datasets for grids), and the files written from them.
 
 :meth:`flexctl.CompareResult.to_frame` and :meth:`flexctl.SweepResult.to_frame` return
-``pandas.DataFrame`` objects; the CSV, Markdown and JSON files of :func:`flexctl.compare` and
-:func:`flexctl.sweep` are written from those frames by :func:`write_frame`, so that
-``pandas.read_csv(path)`` gives back the frame (floats written with ``repr``: they round-trip
-exactly; a missing value is an empty cell, read back as NaN). :meth:`flexctl.SweepResult.to_xarray`
-gives an ``xarray.Dataset`` with one dimension per swept key — xarray is optional
-(``pip install xarray``); without it the method raises ``ImportError`` saying so.
+``pandas.DataFrame`` objects; the CSV, Markdown and JSON files of :func:`flexctl.sweep` are
+written from those frames by :func:`write_frame`, those of :func:`flexctl.compare` from the same
+rows by :func:`write_compare_tables` (byte for byte what :func:`write_frame` writes, without
+importing pandas), so that ``pandas.read_csv(path)`` gives back the frame (floats written with
+``repr``: they round-trip exactly; a missing value is an empty cell, read back as NaN).
+:meth:`flexctl.SweepResult.to_xarray` gives an ``xarray.Dataset`` with one dimension per swept
+key — xarray is optional (``pip install xarray``); without it the method raises ``ImportError``
+saying so.
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["compare_frame", "sweep_frame", "sweep_xarray", "write_frame", "COMPARE_TABLES"]
+__all__ = ["compare_frame", "sweep_frame", "sweep_xarray", "write_frame", "write_compare_tables",
+           "COMPARE_TABLES"]
 
 #: The tables of a comparison: ``to_frame(table)`` → the rows it is made of.
 COMPARE_TABLES = ("metrics", "claims", "by_reading")
@@ -53,8 +56,33 @@ def compare_frame(result, table: str = "metrics"):
     from .._validate import check_choice
 
     table = check_choice("table", table, COMPARE_TABLES)
-    rows = {"metrics": result.rows, "claims": result.claims, "by_reading": result.by_reading}[table]
-    return _pd().DataFrame(_missing_to_none(rows))
+    return _pd().DataFrame(_missing_to_none(_compare_rows(result, table)))
+
+
+#: The file name of each comparison table.
+COMPARE_FILES = {"metrics": "metrics", "claims": "claims", "by_reading": "claims_by_reading"}
+
+
+def _compare_rows(result, table):
+    return {"metrics": result.rows, "claims": result.claims, "by_reading": result.by_reading}[table]
+
+
+def write_compare_tables(result, out, formats=("md", "csv")) -> list[Path]:
+    """Write the tables of a :class:`flexctl.CompareResult` (``metrics``, ``claims``,
+    ``claims_by_reading`` in each format) from its rows, without pandas; return the paths.
+
+    The files are byte for byte those :func:`write_frame` writes from
+    :func:`compare_frame` (tests/test_frames.py): ``pandas.read_csv`` reads them back equal to
+    :meth:`~flexctl.CompareResult.to_frame`. Rows are plain Python values, so
+    :func:`flexctl.studies.reporting.write_table` gives the same text as ``DataFrame.to_csv``
+    (``repr`` floats, missing values empty) and skips pandas' import (~0.3 s).
+    """
+    from ..studies.reporting import write_table
+
+    paths = []
+    for table, name in COMPARE_FILES.items():
+        paths += write_table(_missing_to_none(_compare_rows(result, table)), out, name, formats)
+    return paths
 
 
 def sweep_frame(result):
