@@ -149,17 +149,14 @@ def _dot(a, b):
     return sum(map(mul, a, b))
 
 
-def _axpy(x, h, k):
-    return [a + h * b for a, b in zip(x, k, strict=True)]
-
-
 def _rk4(f, x, h, k1=None):
     """One RK4 step of ẋ = f(x) (autonomous): the formula of :func:`flexctl.sampling.rk4_step`."""
     if k1 is None:
         k1 = f(x)
-    k2 = f(_axpy(x, 0.5 * h, k1))
-    k3 = f(_axpy(x, 0.5 * h, k2))
-    k4 = f(_axpy(x, h, k3))
+    hh = 0.5 * h
+    k2 = f([a + hh * b for a, b in zip(x, k1, strict=True)])
+    k3 = f([a + hh * b for a, b in zip(x, k2, strict=True)])
+    k4 = f([a + h * b for a, b in zip(x, k3, strict=True)])
     c = h / 6.0
     return [a + c * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
             for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)]
@@ -322,6 +319,15 @@ def _switching_step(q: _Continuous, X, h, br, k1, max_splits=8, stats=None, refi
     return X, br, k1
 
 
+def _link_outputs(states, C, rows, names):
+    """The link outputs ``names`` (rows of C) at the recorded states (as
+    :func:`~flexctl.plant.model.link_output`)."""
+    if not names:
+        return {}
+    Y = np.asarray(states, dtype=float) @ np.asarray(C, dtype=float)[rows].T      # (nT, len(names))
+    return {s: Y[:, j] for j, s in enumerate(names)}
+
+
 def _record(out, series):
     """Hand the recorded lists to the recorder (one block per signal) and return its result."""
     for s, v in series.items():
@@ -353,8 +359,9 @@ def run_continuous_scalar(ctx: EngineInput, m_sub: int, out, solver: str = "fixe
     ns = n if q.has_int else 0
     record = out.names
     nT = T.size
-    link_rec = [(s, q.pl.C[out_labels.index(s)]) for s in record if s in out_labels]
-    series = {s: [] for s in record}
+    link_rec = [s for s in record if s in out_labels]
+    series = {s: [] for s in record if s not in link_rec}
+    states = []                              # X[:N] at the output times: the link outputs at the end
     X = [0.0] * (N + ns)
     bad = False
     h = float(T[1] - T[0]) / m_sub
@@ -365,8 +372,8 @@ def run_continuous_scalar(ctx: EngineInput, m_sub: int, out, solver: str = "fixe
         br = [float(smc_branch(s)) for s in s0]
     for k in range(nT):
         dX, (u_r, u_f, tau, sig, forces) = q.evaluate(X, br)
-        for s, row in link_rec:
-            series[s].append(_dot(row, X[:N]))
+        if link_rec:
+            states.append(X[:N])
         extra = {"tau": tau, "u_r": u_r, "u_f": u_f, "theta_error": q.ref - X[0]}
         for i, s in enumerate(sig):
             extra[f"sigma_{i + 1}"] = s
@@ -396,6 +403,7 @@ def run_continuous_scalar(ctx: EngineInput, m_sub: int, out, solver: str = "fixe
                 br = [0.0] * len(br)
     if "rhs" in st:
         st["rhs_per_run"] = st["rhs"]
+    series.update(_link_outputs(states, q.pl.C, [out_labels.index(s) for s in link_rec], link_rec))
     return _record(out, series), np.array([bad])
 
 
@@ -422,12 +430,11 @@ def run_fuzzy_scalar(ctx: EngineInput, dt: float, out):
     st_v = st_h
     record = out.names
     nT = T.size
-    y_rec = [(s, L.C[out_labels.index(s)]) for s in record
-             if s in out_labels and s not in ("theta", "w_tip")]
-    series = {s: [] for s in record}
     own = ("theta", "w_tip", "tau", "u_r", "u_f", "theta_error")     # the loop's own signals
+    y_rec = [s for s in record if s in out_labels and s not in own]
+    series = {s: [] for s in record if s not in y_rec}
     own_rec = [(series[s].append, own.index(s)) for s in record if s in own]
-    y_rec = [(series[s].append, row) for s, row in y_rec]
+    states = []                              # x at the samples: the other link outputs at the end
     x = [0.0] * L.N
     bad = False
     n_sub = ctx.n_sub
@@ -446,8 +453,8 @@ def run_fuzzy_scalar(ctx: EngineInput, dt: float, out):
         values = (th, w, tau, u_r, u_f, ref - th)
         for put, i in own_rec:
             put(values[i])
-        for put, row in y_rec:
-            put(_dot(row, x))
+        if y_rec:
+            states.append(x)
         if k == nT - 1:
             break
         if n_sub is None:
@@ -461,4 +468,5 @@ def run_fuzzy_scalar(ctx: EngineInput, dt: float, out):
         if _bad(x, ctx.max_state):          # freeze_diverged (one run: the controllers go on)
             bad = True
             x = [0.0] * L.N
+    series.update(_link_outputs(states, L.C, [out_labels.index(s) for s in y_rec], y_rec))
     return _record(out, series), np.array([bad])
