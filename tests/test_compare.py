@@ -192,10 +192,22 @@ def test_numbers_do_not_depend_on_the_engine(monkeypatch):
     the verdict and its counts identical."""
     import flexctl.sim.batch as batch_mod
 
+    engines = []
+    run = batch_mod.simulate_batch
+
+    def spy(*args, **kwargs):
+        res = run(*args, **kwargs)
+        engines.append(res.info["engine"])
+        return res
+
+    monkeypatch.setattr(batch_mod, "simulate_batch", spy)
     kw = dict(plant="both", figures=False, workers=0)
     fast = compare(None, **kw)
+    assert engines and set(engines) == {"scalar"}
     monkeypatch.setattr(batch_mod, "SCALAR_AUTO_MAX_RUNS", 0)     # every call on the numpy engine
+    engines.clear()
     ref = compare(None, **kw)
+    assert engines and set(engines) == {"numpy"}
     assert fast.verdict == ref.verdict
     assert fast.claims == ref.claims and fast.by_reading == ref.by_reading
     for a, b in zip(fast.rows, ref.rows, strict=True):
