@@ -133,10 +133,10 @@ SWITCHING_STEP_FACTOR = 0.5
 #: zero eigenvalue keeps every error), 9e-8 rad at 2.5 ms; the error is RK4's smooth h⁴ term.
 SWITCHING_STEP = 2.5e-3
 #: ``engine="auto"`` runs batches of at most this many runs on the plain-float engine
-#: (:mod:`flexctl.sim.engine_scalar`, one run at a time): measured on compare's loops
-#: (benchmarks/bench_scalar.py), its runs cost 0.05–0.15 s each where the numpy engine takes
-#: 0.2–1.3 s for one run and about 1.1 s for a batch of 8 (the numpy per-operation overhead
-#: dominates up to a few tens of runs).
+#: (:mod:`flexctl.sim.engine_scalar`, one run at a time): measured on compare's 10 s loops
+#: (benchmarks/bench_scalar.py), a run costs 0.02–0.14 s of CPU there against 0.14–0.87 s on
+#: the numpy engine, whose per-step overhead is shared by the batch: one call of B runs on
+#: either engine costs about the same at B = 7–10, depending on the loop.
 SCALAR_AUTO_MAX_RUNS = 8
 #: Above it, ``engine="auto"`` runs numba (when installed) from this many runs on, once its kernels are
 #: compiled and cached on this machine: below it the numpy engine finishes before numba is
