@@ -98,8 +98,8 @@ def test_divergence_flags_the_same_runs(monkeypatch, link1):
     _assert_close(a, b)
 
 
-def test_many_runs_across_tiles_and_blocks(monkeypatch, link1):
-    n = _numba_fuzzy.TILE + 7                      # a partial tile
+def test_many_runs_across_lane_groups_and_blocks(monkeypatch, link1):
+    n = 3 * _numba_fuzzy.LANES + 7                 # a partial lane group (padded lanes)
     params = {"vib_kud": np.linspace(0.05, 0.2, n), "reference": np.linspace(0.2, 1.5, n)}
     tf = (_numba_fuzzy.BLOCK + 3) * 1e-3           # a partial block of samples
     a, b = _both(monkeypatch, params, link=link1, tf=tf, outputs=("theta", "tau", "w_tip", "u_f"))

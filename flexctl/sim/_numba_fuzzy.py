@@ -5,10 +5,16 @@ The same algorithm as :func:`flexctl.sim.engine_fuzzy.run_fuzzy` — the control
 :func:`~flexctl.controllers.fuzzy.fuzzy_block`) at every sample nT, τ held over the period,
 the link by ``n_sub`` RK4 substeps of :func:`~flexctl.plant.model.link_state_derivative`
 (or the exact ZOH map for the linear plant) — written once more, as loops for numba
-(``@njit(cache=True, error_model="numpy")``): every array has the runs on its last axis,
-and each step (the controllers, each RHS sum, each RK4 stage) is a loop over a tile of
-:data:`TILE` runs, advanced together through a block of :data:`BLOCK` samples; the
-recorded signals leave block by block (``out.write_block``). This is the one allowed second
+(``@njit(cache=True, error_model="numpy")``): the runs go in lane groups of :data:`LANES`, each
+group's data (state, controller states, gains, model, scratch) in one contiguous block of rows
+(:func:`_layout`), and every step (the controllers, each RK4 stage with its right-hand side, the
+ZOH map, the bound check) is a loop over the lanes of a group, innermost and branch-free, so
+that LLVM vectorizes it across runs (the number of modes is a compile-time constant — the kernel
+is compiled once per n — so every row offset is a constant and no aliasing is left to check). A
+group is advanced through a block of :data:`BLOCK` samples at a time; the recorded signals leave
+block by block (``out.write_block``). The step rule is the numpy engine's: τ held over the 1 ms
+period, the link by ``n_sub`` RK4 substeps (one for the default link: 4 RHS per sample; a
+larger step is not available, τ changes every sample). This is the one allowed second
 implementation of that math; ``tests/test_fuzzy_engine.py`` checks it against the numpy
 engine.
 
@@ -39,14 +45,17 @@ except ImportError:                      # the kernels stay plain functions, run
 
 __all__ = ["run_fuzzy_numba", "HAVE_NUMBA"] if HAVE_NUMBA else ["HAVE_NUMBA"]
 
+#: Runs per lane group: the loops over a group's lanes are the innermost ones and vectorize
+#: (SIMD across runs); a group's data (:func:`_layout`) stays in L1 through a block of samples.
+LANES = 16
 #: Samples computed per kernel call (the recorder is fed block by block; the buffer holds
 #: 8·BLOCK bytes per recorded signal and run).
 BLOCK = 64
-#: Runs advanced together through a block of samples (their scratch stays in cache).
-TILE = 1024
 
 # codes of the recorded signals
 _LINK, _TAU, _UR, _UF, _ERR = 0, 1, 2, 3, 4
+
+
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -79,190 +88,203 @@ def _pid(e_prev, u_pi, y_prev, v_prev, u_d, started, ref, y, kp, ki, kd, kupi, k
     return e, u_pi, y, v, u_d, 1.0, out
 
 
-@njit(cache=True, error_model="numpy")
-def _rhs(x, tau, Al, u, u00, M0, G, nonlinear, b0, b1, xd, Gd, c):
-    """link_state_derivative(x, tau) of the runs b0..b1-1 into xd; every array (…, nb), runs last.
+@njit(cache=True, inline="always", error_model="numpy")
+def _layout(n):
+    """Row offsets of a lane group's data (rows of LANES values), for n modes.
 
-    The loops over the runs are innermost (independent, vectorizable); the sums over the
-    states run in index order, as in :func:`flexctl.plant.model.link_state_derivative`.
+    Returns (X, SH, SV, GH, GV, REF, VS, TAU, UR, UF, XS, K, GD, AL, U, U00, M0, G, CW, AD, BD,
+    FLAG, CR, rows before CR): state, controller states and gains, per-sample signals, RK4
+    scratch (K: four stages), the model, the flag of a diverged lane; CR (the recorded rows of
+    C) last. In the kernel ``n`` is a compile-time constant, so are these offsets: every access
+    of a group is at a constant distance from every other (no aliasing to check, the lane
+    loops vectorize).
     """
-    N = x.shape[0]
-    nq = N // 2
-    n = nq - 1
-    for i in range(nq):
-        xv, qd = xd[i], x[nq + i]
-        for b in range(b0, b1):
-            xv[b] = qd[b]
-        a = xd[nq + i]
-        for b in range(b0, b1):
-            a[b] = 0.0
-        for j in range(N):
-            al, xj = Al[i, j], x[j]
-            for b in range(b0, b1):
-                a[b] += al[b] * xj[b]
-        ui = u[i]
-        for b in range(b0, b1):
-            a[b] = a[b] + ui[b] * tau[b]
-    if nonlinear:
-        g, gdd = c[0], c[1]                     # g = δᵀGδ, Gδ·δ̇
-        for b in range(b0, b1):
-            g[b] = 0.0
-            gdd[b] = 0.0
-        for i in range(n):
-            gi = Gd[i]
-            for b in range(b0, b1):
-                gi[b] = 0.0
-            for j in range(n):
-                gij, dj = G[i, j], x[1 + j]
-                for b in range(b0, b1):
-                    gi[b] += gij[b] * dj[b]
-            di, ddi = x[1 + i], x[nq + 1 + i]
-            for b in range(b0, b1):
-                g[b] += gi[b] * di[b]
-                gdd[b] += gi[b] * ddi[b]
-        thd = x[nq]
-        for i in range(nq):                     # a0 = acc + M0invT c, c = (−2θ̇ Gδ·δ̇, θ̇² Gδ)
-            a, m0 = xd[nq + i], M0[i, 0]
-            for b in range(b0, b1):
-                t = thd[b]
-                s = m0[b] * (-2.0 * t * gdd[b])
-                for j in range(n):
-                    s += M0[i, 1 + j, b] * ((t * t) * Gd[j, b])
-                a[b] = a[b] + s
-        a0 = xd[nq]
-        for b in range(b0, b1):
-            gdd[b] = g[b] * a0[b] / (1.0 + g[b] * u00[b])       # coef (gdd no longer needed)
-        for i in range(nq):
-            a, ui = xd[nq + i], u[i]
-            for b in range(b0, b1):
-                a[b] = a[b] - gdd[b] * ui[b]
+    nq = n + 1
+    N = 2 * nq
+    nm = max(n, 1)
+    X = 0
+    SH = X + N
+    SV = SH + 6
+    GH = SV + 6
+    GV = GH + 8
+    REF = GV + 8
+    VS = REF + 1
+    TAU = VS + 1
+    UR = TAU + 1
+    UF = UR + 1
+    XS = UF + 1
+    K = XS + N
+    GD = K + 4 * N
+    AL = GD + nm
+    U = AL + nq * N
+    U00 = U + nq
+    M0 = U00 + 1
+    G = M0 + nq * nq
+    CW = G + nm * nm
+    AD = CW + N
+    BD = AD + N * N
+    FLAG = BD + N
+    CR = FLAG + 1
+    return (X, SH, SV, GH, GV, REF, VS, TAU, UR, UF, XS, K, GD, AL, U, U00, M0, G, CW, AD, BD, FLAG,
+            CR)
 
 
 @njit(cache=True, error_model="numpy")
-def _axpy(out, x, a, k, b0, b1):
-    """out = x + a k on the runs b0..b1-1 (rows of (N, nb) arrays)."""
-    for i in range(x.shape[0]):
-        o, xi, ki = out[i], x[i], k[i]
-        for b in range(b0, b1):
-            o[b] = xi[b] + a * ki[b]
+def _kernel(k0, m, nT, P, bad, ntag, dt, zoh, n_sub, max_state, kind, row, buf):
+    """Samples k0 .. k0+m-1 of every run: lane group by lane group (P (groups, rows·LANES)).
 
-
-@njit(cache=True, error_model="numpy")
-def _kernel(k0, m, nT, X, S_h, S_v, bad, ref, vsign, gh, gv, dt, Al, u, u00, M0, G, Cw, Cr, Ad, Bd,
-            zoh, n_sub, nonlinear, max_state, kind, row, buf, tau, ur, uf, wv, XS, K1, K2, K3, K4, Gd, c,
-            tile):
-    """Samples k0 .. k0+m-1 of every run, in tiles of ``tile`` runs.
-
-    State X (N, nb), controller states S_h, S_v (6, nb), gains (8, nb), model arrays with the
-    runs on the last axis; recorded signals into buf (nrec, m, nb) (time-major). Scratch:
-    tau, ur, uf, wv (nb,), XS, K1..K4 (N, nb), Gd (n, nb), c (2, nb).
+    ``ntag``: a tuple of n zeros (n, the number of modes, becomes a compile-time constant: one
+    compiled kernel per n). Recorded signals into buf (nrec, m, groups·LANES) (time-major).
     """
-    N, nb = X.shape
+    W = LANES
+    n = len(ntag)
+    nq = n + 1
+    N = 2 * nq
+    (X, SH, SV, GH, GV, REF, VS, TAU, UR, UF, XS, K, GD, AL, U, U00, M0, G, CW, AD, BD, FLAG,
+     CR) = _layout(n)
     nrec = kind.shape[0]
     h = dt / n_sub
     hh = 0.5 * h
     h6 = h / 6.0
-    x0 = X[0]
-    sh0, sh1, sh2, sh3, sh4, sh5 = S_h[0], S_h[1], S_h[2], S_h[3], S_h[4], S_h[5]
-    sv0, sv1, sv2, sv3, sv4, sv5 = S_v[0], S_v[1], S_v[2], S_v[3], S_v[4], S_v[5]
-    hkp, hki, hkd, hkupi, hkud, hL, hLd, humax = gh[0], gh[1], gh[2], gh[3], gh[4], gh[5], gh[6], gh[7]
-    vkp, vki, vkd, vkupi, vkud, vL, vLd, vumax = gv[0], gv[1], gv[2], gv[3], gv[4], gv[5], gv[6], gv[7]
-    for b0 in range(0, nb, tile):
-        b1 = min(nb, b0 + tile)
+    for grp in range(P.shape[0]):
+        Q = P[grp]
+        c0 = grp * W
         for kk in range(m):
             k = k0 + kk
-            for b in range(b0, b1):                 # w_tip = C_w x, summed in state order
-                wv[b] = 0.0
-            for i in range(N):
-                ci, xi = Cw[i], X[i]
-                for b in range(b0, b1):
-                    wv[b] += ci[b] * xi[b]
-            for b in range(b0, b1):
-                h0, h1, h2, h3, h4, h5, u_r = _pid(sh0[b], sh1[b], sh2[b], sh3[b], sh4[b], sh5[b], ref[b],
-                                                   x0[b], hkp[b], hki[b], hkd[b], hkupi[b], hkud[b], hL[b],
-                                                   hLd[b], dt, humax[b])
-                sh0[b], sh1[b], sh2[b], sh3[b], sh4[b], sh5[b] = h0, h1, h2, h3, h4, h5
-                v0, v1, v2, v3, v4, v5, u_v = _pid(sv0[b], sv1[b], sv2[b], sv3[b], sv4[b], sv5[b], 0.0,
-                                                   wv[b], vkp[b], vki[b], vkd[b], vkupi[b], vkud[b], vL[b],
-                                                   vLd[b], dt, vumax[b])
-                sv0[b], sv1[b], sv2[b], sv3[b], sv4[b], sv5[b] = v0, v1, v2, v3, v4, v5
-                u_f = vsign[b] * u_v
-                ur[b] = u_r
-                uf[b] = u_f
-                tau[b] = u_r + u_f
-            for j in range(nrec):
+            for l in range(W):                  # the controllers at nT (lanes vectorize)
+                w = 0.0                         # w_tip = C_w x, summed in state order
+                for i in range(N):
+                    w += Q[(CW + i) * W + l] * Q[(X + i) * W + l]
+                x0 = Q[X * W + l]
+                h0, h1, h2, h3, h4, h5, u_r = _pid(
+                    Q[SH * W + l], Q[(SH + 1) * W + l], Q[(SH + 2) * W + l], Q[(SH + 3) * W + l],
+                    Q[(SH + 4) * W + l], Q[(SH + 5) * W + l], Q[REF * W + l], x0,
+                    Q[GH * W + l], Q[(GH + 1) * W + l], Q[(GH + 2) * W + l], Q[(GH + 3) * W + l],
+                    Q[(GH + 4) * W + l], Q[(GH + 5) * W + l], Q[(GH + 6) * W + l], dt,
+                    Q[(GH + 7) * W + l])
+                Q[SH * W + l] = h0
+                Q[(SH + 1) * W + l] = h1
+                Q[(SH + 2) * W + l] = h2
+                Q[(SH + 3) * W + l] = h3
+                Q[(SH + 4) * W + l] = h4
+                Q[(SH + 5) * W + l] = h5
+                v0, v1, v2, v3, v4, v5, u_v = _pid(
+                    Q[SV * W + l], Q[(SV + 1) * W + l], Q[(SV + 2) * W + l], Q[(SV + 3) * W + l],
+                    Q[(SV + 4) * W + l], Q[(SV + 5) * W + l], 0.0, w,
+                    Q[GV * W + l], Q[(GV + 1) * W + l], Q[(GV + 2) * W + l], Q[(GV + 3) * W + l],
+                    Q[(GV + 4) * W + l], Q[(GV + 5) * W + l], Q[(GV + 6) * W + l], dt,
+                    Q[(GV + 7) * W + l])
+                Q[SV * W + l] = v0
+                Q[(SV + 1) * W + l] = v1
+                Q[(SV + 2) * W + l] = v2
+                Q[(SV + 3) * W + l] = v3
+                Q[(SV + 4) * W + l] = v4
+                Q[(SV + 5) * W + l] = v5
+                u_f = Q[VS * W + l] * u_v
+                Q[UR * W + l] = u_r
+                Q[UF * W + l] = u_f
+                Q[TAU * W + l] = u_r + u_f
+            for j in range(nrec):               # the recorded signals at nT
                 q = kind[j]
-                o = buf[j, kk]
+                o = buf[j, kk, c0:c0 + W]
                 if q == _LINK:
                     r = row[j]
-                    if r < 0:                       # theta: the state component
-                        for b in range(b0, b1):
-                            o[b] = x0[b]
+                    if r < 0:                   # theta: the state component
+                        for l in range(W):
+                            o[l] = Q[X * W + l]
                     else:
-                        for b in range(b0, b1):
-                            o[b] = 0.0
-                        for i in range(N):
-                            ci, xi = Cr[r, i], X[i]
-                            for b in range(b0, b1):
-                                o[b] += ci[b] * xi[b]
+                        for l in range(W):
+                            s = 0.0
+                            for i in range(N):
+                                s += Q[(CR + r * N + i) * W + l] * Q[(X + i) * W + l]
+                            o[l] = s
+                elif q == _ERR:
+                    for l in range(W):
+                        o[l] = Q[REF * W + l] - Q[X * W + l]
                 else:
-                    src = tau if q == _TAU else (ur if q == _UR else uf)
-                    if q == _ERR:
-                        for b in range(b0, b1):
-                            o[b] = ref[b] - x0[b]
-                    else:
-                        for b in range(b0, b1):
-                            o[b] = src[b]
+                    src = TAU if q == _TAU else (UR if q == _UR else UF)
+                    for l in range(W):
+                        o[l] = Q[src * W + l]
             if k == nT - 1:
                 break
             if zoh:
-                for i in range(N):
-                    for b in range(b0, b1):
-                        XS[i, b] = 0.0
-                    for j in range(N):
-                        for b in range(b0, b1):
-                            XS[i, b] += Ad[i, j, b] * X[j, b]
-                for i in range(N):
-                    for b in range(b0, b1):
-                        X[i, b] = XS[i, b] + Bd[i, b] * tau[b]
+                for l in range(W):
+                    tau = Q[TAU * W + l]
+                    for i in range(N):
+                        s = 0.0
+                        for j in range(N):
+                            s += Q[(AD + i * N + j) * W + l] * Q[(X + j) * W + l]
+                        Q[(XS + i) * W + l] = s
+                    for i in range(N):
+                        Q[(X + i) * W + l] = Q[(XS + i) * W + l] + Q[(BD + i) * W + l] * tau
             else:
-                for _ in range(n_sub):
-                    _rhs(X, tau, Al, u, u00, M0, G, nonlinear, b0, b1, K1, Gd, c)
-                    _axpy(XS, X, hh, K1, b0, b1)
-                    _rhs(XS, tau, Al, u, u00, M0, G, nonlinear, b0, b1, K2, Gd, c)
-                    _axpy(XS, X, hh, K2, b0, b1)
-                    _rhs(XS, tau, Al, u, u00, M0, G, nonlinear, b0, b1, K3, Gd, c)
-                    _axpy(XS, X, h, K3, b0, b1)
-                    _rhs(XS, tau, Al, u, u00, M0, G, nonlinear, b0, b1, K4, Gd, c)
-                    for i in range(N):
-                        xi, a1, a2, a3, a4 = X[i], K1[i], K2[i], K3[i], K4[i]
-                        for b in range(b0, b1):
-                            xi[b] = xi[b] + h6 * (a1[b] + 2.0 * a2[b] + 2.0 * a3[b] + a4[b])
-            for b in range(b0, b1):
-                ok = True
+                for _ in range(n_sub):          # one RK4 substep, τ held
+                    for st in range(4):         # stage st: K_st = f(x_st) (x_0 = x, else XS)
+                        xin = X if st == 0 else XS
+                        ko = K + st * N
+                        for l in range(W):
+                            # link_state_derivative, sums in state order as on one run; the
+                            # nonlinear terms always run (the linear model has G = 0: exact zeros)
+                            for i in range(nq):
+                                Q[(ko + i) * W + l] = Q[(xin + nq + i) * W + l]
+                                a = 0.0
+                                for j in range(N):
+                                    a += Q[(AL + i * N + j) * W + l] * Q[(xin + j) * W + l]
+                                Q[(ko + nq + i) * W + l] = a + Q[(U + i) * W + l] * Q[TAU * W + l]
+                            g = 0.0             # δᵀGδ
+                            gdd = 0.0           # Gδ·δ̇
+                            for i in range(n):
+                                gi = 0.0
+                                for j in range(n):
+                                    gi += Q[(G + i * n + j) * W + l] * Q[(xin + 1 + j) * W + l]
+                                Q[(GD + i) * W + l] = gi
+                                g += gi * Q[(xin + 1 + i) * W + l]
+                                gdd += gi * Q[(xin + nq + 1 + i) * W + l]
+                            t = Q[(xin + nq) * W + l]
+                            for i in range(nq):     # a0 = acc + M0invT c, c = (−2θ̇ Gδ·δ̇, θ̇² Gδ)
+                                s = Q[(M0 + i * nq) * W + l] * (-2.0 * t * gdd)
+                                for j in range(n):
+                                    s += Q[(M0 + i * nq + 1 + j) * W + l] * ((t * t) * Q[(GD + j) * W + l])
+                                Q[(ko + nq + i) * W + l] = Q[(ko + nq + i) * W + l] + s
+                            coef = g * Q[(ko + nq) * W + l] / (1.0 + g * Q[U00 * W + l])
+                            for i in range(nq):
+                                r = (ko + nq + i) * W + l
+                                Q[r] = Q[r] - coef * Q[(U + i) * W + l]
+                        if st < 3:              # the next stage's state
+                            c = h if st == 2 else hh
+                            for l in range(W):
+                                for i in range(N):
+                                    Q[(XS + i) * W + l] = Q[(X + i) * W + l] + c * Q[(ko + i) * W + l]
+                    for l in range(W):
+                        for i in range(N):
+                            Q[(X + i) * W + l] = Q[(X + i) * W + l] + h6 * (
+                                Q[(K + i) * W + l] + 2.0 * Q[(K + N + i) * W + l]
+                                + 2.0 * Q[(K + 2 * N + i) * W + l] + Q[(K + 3 * N + i) * W + l])
+            for l in range(W):                  # |x| <= max_state (NaN fails it), branch-free
+                out = 0.0
                 for i in range(N):
-                    if not abs(X[i, b]) <= max_state:     # NaN too
-                        ok = False
-                if not ok:                   # freeze_diverged: the state and the controllers to zero
-                    bad[b] = True
+                    out = out if abs(Q[(X + i) * W + l]) <= max_state else 1.0
+                Q[FLAG * W + l] = out
+            for l in range(W):
+                if Q[FLAG * W + l] != 0.0:      # freeze_diverged: the state and the controllers to zero
+                    bad[c0 + l] = True
                     for i in range(N):
-                        X[i, b] = 0.0
+                        Q[(X + i) * W + l] = 0.0
                     for i in range(5):
-                        S_h[i, b] = 0.0
-                        S_v[i, b] = 0.0
+                        Q[(SH + i) * W + l] = 0.0
+                        Q[(SV + i) * W + l] = 0.0
 
 
-def _per_run(a, nd, nb):
-    """A model array (shared: ``nd`` axes; stacked: one more, trailing) as a contiguous (..., nb) copy."""
+def _groups(a, nd, nb, G):
+    """A model array (shared: ``nd`` axes; stacked: one more, trailing) or a per-run value as rows
+    (G, r, LANES): the runs padded to G·LANES by repeating the last one, lane-group major."""
     a = np.asarray(a, dtype=float)
     if a.ndim == nd:
         a = a[..., None]
-    return np.array(np.broadcast_to(a, a.shape[:-1] + (nb,)), order="C")
-
-
-def _vec(v, nb):
-    """A per-run value (float or (nb,)) as a writable contiguous (nb,) array."""
-    return np.array(np.broadcast_to(np.asarray(v, dtype=float), (nb,)), order="C")
+    a = np.broadcast_to(a, a.shape[:-1] + (nb,)).reshape(-1, nb)
+    if G * LANES > nb:
+        a = np.concatenate([a, np.repeat(a[:, -1:], G * LANES - nb, axis=1)], axis=1)
+    return a.reshape(-1, G, LANES).transpose(1, 0, 2)
 
 
 def run_fuzzy_numba(ctx: EngineInput, dt: float, out):
@@ -290,54 +312,64 @@ def run_fuzzy_numba(ctx: EngineInput, dt: float, out):
     N = 2 * nq
     labels = link_output_labels(n)
     check_unit_rows(pa.C, {"theta": (0, 0)})
-    gains = {b: np.array([_vec(p[f"{b}_{f}"], nb) for f in
-                          ("kp", "ki", "kd", "kupi", "kud", "L", "L_d", "u_max")]) for b in ("hub", "vib")}
-    ref = _vec(p["reference"], nb)
-    vsign = _vec(ctx.vsign, nb)
-    zoh = ctx.n_sub is None
-    nm = max(n, 1)
     names = out.names
     kind = np.array([_LINK if s in labels else {"tau": _TAU, "u_r": _UR, "u_f": _UF,
                                                   "theta_error": _ERR}[s] for s in names], dtype=np.int64)
     link_rows = [labels.index(s) for s in names if s in labels and s != "theta"]
     row = np.array([-1 if s == "theta" else (link_rows.index(labels.index(s)) if s in labels else 0)
                     for s in names], dtype=np.int64)
-    # the models with the runs on the last axis (nb: one per run, shared ones repeated)
+    zoh = ctx.n_sub is None
+    nm = max(n, 1)
     C = np.asarray(pa.C, dtype=float)
-    mats = {"Cw": C[labels.index("w_tip")], "Cr": C[link_rows] if link_rows else np.zeros((1,) + C.shape[1:])}
+    G = -(-nb // LANES)
+    lay = _layout.py_func(n)
+    P = np.zeros((G, lay[-1] + len(link_rows) * N, LANES))
+
+    def put(r0, a, nd):
+        g = _groups(a, nd, nb, G)
+        P[:, r0:r0 + g.shape[1]] = g
+
+    (X, SH, SV, GH, GV, REF, VS, TAU, UR, UF, XS, K, GD, AL, U, U00, M0, Gr, CW, AD, BD, FLAG,
+     CR) = lay
+    put(GH, [np.broadcast_to(np.asarray(p[f"hub_{f}"], dtype=float), (nb,)) for f in _GAINS], 1)
+    put(GV, [np.broadcast_to(np.asarray(p[f"vib_{f}"], dtype=float), (nb,)) for f in _GAINS], 1)
+    put(REF, p["reference"], 0)
+    put(VS, ctx.vsign, 0)
+    put(CW, C[labels.index("w_tip")], 1)
+    if link_rows:
+        put(CR, C[link_rows].reshape((-1,) + C.shape[2:]), 1)
     if zoh:
-        mats.update(Ad=ctx.zoh[0], Bd=np.asarray(ctx.zoh[1])[:, 0], Al=np.zeros((nq, N)), u=np.zeros(nq),
-                    u00=np.zeros(()), M0=np.zeros((nq, nq)), G=np.zeros((nm, nm)))
+        put(AD, np.asarray(ctx.zoh[0]).reshape((N * N,) + np.shape(ctx.zoh[0])[2:]), 1)
+        put(BD, np.asarray(ctx.zoh[1])[:, 0], 1)
         n_sub = 1
     else:
-        mats.update(Ad=np.zeros((N, N)), Bd=np.zeros(N), Al=pa.Al, u=np.asarray(pa.u).reshape(nq, -1),
-                    u00=pa.u00, M0=pa.M0invT, G=pa.G)
+        put(AL, np.asarray(pa.Al).reshape((nq * N,) + np.shape(pa.Al)[2:]), 1)
+        put(U, np.asarray(pa.u).reshape(nq, -1), 1)
+        put(U00, pa.u00, 0)
+        put(M0, np.asarray(pa.M0invT).reshape((nq * nq,) + np.shape(pa.M0invT)[2:]), 1)
+        if ctx.nonlinear:       # the linear model: G = 0 (the nonlinear terms add exact zeros)
+            put(Gr, np.asarray(pa.G).reshape((nm * nm,) + np.shape(pa.G)[2:]), 1)
         n_sub = int(ctx.n_sub)
-    nd = {"Cw": 1, "Cr": 2, "Ad": 2, "Bd": 1, "Al": 2, "u": 1, "u00": 0, "M0": 2, "G": 2}
-    mats = {k: _per_run(v, nd[k], nb) for k, v in mats.items()}
+    P = P.reshape(G, -1)
     nT = T.size
-    X = np.zeros((N, nb))
-    S_h = np.zeros((6, nb))
-    S_v = np.zeros((6, nb))
-    bad = np.zeros(nb, dtype=bool)
-    K = min(BLOCK, nT)
-    buf = np.empty((len(names), K, nb))                  # time-major, as the recorders store
-    scratch = ([np.empty(nb) for _ in range(4)] + [np.empty((N, nb)) for _ in range(5)]
-               + [np.empty((nm, nb)), np.empty((2, nb))])
+    bad = np.zeros(G * LANES, dtype=bool)
+    Kb = min(BLOCK, nT)
+    buf = np.empty((len(names), Kb, G * LANES))         # time-major, as the recorders store
     block = getattr(out, "write_block", None)
-    for k0 in range(0, nT, K):
-        m = min(K, nT - k0)
-        _kernel(k0, m, nT, X, S_h, S_v, bad, ref, vsign, gains["hub"], gains["vib"], float(dt),
-                mats["Al"], mats["u"], mats["u00"], mats["M0"], mats["G"], mats["Cw"], mats["Cr"], mats["Ad"],
-                mats["Bd"], zoh, n_sub, bool(ctx.nonlinear), float(ctx.max_state), kind, row, buf, *scratch,
-                TILE)
+    ntag = (0,) * n
+    for k0 in range(0, nT, Kb):
+        m = min(Kb, nT - k0)
+        _kernel(k0, m, nT, P, bad, ntag, float(dt), zoh, n_sub, float(ctx.max_state), kind, row, buf)
         for j, s in enumerate(names):
             if block is not None:
-                block(k0, s, buf[j, :m])
+                block(k0, s, buf[j, :m, :nb])
             else:
                 for kk in range(m):
-                    out.write(k0 + kk, s, buf[j, kk])
-    return out.result(), bad
+                    out.write(k0 + kk, s, buf[j, kk, :nb])
+    return out.result(), bad[:nb]
+
+
+_GAINS = ("kp", "ki", "kd", "kupi", "kud", "L", "L_d", "u_max")
 
 
 if not HAVE_NUMBA:
