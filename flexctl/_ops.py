@@ -58,15 +58,16 @@ def maximum(a, b):
     return a if a > b else b
 
 
-def mv(M, v):
+def mv(M, v, out=None):
     """Matrix–vector product Σ_j M[i, j] v[j] in the state-first convention.
 
     ``M`` is (r, c) (shared) or (r, c, *batch) (one matrix per element);
-    ``v`` is (c,) or (c, *batch).  Returns (r,) or (r, *batch).
+    ``v`` is (c,) or (c, *batch).  Returns (r,) or (r, *batch), into ``out``
+    (C-contiguous, that shape, not overlapping ``v``) when given.
     """
     if M.ndim == 2 and v.ndim <= 2:
-        return M.dot(v)
-    return np.einsum("ij...,j...->i...", M, v)
+        return M.dot(v) if out is None else M.dot(v, out=out)
+    return np.einsum("ij...,j...->i...", M, v, out=out)
 
 
 def dot(a, b):

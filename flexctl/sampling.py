@@ -96,13 +96,14 @@ def zoh_matrices(A, B, dt):
     return Ad, Bd
 
 
-def rk4_step(f, t, x, h, k1=None):
+def rk4_step(f, t, x, h, k1=None, *, work=None):
     r"""One classical Runge–Kutta step of :math:`\dot x = f(t, x)` from (t, x) over h.
 
     Parameters
     ----------
     f : callable
-        ``f(t, x)`` → ẋ, same shape as ``x``.
+        ``f(t, x)`` → ẋ, same shape as ``x``; with ``work``, ``f(t, x, out)``
+        writing ẋ into ``out`` (and returning it).
     t : float
         Time, s.
     x : ndarray
@@ -111,26 +112,58 @@ def rk4_step(f, t, x, h, k1=None):
         Step, s.
     k1 : ndarray, optional
         f(t, x) when the caller has it already (it is not evaluated again).
+    work : tuple of 5 ndarrays, optional
+        Preallocated buffers shaped like ``x`` (float, C-contiguous, distinct
+        from ``x`` and ``k1``): the step then allocates nothing and advances
+        ``x`` in place (a caller stepping many times, e.g. a batch engine).
 
     Returns
     -------
     ndarray
         x(t + h): :math:`x + \tfrac{h}{6}(k_1 + 2k_2 + 2k_3 + k_4)` with
         :math:`k_1 = f(t, x)`, :math:`k_2 = f(t + h/2, x + h k_1/2)`,
-        :math:`k_3 = f(t + h/2, x + h k_2/2)`, :math:`k_4 = f(t + h, x + h k_3)`.
+        :math:`k_3 = f(t + h/2, x + h k_2/2)`, :math:`k_4 = f(t + h, x + h k_3)`
+        (``x`` itself with ``work``).
 
     Notes
     -----
     The one RK4 of flexctl: :func:`sampled` (the sampled plants),
     :func:`flexctl.simulate` (``solver="fixed-step"``) and
-    :func:`flexctl.simulate_batch` step with it.
+    :func:`flexctl.simulate_batch` step with it. With ``work`` the same
+    operations run in the same order (equal values), into the buffers.
     """
+    if work is not None:
+        return _rk4_step_into(f, t, x, h, k1, work)
     if k1 is None:
         k1 = f(t, x)
     k2 = f(t + 0.5 * h, x + 0.5 * h * k1)
     k3 = f(t + 0.5 * h, x + 0.5 * h * k2)
     k4 = f(t + h, x + h * k3)
     return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def _rk4_step_into(f, t, x, h, k1, work):
+    """:func:`rk4_step` into the buffers ``work`` = (k1, k2, k3, k4, xs); x advanced in place."""
+    w1, k2, k3, k4, xs = work
+    if k1 is None:
+        k1 = f(t, x, w1)
+    np.multiply(0.5 * h, k1, out=xs)
+    xs += x
+    f(t + 0.5 * h, xs, k2)
+    np.multiply(0.5 * h, k2, out=xs)
+    xs += x
+    f(t + 0.5 * h, xs, k3)
+    np.multiply(h, k3, out=xs)
+    xs += x
+    f(t + h, xs, k4)
+    np.multiply(2.0, k2, out=xs)               # k1 + 2 k2 + 2 k3 + k4, in this order
+    np.add(k1, xs, out=xs)
+    np.multiply(2.0, k3, out=k2)
+    xs += k2
+    xs += k4
+    xs *= h / 6.0
+    x += xs
+    return x
 
 
 def zoh_step(Ad, Bd, x, u):

@@ -625,3 +625,28 @@ def test_bad_delta():
         link.mass_matrix([0.1])
     with pytest.raises(ValueError, match=r"delta must contain only finite values"):
         link.mass_matrix([0.1, math.nan])
+
+
+@pytest.mark.parametrize("nonlinear", [True, False])
+@pytest.mark.parametrize("stacked", [False, True])
+def test_link_state_derivative_into_out_equals_the_allocating_call(nonlinear, stacked):
+    """``out=`` (the batch engines' path): the same operations in the same order, the same bits."""
+    from flexctl.plant.model import link_state_derivative, stack_link_arrays
+
+    links = [FlexibleLink(TABLE1, 2), FlexibleLink(TABLE1.replace(payload_mass=0.3), 2)]
+    m = (stack_link_arrays([a.arrays for a in links], [0, 1, 1, 0, 1]) if stacked
+         else stack_link_arrays([links[0].arrays]))
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=(6, 5))
+    tau = rng.normal(size=5)
+    force = rng.normal(size=(2, 5))
+    for f in (None, force):
+        want = link_state_derivative(x, tau, m, nonlinear, force=f)
+        out = np.full_like(x, np.nan)
+        got = link_state_derivative(x, tau, m, nonlinear, force=f, out=out)
+        assert got is out
+        np.testing.assert_array_equal(got, want)
+    one = links[0].arrays                    # one run: no batch axis
+    out = np.empty(6)
+    np.testing.assert_array_equal(link_state_derivative(x[:, 0], 0.7, one, nonlinear, out=out),
+                                  link_state_derivative(x[:, 0], 0.7, one, nonlinear))

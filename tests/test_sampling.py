@@ -241,3 +241,29 @@ def test_bad_systems():
         sampled(np.eye(2), 0.1)
     with pytest.raises(ValueError, match="substeps applies"):
         sampled(ct.ss([[-1.0]], [[1.0]], [[1.0]], 0), 0.1, substeps=3)
+
+
+def test_rk4_step_into_buffers_equals_the_allocating_step():
+    """``work=`` (the batch engines' path): the same operations, so the same bits; x in place."""
+    from flexctl.sampling import rk4_step
+
+    rng = np.random.default_rng(7)
+    A = rng.normal(size=(4, 4))
+    x0 = rng.normal(size=(4, 9))
+
+    def f(t, x, out=None):
+        v = np.sin(t) + A @ x - 0.1 * x ** 3
+        if out is None:
+            return v
+        out[...] = v
+        return out
+
+    want = rk4_step(f, 0.3, x0, 1e-2)
+    x = x0.copy()
+    work = tuple(np.empty_like(x) for _ in range(5))
+    got = rk4_step(f, 0.3, x, 1e-2, work=work)
+    assert got is x
+    np.testing.assert_array_equal(got, want)
+    k1 = f(0.3, x0)                          # a given k1 is not evaluated again
+    x = x0.copy()
+    np.testing.assert_array_equal(rk4_step(f, 0.3, x, 1e-2, k1=k1, work=work), want)

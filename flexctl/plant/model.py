@@ -140,7 +140,7 @@ def modal_force_labels(n_modes: int) -> list[str]:
     return [f"f_delta_{i + 1}" for i in range(n_modes)]
 
 
-def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True, force=None):
+def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True, force=None, out=None):
     """ẋ of the link for x = (q, q̇) and hub torque τ: the one right-hand side of the model.
 
     Parameters
@@ -157,10 +157,16 @@ def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True, force=N
     force : ndarray, shape (n, *batch), optional
         Generalized forces f on the modal equations (``actuation="modal"``,
         not physically realizable with a hub motor); None: none.
+    out : ndarray, optional
+        Where ẋ goes (C-contiguous float, the shape of ``x``, not ``x`` itself): the
+        accelerations are accumulated in its rows, so that a caller stepping many times
+        (the batch engines) allocates no result. The same operations in the same order:
+        the values equal those without ``out``.
 
     Returns
     -------
     ndarray, shape (2(n+1), *batch)
+        ``out`` when given.
 
     Notes
     -----
@@ -174,7 +180,11 @@ def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True, force=N
     """
     nq = m.n_modes + 1
     q, qd = x[:nq], x[nq:]
-    acc = mv(m.Al, x) + m.u * tau
+    if out is None:
+        acc = mv(m.Al, x) + m.u * tau
+    else:                                       # in place: the same operations, in order
+        acc = mv(m.Al, x, out=out[nq:])
+        acc += m.u * tau
     if force is not None:
         acc = acc + mv(m.M0invT[:, 1:], force)
     if nonlinear:
@@ -184,9 +194,21 @@ def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True, force=N
         c = np.empty(acc.shape)
         c[0] = -2.0 * thd * dot(Gd, dd)
         c[1:] = (thd * thd) * Gd
-        a0 = acc + mv(m.M0invT, c)
+        if out is None:
+            a0 = acc + mv(m.M0invT, c)
+        else:
+            a0 = acc
+            a0 += mv(m.M0invT, c)
         coef = g * a0[0] / (1.0 + g * m.u00)
-        acc = a0 - coef * m.u
+        if out is None:
+            acc = a0 - coef * m.u
+        else:
+            acc -= coef * m.u
+    if out is not None:
+        if force is not None:
+            out[nq:] = acc
+        out[:nq] = qd
+        return out
     xdot = np.empty((2 * nq,) + acc.shape[1:])  # acc has the broadcast batch shape
     xdot[:nq] = qd
     xdot[nq:] = acc

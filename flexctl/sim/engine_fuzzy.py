@@ -16,7 +16,7 @@ def run_fuzzy(ctx: EngineInput, dt: float, out: SeriesRecorder):
 
     Controllers at nT (:func:`~flexctl.controllers.fuzzy_pid.fuzzy_pid_step`), τ held over the
     period, the link by ``ctx.n_sub`` RK4 substeps (:func:`~flexctl.sim.sampling.rk4_step` of
-    :func:`~flexctl.plant.model.link_state_derivative`) or the exact ZOH map
+    :func:`~flexctl.plant.model.link_state_derivative`, into preallocated buffers) or the exact ZOH map
     (``ctx.n_sub`` None). ``out`` receives the signals ``out.names`` at every sample.
     Returns ``(out.result(), diverged)``. The compiled twin is
     :func:`flexctl.sim._numba_fuzzy.run_fuzzy_numba`.
@@ -45,11 +45,12 @@ def run_fuzzy(ctx: EngineInput, dt: float, out: SeriesRecorder):
     n_sub = ctx.n_sub
     if n_sub is not None:
         h = dt / n_sub
+        work = tuple(np.empty_like(x) for _ in range(5))     # the RK4 stages, reused every step
     else:
         Ad, Bd = ctx.zoh
     with np.errstate(all="ignore"):
         for k in range(nT):
-            th = x[0]
+            th = x[0].copy()           # not a view: x is advanced in place, th is kept as y_prev
             w = dot(C_w, x)
             st_h, u_r = fuzzy_pid_step(st_h, ref, th, *g["hub"], dt, umax["hub"])
             st_v, u_v = fuzzy_pid_step(st_v, 0.0, w, *g["vib"], dt, umax["vib"])
@@ -68,11 +69,11 @@ def run_fuzzy(ctx: EngineInput, dt: float, out: SeriesRecorder):
             if n_sub is None:
                 x = zoh_step(Ad, Bd, x, np.asarray(tau)[None])
             else:
-                def f(ti, xi, tau=tau):
-                    return link_state_derivative(xi, tau, pa, nonlinear)
+                def f(ti, xi, out, tau=tau):
+                    return link_state_derivative(xi, tau, pa, nonlinear, out=out)
 
                 for i in range(n_sub):
-                    x = rk4_step(f, t + i * h, x, h)
+                    rk4_step(f, t + i * h, x, h, work=work)      # x advanced in place
             # one reduction per sample while every run is inside the bounds (NaN fails it)
             if not np.abs(x).max() <= ctx.max_state and freeze_diverged(x, bad, ctx.max_state, nb):
                 st_h = tuple(np.where(bad, 0.0, v) if isinstance(v, np.ndarray) else v for v in st_h)
