@@ -180,3 +180,18 @@ def test_non_finite_data():
     y[5] = np.nan
     with pytest.raises(ValueError, match="non-finite"):
         step_metrics(_resp(T, theta=y))
+
+
+def test_trapezoid_weights_are_the_trapezoidal_rule():
+    """Σ c_k y_k is numpy.trapezoid to rounding, on an uneven grid and from an index k0 on."""
+    from flexctl.sim.metrics import trapezoid_weights
+
+    rng = np.random.default_rng(5)
+    t = np.cumsum(rng.uniform(0.001, 0.01, 300))
+    y = rng.normal(size=(4, 300))
+    np.testing.assert_allclose(y @ trapezoid_weights(t), np.trapezoid(y, t, axis=-1), rtol=1e-13, atol=1e-15)
+    for k0 in (0, 1, 150, 298, 299):
+        np.testing.assert_allclose(y @ trapezoid_weights(t, k0), np.trapezoid(y[:, k0:], t[k0:], axis=-1),
+                                   rtol=1e-13, atol=1e-15)
+    assert np.all(trapezoid_weights(t, 150)[:150] == 0.0)
+    assert trapezoid_weights(np.array([0.0]), 0).tolist() == [0.0]

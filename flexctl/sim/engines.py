@@ -12,7 +12,7 @@ import numpy as np
 
 from ..plant.model import LinkArrays
 from ..vocabulary import residual_window
-from .metrics import METRIC_FIELDS, step_metrics_arrays
+from .metrics import METRIC_FIELDS, step_metrics_arrays, trapezoid_weights
 
 
 @dataclass(frozen=True)
@@ -127,8 +127,8 @@ class MetricsRecorder:
     What is accumulated, per run (O(nb) memory for ``tau`` and ``w_tip``):
     max |τ| and the trapezoidal ∫|τ| dt (peak and mean torque), max |w_tip|
     and the trapezoidal ∫w_tip² dt over t ≥ ``residual_after`` (residual
-    vibration), in blocks of ``block`` samples (partial sums of the same
-    trapezoidal terms: equal to the one-pass rule to rounding).
+    vibration), in blocks of ``block`` samples (the trapezoidal rule as weights per
+    sample, a block's rows times their weights: equal to the one-pass rule to rounding).
 
     The angle θ is kept as a series (8 bytes per sample and run, time-major):
     ``settling_time_final_2pct``/``_5pct`` are the last exit from a band about
@@ -155,10 +155,10 @@ class MetricsRecorder:
         self.block = max(2, int(block))
         # tau and w_tip are buffered per ``block`` samples, then folded into per-run sums
         self._buf = {s: np.empty((self.block, nb)) for s in ("tau", "w_tip")}
+        self._scratch = np.empty((self.block, nb))      # |v| of one reduction (no fresh temporary)
         self._k0 = {s: 0 for s in self._buf}          # time index of buffer row 0
         self._n = {s: 0 for s in self._buf}           # rows filled
         self._next = {s: 0 for s in self._buf}        # next index to reduce
-        self._last = {s: None for s in self._buf}     # the last reduced sample (nb,)
         zero = np.zeros(nb)
         self._peak = {s: zero.copy() for s in self._buf}
         self._w_at_kr = np.full(nb, np.nan)
@@ -166,6 +166,9 @@ class MetricsRecorder:
         self._w2_int = zero.copy()
         # first index inside the residual window t >= residual_after
         self._kr = int(np.argmax(t >= residual_after)) if np.any(t >= residual_after) else nT
+        # the trapezoidal rule as weights per sample: over the run (tau) and the window (w_tip²)
+        self._c_run = trapezoid_weights(t, 0)
+        self._c_window = trapezoid_weights(t, self._kr)
 
     @staticmethod
     def bytes_per_run(nT: int, block: int = 64) -> int:
@@ -209,32 +212,26 @@ class MetricsRecorder:
             self._n[name] = 0
 
     def _reduce(self, name, k0, v) -> None:
-        """Fold the samples v (m, nb) at indices k0 .. k0+m-1 into the sums (after those before k0)."""
+        """Fold the samples v (m, nb) at indices k0 .. k0+m-1 into the sums (after those before k0).
+
+        Each sum is the trapezoidal rule written as weights per sample (``_c_run``,
+        ``_c_window``): a block adds its rows times their weights (one matrix–vector
+        product), with nothing carried across the junction of two blocks.
+        """
         m = v.shape[0]
         if m == 0:
             return
-        last = self._last[name]
-        if last is not None:                           # the trapezoid across the junction k0-1, k0
-            v_ext = np.concatenate([last[None], v])
-            j0 = k0 - 1
-        else:
-            v_ext, j0 = v, k0
-        t = self.t[j0:k0 + m]
         with np.errstate(invalid="ignore", over="ignore"):
+            a = np.abs(v, out=self._scratch[:m]) if m <= self.block else np.abs(v)
+            self._peak[name] = np.maximum(self._peak[name], np.max(a, axis=0))
             if name == "tau":
-                a = np.abs(v_ext)
-                if a.shape[0] > 1:
-                    self._tau_int += np.trapezoid(a, t, axis=0)
+                self._tau_int += self._c_run[k0:k0 + m] @ a
             else:
-                a = np.abs(v_ext)
-                j = max(0, self._kr - j0)              # first row with t >= residual_after
-                if a.shape[0] - j > 1:
-                    self._w2_int += np.trapezoid(a[j:] ** 2, t[j:], axis=0)
+                j = max(0, self._kr - k0)              # first row with t >= residual_after
                 if k0 <= self._kr < k0 + m:
-                    self._w_at_kr = a[self._kr - j0].copy()
-            new = a[k0 - j0:]                          # the samples not counted yet
-            self._peak[name] = np.maximum(self._peak[name], np.max(new, axis=0))
-        self._last[name] = v[-1].copy()
+                    self._w_at_kr = a[self._kr - k0].copy()
+                if j < m:
+                    self._w2_int += self._c_window[k0 + j:k0 + m] @ np.square(a[j:], out=a[j:])
         self._next[name] = k0 + m
 
     def result(self) -> dict:
@@ -289,10 +286,15 @@ def check_unit_rows(C, labels_idx):
 
 
 def rows(v):
-    """(T, B) → contiguous (B, T), transposed in blocks of 64 columns (cache-friendly)."""
+    """(T, B) → contiguous (B, T), transposed in tiles of 256 samples × 64 runs (128 kB, in cache).
+
+    Tiles in both axes: a copy of 64 whole columns reads each time-major row's cache line
+    once per output row (measured 5× slower at T = 10 001, B = 1024).
+    """
     out = np.empty(v.shape[::-1])
     for j in range(0, v.shape[1], 64):
-        out[j:j + 64] = v[:, j:j + 64].T
+        for k in range(0, v.shape[0], 256):
+            out[j:j + 64, k:k + 256] = v[k:k + 256, j:j + 64].T
     return out
 
 

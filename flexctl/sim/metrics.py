@@ -132,9 +132,28 @@ def _first_crossing(t, y, level):
     return np.where(hit.any(axis=1), np.where(k == 0, t[0], tc), np.nan)
 
 
+def trapezoid_weights(t, k0=0):
+    """Weights c (T,) with Σ_k c_k y_k the trapezoidal ∫ y dt over t[k0:] (c is zero before k0).
+
+    c_k = ½ (t_{k+1} − t_{k−1}) inside, ½ Δt at the two ends: the rule ½ Σ_k (y_k + y_{k+1}) Δt_k
+    as one weighted sum (a matrix–vector product for a batch, one pass over the data). Used by
+    :func:`_trapz` and by :class:`flexctl.sim.engines.MetricsRecorder`, block by block.
+    """
+    t = np.asarray(t, dtype=float)
+    c = np.zeros(t.size)
+    d = 0.5 * np.diff(t[k0:])
+    c[k0:-1] += d
+    c[k0 + 1:] += d
+    return c
+
+
 def _trapz(y, t):
-    """Trapezoidal ∫ y dt along the last axis, ½ Σ_k (y_k + y_{k+1}) Δt_k (``numpy.trapezoid``)."""
-    return np.trapezoid(y, t, axis=-1)
+    """Trapezoidal ∫ y dt along the last axis, ½ Σ_k (y_k + y_{k+1}) Δt_k (``numpy.trapezoid``).
+
+    As ``y @ trapezoid_weights(t)``: one pass instead of numpy.trapezoid's four, equal to it to
+    rounding.
+    """
+    return y @ trapezoid_weights(t)
 
 
 def step_metrics_arrays(t, theta, reference=1.0, band=0.02, *, tau=None, w_tip=None,
@@ -306,7 +325,9 @@ def _block_metrics(t, th, ref, band, tau, w, residual_after, settle_about):
         rise = _first_crossing(t, y, 0.9 * c) - _first_crossing(t, y, 0.1 * c)
         # |y − centre| once per centre, shared by its bands
         fin = y[:, -1]
-        dev_r, dev_f = np.abs(y - r[:, None]), np.abs(y - fin[:, None])
+        dev_r, dev_f = y - r[:, None], y - fin[:, None]
+        np.abs(dev_r, out=dev_r)            # in place: a fresh (B, T) temporary costs its page faults
+        np.abs(dev_f, out=dev_f)
         fixed = {}
         for suffix, b in SETTLING_BANDS.items():
             fixed[f"settling_time_{suffix}"] = _settling(t, y, r, b, dev_r)
@@ -317,12 +338,16 @@ def _block_metrics(t, th, ref, band, tau, w, residual_after, settle_about):
             settling = fixed[f"settling_time_{same[0]}"] if same else _settling(t, y, r, band, dev_r)
         else:
             settling = _settling(t, y, c, band, dev_f)
-        del dev_r, dev_f
         overshoot = np.maximum(0.0, 100.0 * (y.max(axis=1) - c) / c)
         undershoot = np.maximum(0.0, 100.0 * (-y.min(axis=1)) / c)
 
-        e = ref[:, None] - th
-        ae = np.abs(e)
+        e = np.subtract(ref[:, None], th, out=dev_r)      # into the buffers of dev_r, dev_f
+        ae = np.abs(e, out=dev_f)
+        del dev_r, dev_f
+        c_t = trapezoid_weights(t)
+        sse = e[:, -1].copy()
+        iae, itae = ae @ c_t, ae @ (c_t * (t - t[0]))     # ∫|e| dt and ∫(t − t0)|e| dt
+        ise = np.square(e, out=e) @ c_t                    # e is not needed after this
         nan = np.full(nb, np.nan)
         if tau is not None:
             peak_tau = np.max(np.abs(tau), axis=1)
@@ -341,8 +366,8 @@ def _block_metrics(t, th, ref, band, tau, w, residual_after, settle_about):
     out = {
         "reference": ref.copy(), "band": np.full(nb, band), "settle_about": settle_about,
         "rise_time": rise, "settling_time": settling, "overshoot": overshoot,
-        "undershoot": undershoot, "steady_state_error": e[:, -1].copy(), "iae": _trapz(ae, t),
-        "ise": _trapz(e ** 2, t), "itae": _trapz((t - t[0]) * ae, t), "peak_torque": peak_tau,
+        "undershoot": undershoot, "steady_state_error": sse, "iae": iae,
+        "ise": ise, "itae": itae, "peak_torque": peak_tau,
         "mean_torque": mean_tau, "peak_tip_deflection": peak_w, "residual_vibration": resid,
         "residual_after": np.full(nb, residual_after), "final_time": np.full(nb, t[-1]),
         **fixed,
