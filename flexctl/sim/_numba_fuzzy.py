@@ -186,25 +186,24 @@ def _kernel(k0, m, nT, P, bad, ntag, dt, zoh, n_sub, max_state, kind, row, buf):
                 Q[TAU * W + l] = u_r + u_f
             for j in range(nrec):               # the recorded signals at nT
                 q = kind[j]
-                o = buf[j, kk, c0:c0 + W]
                 if q == _LINK:
                     r = row[j]
                     if r < 0:                   # theta: the state component
                         for l in range(W):
-                            o[l] = Q[X * W + l]
+                            buf[j, kk, c0 + l] = Q[X * W + l]
                     else:
                         for l in range(W):
                             s = 0.0
                             for i in range(N):
                                 s += Q[(CR + r * N + i) * W + l] * Q[(X + i) * W + l]
-                            o[l] = s
+                            buf[j, kk, c0 + l] = s
                 elif q == _ERR:
                     for l in range(W):
-                        o[l] = Q[REF * W + l] - Q[X * W + l]
+                        buf[j, kk, c0 + l] = Q[REF * W + l] - Q[X * W + l]
                 else:
                     src = TAU if q == _TAU else (UR if q == _UR else UF)
                     for l in range(W):
-                        o[l] = Q[src * W + l]
+                        buf[j, kk, c0 + l] = Q[src * W + l]
             if k == nT - 1:
                 break
             if zoh:
