@@ -191,3 +191,39 @@ def test_numba_metrics_only_memory_stays_bounded(link1):
     for k in ("settling_time", "overshoot", "peak_torque", "residual_vibration"):
         # same series to rounding (overshoot in %: 2e-14 % measured on 6 runs of 2000, i.e. 2e-16 rad)
         np.testing.assert_allclose(res.metrics[k], ref.metrics[k], rtol=1e-12, atol=1e-9)
+
+
+def test_recorder_into_a_given_theta_store():
+    """``theta_store=`` (one buffer for a batch's chunks): the same metrics; a wrong shape is refused."""
+    rng = np.random.default_rng(11)
+    t, th, ref, tau, w = _responses(rng, 6, 500)
+    want = _feed(MetricsRecorder(t, 6, ref), th, tau, w, True)
+    store = np.full((500, 9), np.nan)[:, :6]           # a view of a wider buffer, as batch passes
+    _assert_same_metrics(_feed(MetricsRecorder(t, 6, ref, theta_store=store), th, tau, w, True), want,
+                         rtol=0)
+    with pytest.raises(ValueError, match="theta_store must have shape"):
+        MetricsRecorder(t, 6, ref, theta_store=np.empty((500, 5)))
+
+
+def test_rows_into_a_buffer():
+    from flexctl.sim.engines import rows
+
+    v = np.random.default_rng(2).normal(size=(700, 130))        # partial tiles in both axes
+    out = np.empty((130, 700))
+    assert rows(v, out=out) is out
+    np.testing.assert_array_equal(out, v.T)
+    np.testing.assert_array_equal(rows(v[:, 3:70]), v[:, 3:70].T)
+
+
+@pytest.mark.parametrize("engine", ["numpy", "numba"])
+def test_metrics_only_chunks_share_one_theta_buffer(link1, engine):
+    """Several chunks (the last one partial) through the one θ buffer: the series path's metrics."""
+    if engine == "numba":
+        pytest.importorskip("numba")
+    params = {"reference": [1.0, 0.5, -1.5, 0.8, 1.2], "hub_kupi": [1.5e-5, 1.2e-5, 1.8e-5, 5e-2, 1.4e-5]}
+    kw = dict(link=link1, tf=1.0, engine=engine, max_state=50.0)
+    series = simulate_batch("fuzzy", params, outputs=("theta", "tau", "w_tip"), **kw)
+    only = simulate_batch("fuzzy", params, outputs=(), chunk_size=2, **kw)
+    assert only.info["chunk_size"] == 2
+    np.testing.assert_array_equal(only.diverged, series.diverged)
+    _assert_same_metrics(only.metrics, series.metrics)

@@ -606,10 +606,14 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
             chunk_size = min(chunk_size, NUMBA_BLOCK)
     chunk_size = check_int("chunk_size", chunk_size, lo=1)
 
+    theta_store = []             # one θ buffer for the metrics-only chunks (no fresh pages per chunk)
+
     def recorder(nb, reference):
         if metrics_only:
+            if not theta_store:
+                theta_store.append(np.empty((nT, min(B, chunk_size))))
             return MetricsRecorder(T, nb, reference, band, residual_after=residual_after,
-                                   settle_about=settle_about)
+                                   settle_about=settle_about, theta_store=theta_store[0][:, :nb])
         return SeriesRecorder(record, nT, nb)
 
     series = {s: np.empty((B, nT)) for s in keep}

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..plant.model import LinkArrays
 from ..vocabulary import residual_window
-from .metrics import METRIC_FIELDS, step_metrics_arrays, trapezoid_weights
+from .metrics import METRIC_FIELDS, step_metrics_arrays, trapezoid_weights, weighted_sum
 
 
 @dataclass(frozen=True)
@@ -121,6 +121,9 @@ class MetricsRecorder:
         As in :func:`~flexctl.sim.metrics.step_metrics_arrays`.
     block : int, optional
         Samples of ``tau`` and ``w_tip`` buffered before they are reduced.
+    theta_store : ndarray, shape (nT, nb), optional
+        Where the θ series goes (e.g. one buffer reused by the chunks of a batch: a fresh
+        80 MB array costs its first-touch page faults, measured 0.02–0.5 s); default a new one.
 
     Notes
     -----
@@ -143,7 +146,7 @@ class MetricsRecorder:
     names = ("theta", "tau", "w_tip")
 
     def __init__(self, t, nb: int, reference=1.0, band=0.02, *, residual_after=None,
-                 settle_about="reference", block: int = 64):
+                 settle_about="reference", block: int = 64, theta_store=None):
         t = np.asarray(t, dtype=float)
         self.t, self.nb = t, nb
         nT = t.size
@@ -151,7 +154,11 @@ class MetricsRecorder:
             residual_after = t[0] + residual_window(t[-1] - t[0])
         self.reference, self.band = reference, band
         self.residual_after, self.settle_about = residual_after, settle_about
-        self.theta = np.empty((nT, nb))
+        if theta_store is None:
+            theta_store = np.empty((nT, nb))
+        elif np.shape(theta_store) != (nT, nb):
+            raise ValueError(f"theta_store must have shape {(nT, nb)}, got {np.shape(theta_store)}.")
+        self.theta = theta_store
         self.block = max(2, int(block))
         # tau and w_tip are buffered per ``block`` samples, then folded into per-run sums
         self._buf = {s: np.empty((self.block, nb)) for s in ("tau", "w_tip")}
@@ -215,8 +222,9 @@ class MetricsRecorder:
         """Fold the samples v (m, nb) at indices k0 .. k0+m-1 into the sums (after those before k0).
 
         Each sum is the trapezoidal rule written as weights per sample (``_c_run``,
-        ``_c_window``): a block adds its rows times their weights (one matrix–vector
-        product), with nothing carried across the junction of two blocks.
+        ``_c_window``): a block adds its rows times their weights (one pass,
+        :func:`~flexctl.sim.metrics.weighted_sum`), with nothing carried across the junction
+        of two blocks.
         """
         m = v.shape[0]
         if m == 0:
@@ -225,13 +233,13 @@ class MetricsRecorder:
             a = np.abs(v, out=self._scratch[:m]) if m <= self.block else np.abs(v)
             self._peak[name] = np.maximum(self._peak[name], np.max(a, axis=0))
             if name == "tau":
-                self._tau_int += self._c_run[k0:k0 + m] @ a
+                self._tau_int += weighted_sum(a.T, self._c_run[k0:k0 + m])
             else:
                 j = max(0, self._kr - k0)              # first row with t >= residual_after
                 if k0 <= self._kr < k0 + m:
                     self._w_at_kr = a[self._kr - k0].copy()
                 if j < m:
-                    self._w2_int += self._c_window[k0 + j:k0 + m] @ np.square(a[j:], out=a[j:])
+                    self._w2_int += weighted_sum(np.square(a[j:], out=a[j:]).T, self._c_window[k0 + j:k0 + m])
         self._next[name] = k0 + m
 
     def result(self) -> dict:
@@ -242,14 +250,17 @@ class MetricsRecorder:
         ref = np.broadcast_to(np.asarray(self.reference, dtype=float), (nb,))
         cols = max(64, 2 ** 17 // nT)                # runs per contiguous copy of θ (cols, nT): whole
         #                                              cache lines of the time-major rows
-        parts = []
+        parts, oks = [], []
+        part = np.empty((min(cols, nb), nT))           # one buffer for the transposed blocks
         for j in range(0, nb, cols):
-            parts.append(step_metrics_arrays(t, rows(self.theta[:, j:j + cols]), ref[j:j + cols], self.band,
+            th = rows(self.theta[:, j:j + cols], out=part[:min(cols, nb - j)])
+            parts.append(step_metrics_arrays(t, th, ref[j:j + cols], self.band,
                                              residual_after=self.residual_after,
                                              settle_about=self.settle_about))
+            oks.append(np.all(np.isfinite(th), axis=1))
         out = {k: (parts[0][k] if isinstance(parts[0][k], str) else np.concatenate([p[k] for p in parts]))
                for k in METRIC_FIELDS}
-        ok = np.all(np.isfinite(self.theta), axis=0)
+        ok = np.concatenate(oks)
         tm = t[self._kr:]
         with np.errstate(invalid="ignore", divide="ignore"):
             resid = (np.sqrt(self._w2_int / (tm[-1] - tm[0])) if tm.size > 1 else self._w_at_kr)
@@ -285,13 +296,15 @@ def check_unit_rows(C, labels_idx):
             raise AssertionError(f"link output {label!r} is not the state component it names.")
 
 
-def rows(v):
+def rows(v, out=None):
     """(T, B) → contiguous (B, T), transposed in tiles of 256 samples × 64 runs (128 kB, in cache).
 
     Tiles in both axes: a copy of 64 whole columns reads each time-major row's cache line
-    once per output row (measured 5× slower at T = 10 001, B = 1024).
+    once per output row (measured 5× slower at T = 10 001, B = 1024). ``out``: a (B, T)
+    buffer to fill (default a new array).
     """
-    out = np.empty(v.shape[::-1])
+    if out is None:
+        out = np.empty(v.shape[::-1])
     for j in range(0, v.shape[1], 64):
         for k in range(0, v.shape[0], 256):
             out[j:j + 64, k:k + 256] = v[k:k + 256, j:j + 64].T

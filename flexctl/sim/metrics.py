@@ -129,15 +129,15 @@ def _first_crossing(t, y, level):
     y0, y1 = y[rows, km], y[rows, k]
     with np.errstate(divide="ignore", invalid="ignore"):
         tc = t[km] + (level - y0) / (y1 - y0) * (t[k] - t[km])
-    return np.where(hit.any(axis=1), np.where(k == 0, t[0], tc), np.nan)
+    return np.where(hit[rows, k], np.where(k == 0, t[0], tc), np.nan)     # hit[k]: any hit (argmax)
 
 
 def trapezoid_weights(t, k0=0):
     """Weights c (T,) with Σ_k c_k y_k the trapezoidal ∫ y dt over t[k0:] (c is zero before k0).
 
     c_k = ½ (t_{k+1} − t_{k−1}) inside, ½ Δt at the two ends: the rule ½ Σ_k (y_k + y_{k+1}) Δt_k
-    as one weighted sum (a matrix–vector product for a batch, one pass over the data). Used by
-    :func:`_trapz` and by :class:`flexctl.sim.engines.MetricsRecorder`, block by block.
+    as one weighted sum (one pass over the data, :func:`weighted_sum`). Used by :func:`_trapz`
+    and by :class:`flexctl.sim.engines.MetricsRecorder`, block by block.
     """
     t = np.asarray(t, dtype=float)
     c = np.zeros(t.size)
@@ -147,13 +147,23 @@ def trapezoid_weights(t, k0=0):
     return c
 
 
+def weighted_sum(y, c):
+    """Σ_k y[..., k] c[k] (the last axis of ``y``), by numpy's einsum loop.
+
+    Not ``y @ c``: a multithreaded BLAS matrix–vector product on a shared machine costs
+    from 4 µs to 0.5 ms for the same 10 000 samples (measured); einsum is one
+    single-threaded pass, 5× faster than numpy.trapezoid.
+    """
+    return np.einsum("...k,k->...", y, c)
+
+
 def _trapz(y, t):
     """Trapezoidal ∫ y dt along the last axis, ½ Σ_k (y_k + y_{k+1}) Δt_k (``numpy.trapezoid``).
 
-    As ``y @ trapezoid_weights(t)``: one pass instead of numpy.trapezoid's four, equal to it to
-    rounding.
+    As the weighted sum with :func:`trapezoid_weights`: one pass instead of numpy.trapezoid's
+    four, equal to it to rounding.
     """
-    return y @ trapezoid_weights(t)
+    return weighted_sum(y, trapezoid_weights(t))
 
 
 def step_metrics_arrays(t, theta, reference=1.0, band=0.02, *, tau=None, w_tip=None,
@@ -268,7 +278,8 @@ def _settling(t, y, c, band, dev=None):
     d0, d1 = np.abs(y[rows, k] - c), np.abs(y[rows, k + 1] - c)
     frac = np.where(d0 != d1, (d0 - lim) / (d0 - d1), 1.0)
     settling = t[k] + np.minimum(np.maximum(frac, 0.0), 1.0) * (t[k + 1] - t[k])
-    return np.where(outside.any(axis=1), np.where(last == nt - 1, np.nan, settling), t[0])
+    # outside[last]: any sample outside (argmax gives 0, so last = nt − 1, when none is)
+    return np.where(outside[rows, last], np.where(last == nt - 1, np.nan, settling), t[0])
 
 
 def _float_array(name, value):
@@ -346,8 +357,8 @@ def _block_metrics(t, th, ref, band, tau, w, residual_after, settle_about):
         del dev_r, dev_f
         c_t = trapezoid_weights(t)
         sse = e[:, -1].copy()
-        iae, itae = ae @ c_t, ae @ (c_t * (t - t[0]))     # ∫|e| dt and ∫(t − t0)|e| dt
-        ise = np.square(e, out=e) @ c_t                    # e is not needed after this
+        iae, itae = weighted_sum(ae, c_t), weighted_sum(ae, c_t * (t - t[0]))   # ∫|e|, ∫(t − t0)|e| dt
+        ise = weighted_sum(np.square(e, out=e), c_t)       # e is not needed after this
         nan = np.full(nb, np.nan)
         if tau is not None:
             peak_tau = np.max(np.abs(tau), axis=1)
