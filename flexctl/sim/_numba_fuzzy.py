@@ -56,8 +56,6 @@ BLOCK = 64
 _LINK, _TAU, _UR, _UF, _ERR = 0, 1, 2, 3, 4
 
 
-
-
 @njit(cache=True, inline="always", error_model="numpy")
 def _clip(v, lo, hi):
     return lo if v < lo else (hi if v > hi else v)
@@ -93,9 +91,9 @@ def _layout(n):
     """Row offsets of a lane group's data (rows of LANES values), for n modes.
 
     Returns (X, SH, SV, GH, GV, REF, VS, TAU, UR, UF, XS, K, GD, AL, U, U00, M0, G, CW, AD, BD,
-    FLAG, CR, rows before CR): state, controller states and gains, per-sample signals, RK4
-    scratch (K: four stages), the model, the flag of a diverged lane; CR (the recorded rows of
-    C) last. In the kernel ``n`` is a compile-time constant, so are these offsets: every access
+    FLAG, CR): state, controller states and gains, per-sample signals, RK4 scratch (K: four
+    stages), the model, the flag of a diverged lane; the recorded rows of C last, from CR on
+    (2(n+1) rows each). In the kernel ``n`` is a compile-time constant, so are these offsets: every access
     of a group is at a constant distance from every other (no aliasing to check, the lane
     loops vectorize).
     """
