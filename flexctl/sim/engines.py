@@ -12,7 +12,7 @@ import numpy as np
 
 from ..plant.model import LinkArrays
 from ..vocabulary import residual_window
-from .metrics import METRIC_FIELDS, step_metrics_arrays
+from .metrics import METRIC_FIELDS, step_metrics_arrays, trapezoid_weights, weighted_sum
 
 
 @dataclass(frozen=True)
@@ -121,14 +121,17 @@ class MetricsRecorder:
         As in :func:`~flexctl.sim.metrics.step_metrics_arrays`.
     block : int, optional
         Samples of ``tau`` and ``w_tip`` buffered before they are reduced.
+    theta_store : ndarray, shape (nT, nb), optional
+        Where the θ series goes (e.g. one buffer reused by the chunks of a batch: a fresh
+        80 MB array costs its first-touch page faults, measured 0.02–0.5 s); default a new one.
 
     Notes
     -----
     What is accumulated, per run (O(nb) memory for ``tau`` and ``w_tip``):
     max |τ| and the trapezoidal ∫|τ| dt (peak and mean torque), max |w_tip|
     and the trapezoidal ∫w_tip² dt over t ≥ ``residual_after`` (residual
-    vibration), in blocks of ``block`` samples (partial sums of the same
-    trapezoidal terms: equal to the one-pass rule to rounding).
+    vibration), in blocks of ``block`` samples (the trapezoidal rule as weights per
+    sample, a block's rows times their weights: equal to the one-pass rule to rounding).
 
     The angle θ is kept as a series (8 bytes per sample and run, time-major):
     ``settling_time_final_2pct``/``_5pct`` are the last exit from a band about
@@ -143,7 +146,7 @@ class MetricsRecorder:
     names = ("theta", "tau", "w_tip")
 
     def __init__(self, t, nb: int, reference=1.0, band=0.02, *, residual_after=None,
-                 settle_about="reference", block: int = 64):
+                 settle_about="reference", block: int = 64, theta_store=None):
         t = np.asarray(t, dtype=float)
         self.t, self.nb = t, nb
         nT = t.size
@@ -151,14 +154,18 @@ class MetricsRecorder:
             residual_after = t[0] + residual_window(t[-1] - t[0])
         self.reference, self.band = reference, band
         self.residual_after, self.settle_about = residual_after, settle_about
-        self.theta = np.empty((nT, nb))
+        if theta_store is None:
+            theta_store = np.empty((nT, nb))
+        elif np.shape(theta_store) != (nT, nb):
+            raise ValueError(f"theta_store must have shape {(nT, nb)}, got {np.shape(theta_store)}.")
+        self.theta = theta_store
         self.block = max(2, int(block))
         # tau and w_tip are buffered per ``block`` samples, then folded into per-run sums
         self._buf = {s: np.empty((self.block, nb)) for s in ("tau", "w_tip")}
+        self._scratch = np.empty((self.block, nb))      # |v| of one reduction (no fresh temporary)
         self._k0 = {s: 0 for s in self._buf}          # time index of buffer row 0
         self._n = {s: 0 for s in self._buf}           # rows filled
         self._next = {s: 0 for s in self._buf}        # next index to reduce
-        self._last = {s: None for s in self._buf}     # the last reduced sample (nb,)
         zero = np.zeros(nb)
         self._peak = {s: zero.copy() for s in self._buf}
         self._w_at_kr = np.full(nb, np.nan)
@@ -166,6 +173,9 @@ class MetricsRecorder:
         self._w2_int = zero.copy()
         # first index inside the residual window t >= residual_after
         self._kr = int(np.argmax(t >= residual_after)) if np.any(t >= residual_after) else nT
+        # the trapezoidal rule as weights per sample: over the run (tau) and the window (w_tip²)
+        self._c_run = trapezoid_weights(t, 0)
+        self._c_window = trapezoid_weights(t, self._kr)
 
     @staticmethod
     def bytes_per_run(nT: int, block: int = 64) -> int:
@@ -209,32 +219,27 @@ class MetricsRecorder:
             self._n[name] = 0
 
     def _reduce(self, name, k0, v) -> None:
-        """Fold the samples v (m, nb) at indices k0 .. k0+m-1 into the sums (after those before k0)."""
+        """Fold the samples v (m, nb) at indices k0 .. k0+m-1 into the sums (after those before k0).
+
+        Each sum is the trapezoidal rule written as weights per sample (``_c_run``,
+        ``_c_window``): a block adds its rows times their weights (one pass,
+        :func:`~flexctl.sim.metrics.weighted_sum`), with nothing carried across the junction
+        of two blocks.
+        """
         m = v.shape[0]
         if m == 0:
             return
-        last = self._last[name]
-        if last is not None:                           # the trapezoid across the junction k0-1, k0
-            v_ext = np.concatenate([last[None], v])
-            j0 = k0 - 1
-        else:
-            v_ext, j0 = v, k0
-        t = self.t[j0:k0 + m]
         with np.errstate(invalid="ignore", over="ignore"):
+            a = np.abs(v, out=self._scratch[:m]) if m <= self.block else np.abs(v)
+            self._peak[name] = np.maximum(self._peak[name], np.max(a, axis=0))
             if name == "tau":
-                a = np.abs(v_ext)
-                if a.shape[0] > 1:
-                    self._tau_int += np.trapezoid(a, t, axis=0)
+                self._tau_int += weighted_sum(a.T, self._c_run[k0:k0 + m])
             else:
-                a = np.abs(v_ext)
-                j = max(0, self._kr - j0)              # first row with t >= residual_after
-                if a.shape[0] - j > 1:
-                    self._w2_int += np.trapezoid(a[j:] ** 2, t[j:], axis=0)
+                j = max(0, self._kr - k0)              # first row with t >= residual_after
                 if k0 <= self._kr < k0 + m:
-                    self._w_at_kr = a[self._kr - j0].copy()
-            new = a[k0 - j0:]                          # the samples not counted yet
-            self._peak[name] = np.maximum(self._peak[name], np.max(new, axis=0))
-        self._last[name] = v[-1].copy()
+                    self._w_at_kr = a[self._kr - k0].copy()
+                if j < m:
+                    self._w2_int += weighted_sum(np.square(a[j:], out=a[j:]).T, self._c_window[k0 + j:k0 + m])
         self._next[name] = k0 + m
 
     def result(self) -> dict:
@@ -245,14 +250,17 @@ class MetricsRecorder:
         ref = np.broadcast_to(np.asarray(self.reference, dtype=float), (nb,))
         cols = max(64, 2 ** 17 // nT)                # runs per contiguous copy of θ (cols, nT): whole
         #                                              cache lines of the time-major rows
-        parts = []
+        parts, oks = [], []
+        part = np.empty((min(cols, nb), nT))           # one buffer for the transposed blocks
         for j in range(0, nb, cols):
-            parts.append(step_metrics_arrays(t, rows(self.theta[:, j:j + cols]), ref[j:j + cols], self.band,
+            th = rows(self.theta[:, j:j + cols], out=part[:min(cols, nb - j)])
+            parts.append(step_metrics_arrays(t, th, ref[j:j + cols], self.band,
                                              residual_after=self.residual_after,
                                              settle_about=self.settle_about))
+            oks.append(np.all(np.isfinite(th), axis=1))
         out = {k: (parts[0][k] if isinstance(parts[0][k], str) else np.concatenate([p[k] for p in parts]))
                for k in METRIC_FIELDS}
-        ok = np.all(np.isfinite(self.theta), axis=0)
+        ok = np.concatenate(oks)
         tm = t[self._kr:]
         with np.errstate(invalid="ignore", divide="ignore"):
             resid = (np.sqrt(self._w2_int / (tm[-1] - tm[0])) if tm.size > 1 else self._w_at_kr)
@@ -288,11 +296,18 @@ def check_unit_rows(C, labels_idx):
             raise AssertionError(f"link output {label!r} is not the state component it names.")
 
 
-def rows(v):
-    """(T, B) → contiguous (B, T), transposed in blocks of 64 columns (cache-friendly)."""
-    out = np.empty(v.shape[::-1])
+def rows(v, out=None):
+    """(T, B) → contiguous (B, T), transposed in tiles of 256 samples × 64 runs (128 kB, in cache).
+
+    Tiles in both axes: a copy of 64 whole columns reads each time-major row's cache line
+    once per output row (measured 5× slower at T = 10 001, B = 1024). ``out``: a (B, T)
+    buffer to fill (default a new array).
+    """
+    if out is None:
+        out = np.empty(v.shape[::-1])
     for j in range(0, v.shape[1], 64):
-        out[j:j + 64] = v[:, j:j + 64].T
+        for k in range(0, v.shape[0], 256):
+            out[j:j + 64, k:k + 256] = v[k:k + 256, j:j + 64].T
     return out
 
 
