@@ -6,13 +6,24 @@ checks it against the numpy engine, :mod:`flexctl.sim.engine_continuous`): the s
 :func:`~flexctl.controllers.hybrid.pi_smc_torque` / :func:`~flexctl.controllers.hybrid.pi_smc_rate`,
 :func:`~flexctl.plant.model.link_state_derivative` with the Sherman–Morrison inverse) and the
 same integrators (classical RK4; the switching-aware RK4 of :mod:`flexctl.sim.switching`, with
-the same branch, crossing, Hermite and refinement rules). Rounding differs (summation order,
-no BLAS): the agreement is stated in the tests, not bit-identity.
+the same branch, crossing, Hermite and refinement rules), each operation in the numpy engine's
+order (no ``fastmath``: no reassociation, no fused multiply-add), so that the two agree to
+rounding (the tests state 1e-12 of each signal's scale; bit-identical where measured).
 
-Layout: every per-run array has the run as its last axis (broadcast from shared values by
-:func:`run_continuous_numba`); the kernel loops over the runs, each run integrated on its own
-(the switching step splits runs independently), in scalar code. Needs ``numba``
-(``pip install flexctl[fast]``); compiled once per machine (``cache=True``).
+Layout: SIMD lanes over the batch. The runs are taken in tiles of :data:`_LANES`; every per-run
+quantity of a tile (state, stages, branches, gains, the plant's and the controllers' matrices)
+is a row of ``_LANES`` values, and every loop of the right-hand side, of each RK4 stage and of
+the recording runs over the tile's lanes innermost (LLVM vectorizes it), the tile advancing
+through time together. The plants are tables of the distinct models (one row each) and a
+plant index per run: a one-plant batch reads one matrix, a 400-plant batch 400, gathered into
+the tile's rows once per tile.
+
+The switching-aware step is taken for the whole tile with each lane's branches frozen; then
+each lane's switching functions at the step end are checked, and only a lane whose branch
+changed redoes that step with the split logic of :mod:`flexctl.sim.switching` (the same
+functions on a one-lane range; rare: a few crossings per run and trajectory).
+
+Needs ``numba`` (``pip install flexctl[fast]``); compiled once per machine (``cache=True``).
 """
 
 from __future__ import annotations
@@ -30,168 +41,263 @@ except ImportError:      # importable without numba (docs, doctests); simulate_b
 from .switching import HYSTERESIS, REFINE
 
 _MAX_SPLITS = 8
-#: Runs per kernel call (the run-major record buffer is this many runs).
+#: Runs advanced together through time (the SIMD lanes of a tile).
+_LANES = 64
+#: Runs per kernel call (the record buffer holds this many runs).
 _BLOCK = 256
+#: Rows of the per-run parameter table: reference, kp, kd, lam, phi, ks, ki, leak, eps, sat,
+#: then the n coupling signs.
+_PRM = 10
+#: Scratch rows of the right-hand side per coordinate (wk: _WK (n + 1) rows >= 4 n + 7).
+_WK = 6
+_REF, _KP, _KD, _LAM, _PHI, _KS, _KI, _LEAK, _EPS, _SAT = range(_PRM)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _rhs(X, br, b, P, ref, kp, kd, lam, phi, ks, ki, leak, eps, sat, signs,
-         Al, u, u00, M0invT, G, m00c, Gc, flags, dX, sig, extra, wk):
-    """Ẋ of run b at X (frozen branches br when flags[4] is on); extra = (u_r, u_f, tau); sig = σ_i.
+def _offsets(n, ny):
+    """Rows of a tile's parameter block Q: (m00c, Gc, Al, u, u00, M0invT, G, C, total)."""
+    nq = n + 1
+    N = 2 * nq
+    o_m00c = _PRM + n
+    o_gc = o_m00c + 1
+    o_al = o_gc + n * n
+    o_u = o_al + nq * N
+    o_u00 = o_u + nq
+    o_mi = o_u00 + 1
+    o_g = o_mi + nq * nq
+    o_c = o_g + n * n
+    return o_m00c, o_gc, o_al, o_u, o_u00, o_mi, o_g, o_c, o_c + ny * N
 
-    ``wk`` (5 nq) is scratch; the modal forces are left in wk[:n].
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _rhs(X, br, lo, hi, P, Q, ny, flags, dX, sig, ext, wk):
+    """Ẋ of lanes lo ≤ l < hi at X (frozen branches br when flags[4] is on).
+
+    ext rows (u_r, u_f, tau); sig rows σ_i; the modal forces are left in wk[:n]; wk is scratch
+    (_WK nq rows). Each statement is one loop over the lanes (few arrays per loop: LLVM vectorizes
+    it), in the numpy engine's order of operations.
     """
     n = len(P)                  # P: a tuple of n zeros, flags: 1 (on) or None (off) per switch,
     nq = n + 1                  # so that n and the structure are compile-time constants
     N = 2 * nq
     nonlinear, modal, has_smc = flags[0] is not None, flags[1] is not None, flags[2] is not None
     has_int, frozen, clipped = flags[3] is not None, flags[4] is not None, flags[5] is not None
+    o_m00c, o_gc, o_al, o_u, o_u00, o_mi, o_g, _o_c, _ = _offsets(n, ny)
     th = X[0]
     thd = X[nq]
-    # augmented PD
-    v = kd[b] * -thd + kp[b] * (ref[b] - th)
-    if nonlinear:
-        inert = 0.0
-        cor = 0.0
-        for i in range(n):
-            gd = 0.0
-            gdd = 0.0
-            for j in range(n):
-                gd += Gc[i, j, b] * X[1 + j]
-                gdd += Gc[i, j, b] * X[nq + 1 + j]
-            inert += X[1 + i] * gd
-            cor += X[1 + i] * gdd
-        u_r = (m00c[b] + inert) * v + 2.0 * thd * cor
-    else:
-        u_r = m00c[b] * v
-    u_f = 0.0
     force = wk[0:n]
-    for i in range(n):
-        force[i] = 0.0
-    if has_smc:
+    v = wk[n]                   # scratch: rows n .. 4 n + 6 (wk has _WK nq >= 4 n + 7 rows)
+    t1 = wk[n + 1]
+    t2 = wk[n + 2]
+    t3 = wk[n + 3]
+    t4 = wk[n + 4]
+    u_r, u_f, tau = ext[0], ext[1], ext[2]
+    ref, kp, kd, m00c = Q[_REF], Q[_KP], Q[_KD], Q[o_m00c]
+    # augmented PD
+    for l in range(lo, hi):
+        v[l] = kd[l] * -thd[l] + kp[l] * (ref[l] - th[l])
+    if nonlinear:
+        for l in range(lo, hi):
+            t1[l] = 0.0                                      # inertia delta' Gc delta
+            t2[l] = 0.0                                      # Coriolis delta' Gc delta_dot
         for i in range(n):
-            s = (lam[b] * X[1 + i] + X[nq + 1 + i]) / phi[b]
-            sig[i] = s
+            for l in range(lo, hi):
+                t3[l] = 0.0
+                t4[l] = 0.0
+            for j in range(n):
+                gc = Q[o_gc + i * n + j]
+                d, dd = X[1 + j], X[nq + 1 + j]
+                for l in range(lo, hi):
+                    t3[l] += gc[l] * d[l]
+                for l in range(lo, hi):
+                    t4[l] += gc[l] * dd[l]
+            di = X[1 + i]
+            for l in range(lo, hi):
+                t1[l] += di[l] * t3[l]
+            for l in range(lo, hi):
+                t2[l] += di[l] * t4[l]
+        for l in range(lo, hi):
+            u_r[l] = (m00c[l] + t1[l]) * v[l] + 2.0 * thd[l] * t2[l]
+    else:
+        for l in range(lo, hi):
+            u_r[l] = m00c[l] * v[l]
+    for l in range(lo, hi):
+        u_f[l] = 0.0
+    for i in range(n):
+        fi = force[i]
+        for l in range(lo, hi):
+            fi[l] = 0.0
+    if has_smc:
+        lam, phi, ks = Q[_LAM], Q[_PHI], Q[_KS]
+        ki, leak, eps, sat = Q[_KI], Q[_LEAK], Q[_EPS], Q[_SAT]
+        for i in range(n):
+            s, d, dd = sig[i], X[1 + i], X[nq + 1 + i]
+            for l in range(lo, hi):
+                s[l] = (lam[l] * d[l] + dd[l]) / phi[l]
+            rho = t1
             if has_int:
                 integ = X[N + i]
+                bi = br[i]
                 if frozen:
-                    inner = s + ki[b] * integ
-                    if clipped and br[n + i] != 0.0:
-                        inner = br[n + i]
-                    rho = inner if br[i] == 0.0 else br[i]
+                    for l in range(lo, hi):
+                        inner = s[l] + ki[l] * integ[l]
+                        if clipped:
+                            bn = br[n + i, l]
+                            inner = inner if bn == 0.0 else bn
+                        rho[l] = inner if bi[l] == 0.0 else bi[l]
                 else:
-                    if abs(s) > 1.0:
-                        rho = 1.0 if s > 0.0 else -1.0
-                    else:
-                        rho = s + ki[b] * integ
-                    if sat[b]:
-                        rho = min(max(rho, -1.0), 1.0)
-                inside = (br[i] == 0.0) if frozen else (abs(s) < 1.0)
-                dX[N + i] = (s - leak[b] * integ) if inside else (-integ / eps[b])
+                    for l in range(lo, hi):
+                        sl = s[l]
+                        r_ = (1.0 if sl > 0.0 else -1.0) if abs(sl) > 1.0 else sl + ki[l] * integ[l]
+                        rho[l] = min(max(r_, -1.0), 1.0) if sat[l] != 0.0 else r_
+                rate = dX[N + i]
+                for l in range(lo, hi):
+                    inside = (bi[l] == 0.0) if frozen else (abs(s[l]) < 1.0)
+                    rate[l] = (s[l] - leak[l] * integ[l]) if inside else (-integ[l] / eps[l])
             else:                                       # the sign law
-                rho = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
-            term = (-ks[b] * signs[i, b]) * rho
-            force[i] = term
-            u_f = u_f + term
-    tau = u_r if modal else u_r + u_f
-    # link_state_derivative
-    acc = wk[n:n + nq]
+                for l in range(lo, hi):
+                    sl = s[l]
+                    rho[l] = 1.0 if sl > 0.0 else (-1.0 if sl < 0.0 else 0.0)
+            sg, fi = Q[_PRM + i], force[i]
+            for l in range(lo, hi):
+                term = (-ks[l] * sg[l]) * rho[l]
+                fi[l] = term
+                u_f[l] = u_f[l] + term
+    if modal:
+        for l in range(lo, hi):
+            tau[l] = u_r[l]
+    else:
+        for l in range(lo, hi):
+            tau[l] = u_r[l] + u_f[l]
+    # link_state_derivative: the accelerations go straight into dX's lower rows
     for r in range(nq):
-        a = 0.0
+        acc = dX[nq + r]
+        for l in range(lo, hi):
+            acc[l] = 0.0
         for c in range(N):
-            a += Al[r, c, b] * X[c]
-        acc[r] = a + u[r, b] * tau
+            a, x = Q[o_al + r * N + c], X[c]
+            for l in range(lo, hi):
+                acc[l] += a[l] * x[l]
+        u = Q[o_u + r]
+        for l in range(lo, hi):
+            acc[l] = acc[l] + u[l] * tau[l]
     if modal:
         for r in range(nq):
-            a = 0.0
+            acc = dX[nq + r]
+            for l in range(lo, hi):
+                t2[l] = 0.0
             for i in range(n):
-                a += M0invT[r, 1 + i, b] * force[i]
-            acc[r] += a
+                mi, fi = Q[o_mi + r * nq + 1 + i], force[i]
+                for l in range(lo, hi):
+                    t2[l] += mi[l] * fi[l]
+            for l in range(lo, hi):
+                acc[l] += t2[l]
     if nonlinear:
-        g = 0.0
-        gdd = 0.0
-        Gd = wk[n + nq:2 * n + nq]
+        g, gdd = t1, t2
+        for l in range(lo, hi):
+            g[l] = 0.0
+            gdd[l] = 0.0
+        o_gd = n + 5                                       # rows of G delta, then c, then a0
         for i in range(n):
-            s_ = 0.0
+            gd = wk[o_gd + i]
+            for l in range(lo, hi):
+                gd[l] = 0.0
             for j in range(n):
-                s_ += G[i, j, b] * X[1 + j]
-            Gd[i] = s_
-            g += s_ * X[1 + i]
-            gdd += s_ * X[nq + 1 + i]
-        c = wk[2 * n + nq:2 * n + 2 * nq]
-        c[0] = -2.0 * thd * gdd
+                gij, d = Q[o_g + i * n + j], X[1 + j]
+                for l in range(lo, hi):
+                    gd[l] += gij[l] * d[l]
+            d, dd = X[1 + i], X[nq + 1 + i]
+            for l in range(lo, hi):
+                g[l] += gd[l] * d[l]
+            for l in range(lo, hi):
+                gdd[l] += gd[l] * dd[l]
+        o_cc = o_gd + n                                    # c = (-2 thd gdd, thd^2 G delta)
+        c0 = wk[o_cc]
+        for l in range(lo, hi):
+            c0[l] = -2.0 * thd[l] * gdd[l]
         for i in range(n):
-            c[1 + i] = (thd * thd) * Gd[i]
-        a0 = wk[2 * n + 2 * nq:2 * n + 3 * nq]
+            ci, gd = wk[o_cc + 1 + i], wk[o_gd + i]
+            for l in range(lo, hi):
+                ci[l] = (thd[l] * thd[l]) * gd[l]
+        o_a0 = o_cc + nq
         for r in range(nq):
-            a = 0.0
+            a0 = wk[o_a0 + r]
+            for l in range(lo, hi):
+                a0[l] = 0.0
             for j in range(nq):
-                a += M0invT[r, j, b] * c[j]
-            a0[r] = acc[r] + a
-        coef = g * a0[0] / (1.0 + g * u00[b])
+                mi, cj = Q[o_mi + r * nq + j], wk[o_cc + j]
+                for l in range(lo, hi):
+                    a0[l] += mi[l] * cj[l]
+            acc = dX[nq + r]
+            for l in range(lo, hi):
+                a0[l] = acc[l] + a0[l]
+        coef = t3
+        a00, u00 = wk[o_a0], Q[o_u00]
+        for l in range(lo, hi):
+            coef[l] = g[l] * a00[l] / (1.0 + g[l] * u00[l])
         for r in range(nq):
-            acc[r] = a0[r] - coef * u[r, b]
+            acc, a0, u = dX[nq + r], wk[o_a0 + r], Q[o_u + r]
+            for l in range(lo, hi):
+                acc[l] = a0[l] - coef[l] * u[l]
     for r in range(nq):
-        dX[r] = X[nq + r]
-        dX[nq + r] = acc[r]
-    extra[0] = u_r
-    extra[1] = u_f
-    extra[2] = tau
+        src, dst = X[nq + r], dX[r]
+        for l in range(lo, hi):
+            dst[l] = src[l]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _rk4(X, br, h, k1, b, P, pr, arrs, flags, out, sig, extra, wk, wr):
-    ref, kp, kd, lam, phi, ks, ki, leak, eps, sat, signs = pr
-    Al, u, u00, M0invT, G, m00c, Gc = arrs
+def _rk4(X, br, hl, k1, lo, hi, P, Q, ny, flags, out, sig, ext, wk, wr):
+    """One RK4 step of hl[l] for lanes lo ≤ l < hi into out (k1 given); wr: 4 M rows of scratch."""
     m = X.shape[0]
     k2 = wr[0:m]
     k3 = wr[m:2 * m]
     k4 = wr[2 * m:3 * m]
     xs = wr[3 * m:4 * m]
     for j in range(m):
-        xs[j] = X[j] + 0.5 * h * k1[j]
-    _rhs(xs, br, b, P, ref, kp, kd, lam, phi, ks, ki, leak, eps, sat, signs, Al, u, u00, M0invT, G,
-         m00c, Gc, flags, k2, sig, extra, wk)
+        for l in range(lo, hi):
+            xs[j, l] = X[j, l] + 0.5 * hl[l] * k1[j, l]
+    _rhs(xs, br, lo, hi, P, Q, ny, flags, k2, sig, ext, wk)
     for j in range(m):
-        xs[j] = X[j] + 0.5 * h * k2[j]
-    _rhs(xs, br, b, P, ref, kp, kd, lam, phi, ks, ki, leak, eps, sat, signs, Al, u, u00, M0invT, G,
-         m00c, Gc, flags, k3, sig, extra, wk)
+        for l in range(lo, hi):
+            xs[j, l] = X[j, l] + 0.5 * hl[l] * k2[j, l]
+    _rhs(xs, br, lo, hi, P, Q, ny, flags, k3, sig, ext, wk)
     for j in range(m):
-        xs[j] = X[j] + h * k3[j]
-    _rhs(xs, br, b, P, ref, kp, kd, lam, phi, ks, ki, leak, eps, sat, signs, Al, u, u00, M0invT, G,
-         m00c, Gc, flags, k4, sig, extra, wk)
+        for l in range(lo, hi):
+            xs[j, l] = X[j, l] + hl[l] * k3[j, l]
+    _rhs(xs, br, lo, hi, P, Q, ny, flags, k4, sig, ext, wk)
     for j in range(m):
-        out[j] = X[j] + (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        for l in range(lo, hi):
+            out[j, l] = X[j, l] + (hl[l] / 6.0) * (k1[j, l] + 2.0 * k2[j, l] + 2.0 * k3[j, l]
+                                                   + k4[j, l])
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _f(X, br, b, P, pr, arrs, flags, dX, sig, extra, wk):
-    ref, kp, kd, lam, phi, ks, ki, leak, eps, sat, signs = pr
-    Al, u, u00, M0invT, G, m00c, Gc = arrs
-    _rhs(X, br, b, P, ref, kp, kd, lam, phi, ks, ki, leak, eps, sat, signs, Al, u, u00, M0invT,
-         G, m00c, Gc, flags, dX, sig, extra, wk)
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _decay(Xn, Xo, br, dt, n, N, eps):
+def _decay(Xn, Xo, br, fac, lo, hi, n, N):
+    """The exact reset decay I·fac (fac = exp(−dt/ε) per lane) of the modes outside (br ≠ 0)."""
     for i in range(n):
-        if br[i] != 0.0:
-            Xn[N + i] = Xo[N + i] * np.exp(-dt / eps)
+        for l in range(lo, hi):
+            if br[i, l] != 0.0:
+                Xn[N + i, l] = Xo[N + i, l] * fac[l]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _switch_fns(X, dX, br, b, n, nq, N, lam, phi, ki, sat, g, dg):
+def _switch_fns(X, dX, br, lo, hi, n, Q, g, dg):
+    """The switching functions g (σ_i, and σ_i + K_I I_i for a clipped law) and their rates."""
+    nq = n + 1
+    N = 2 * nq
     for i in range(n):
-        g[i] = (lam[b] * X[1 + i] + X[nq + 1 + i]) / phi[b]
-        dg[i] = (lam[b] * dX[1 + i] + dX[nq + 1 + i]) / phi[b]
+        for l in range(lo, hi):
+            g[i, l] = (Q[_LAM, l] * X[1 + i, l] + X[nq + 1 + i, l]) / Q[_PHI, l]
+            dg[i, l] = (Q[_LAM, l] * dX[1 + i, l] + dX[nq + 1 + i, l]) / Q[_PHI, l]
     if g.shape[0] > n:
         for i in range(n):
-            if br[i] == 0.0 and sat[b]:
-                g[n + i] = g[i] + ki[b] * X[N + i]
-                dg[n + i] = dg[i] + ki[b] * dX[N + i]
-            else:
-                g[n + i] = 0.0
-                dg[n + i] = 0.0
+            for l in range(lo, hi):
+                if br[i, l] == 0.0 and Q[_SAT, l] != 0.0:
+                    g[n + i, l] = g[i, l] + Q[_KI, l] * X[N + i, l]
+                    dg[n + i, l] = dg[i, l] + Q[_KI, l] * dX[N + i, l]
+                else:
+                    g[n + i, l] = 0.0
+                    dg[n + i, l] = 0.0
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -248,9 +354,99 @@ def _crossing(y0, y1, d0, d1, h, level):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def kernel(P, pr, arrs, C, flags, T, m_sub, max_state, keep, rec, bad, rhs_count, work, b0, b1):
-    """Runs b0 ≤ b < b1: rec[b - b0, j, k] = signal keep[j] at T[k] (ids: the link outputs C x,
-    then tau, u_r, u_f, theta_error, sigma_i, f_i)."""
+def _split_step(l, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g1, dg1, X2, hl, fac, bc, g0,
+                dg0, th, lev, sig, ext, wk, wr):
+    """The rest of one switching-aware step of lane l, whose full step (X1, kend, g1, dg1 from X
+    over h) crossed: the split logic of :func:`flexctl.sim.switching.switching_rk4_step` on the
+    one lane. X, k1, br are updated in place; returns the right-hand sides it took."""
+    n = len(P)
+    nq = n + 1
+    N = 2 * nq
+    M = X.shape[0]
+    hyst = HYSTERESIS_
+    eps = Q[_EPS, l]
+    lo, hi = l, l + 1
+    count = 0
+    rem = h
+    for it in range(_MAX_SPLITS + 1):
+        if it > 0:
+            hl[l] = rem
+            _rk4(X, br, hl, k1, lo, hi, P, Q, ny, flags, X1, sig, ext, wk, wr)
+            fac[l] = np.exp(-rem / eps)
+            _decay(X1, X, br, fac, lo, hi, n, N)
+            _rhs(X1, br, lo, hi, P, Q, ny, flags, kend, sig, ext, wk)
+            count += 4
+            _switch_fns(X1, kend, br, lo, hi, n, Q, g1, dg1)
+            cross = False
+            for r in range(m_rows):
+                if _carried(g1[r, l], br[r, l], hyst) != br[r, l]:
+                    cross = True
+            if cross and it == _MAX_SPLITS:
+                cross = False
+            if not cross:
+                for j in range(M):
+                    X[j, l] = X1[j, l]
+                    k1[j, l] = kend[j, l]
+                break
+        _switch_fns(X, k1, br, lo, hi, n, Q, g0, dg0)
+        first = np.inf
+        for r in range(m_rows):
+            if _carried(g1[r, l], br[r, l], hyst) != br[r, l]:
+                lev[r, l] = (1.0 if g1[r, l] > 0.0 else (-1.0 if g1[r, l] < 0.0 else 0.0)) \
+                    if br[r, l] == 0.0 else br[r, l]
+                th[r, l] = _crossing(g0[r, l], g1[r, l], dg0[r, l], dg1[r, l], rem, lev[r, l])
+            else:
+                th[r, l] = np.inf
+            if th[r, l] < first:
+                first = th[r, l]
+        row = 0
+        for r in range(m_rows):
+            if th[r, l] == first:
+                row = r
+                break
+        dt1 = first * rem
+        hl[l] = dt1
+        _rk4(X, br, hl, k1, lo, hi, P, Q, ny, flags, X2, sig, ext, wk, wr)
+        fac[l] = np.exp(-dt1 / eps)
+        _decay(X2, X, br, fac, lo, hi, n, N)
+        for _ in range(REFINE_):
+            _rhs(X2, br, lo, hi, P, Q, ny, flags, kend, sig, ext, wk)
+            _switch_fns(X2, kend, br, lo, hi, n, Q, g0, dg0)
+            corr = (g0[row, l] - lev[row, l]) / dg0[row, l]
+            if not math.isfinite(corr):
+                corr = 0.0
+            dt1 = min(max(dt1 - corr, 0.0), rem)
+            hl[l] = dt1
+            _rk4(X, br, hl, k1, lo, hi, P, Q, ny, flags, X2, sig, ext, wk, wr)
+            fac[l] = np.exp(-dt1 / eps)
+            _decay(X2, X, br, fac, lo, hi, n, N)
+            count += 4
+        for r in range(m_rows):
+            bc[r, l] = br[r, l]
+            if th[r, l] == first:
+                bc[r, l] = lev[r, l] if br[r, l] == 0.0 else 0.0
+        for r in range(m_rows):
+            br[r, l] = bc[r, l]
+        for j in range(M):
+            X[j, l] = X2[j, l]
+        _rhs(X, br, lo, hi, P, Q, ny, flags, k1, sig, ext, wk)
+        count += 4
+        rem = rem - dt1
+    hl[l] = h
+    fac[l] = np.exp(-h / eps)
+    return count
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def kernel(P, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, keep, rec, bad,
+           rhs_count, W, b0, b1):
+    """Runs b0 ≤ b < b1, in tiles of W.shape[1] lanes: rec[j, k, b - b0] = signal keep[j] at T[k]
+    (ids: the link outputs C x, then tau, u_r, u_f, theta_error, sigma_i, f_i).
+
+    prm: the per-run parameters (rows _REF.., then the signs), (rows, nb); ptab: one row per
+    distinct plant (Al, u, u00, M0invT, G, C flattened), pidx the plant of each run; ctab: one
+    row per controllers' model (m00, G), cidx each run's; W: the tile's rows (scratch).
+    """
     n = len(P)
     switching = flags[4] is not None
     m_rows = 2 * n if flags[5] is not None else n
@@ -258,174 +454,183 @@ def kernel(P, pr, arrs, C, flags, T, m_sub, max_state, keep, rec, bad, rhs_count
     N = 2 * nq
     ns = n if flags[3] is not None else 0
     M = N + ns
-    ny = C.shape[0]
     nT = T.shape[0]
-    ref = pr[0]
-    lam, phi, ki, eps, sat = pr[3], pr[4], pr[6], pr[8], pr[9]
+    L = W.shape[1]
     h = (T[1] - T[0]) / m_sub
-    fl = flags
     hyst = HYSTERESIS_
-    for b in range(b0, b1):
-        o = 0
-        X = work[o:o + M]
-        o += M
-        k1 = work[o:o + M]
-        o += M
-        kend = work[o:o + M]
-        o += M
-        X1 = work[o:o + M]
-        o += M
-        X2 = work[o:o + M]
-        o += M
-        wr = work[o:o + 4 * M]
-        o += 4 * M
-        br = work[o:o + m_rows]
-        o += m_rows
-        bc = work[o:o + m_rows]
-        o += m_rows
-        g0 = work[o:o + m_rows]
-        o += m_rows
-        dg0 = work[o:o + m_rows]
-        o += m_rows
-        g1 = work[o:o + m_rows]
-        o += m_rows
-        dg1 = work[o:o + m_rows]
-        o += m_rows
-        th = work[o:o + m_rows]
-        o += m_rows
-        lev = work[o:o + m_rows]
-        o += m_rows
-        sig = work[o:o + n]
-        o += n
-        extra = work[o:o + 3]
-        o += 3
-        wk = work[o:o + 5 * nq]
+    o_m00c, _o_gc, o_al, _o_u, _o_u00, _o_mi, _o_g, o_c, nQ = _offsets(n, ny)
+    npl = ptab.shape[1]
+    nct = ctab.shape[1]
+    o = 0
+    Q = W[o:o + nQ]
+    o += nQ
+    X = W[o:o + M]
+    o += M
+    k1 = W[o:o + M]
+    o += M
+    kend = W[o:o + M]
+    o += M
+    X1 = W[o:o + M]
+    o += M
+    X2 = W[o:o + M]
+    o += M
+    wr = W[o:o + 4 * M]
+    o += 4 * M
+    br = W[o:o + m_rows]
+    o += m_rows
+    bc = W[o:o + m_rows]
+    o += m_rows
+    g0 = W[o:o + m_rows]
+    o += m_rows
+    dg0 = W[o:o + m_rows]
+    o += m_rows
+    g1 = W[o:o + m_rows]
+    o += m_rows
+    dg1 = W[o:o + m_rows]
+    o += m_rows
+    th = W[o:o + m_rows]
+    o += m_rows
+    lev = W[o:o + m_rows]
+    o += m_rows
+    sig = W[o:o + n]
+    o += n
+    ext = W[o:o + 3]
+    o += 3
+    wk = W[o:o + _WK * nq]
+    o += _WK * nq
+    hl = W[o]
+    fac = W[o + 1]
+    crossed = W[o + 2]
+    for t0 in range(b0, b1, L):
+        nl = min(b1, t0 + L) - t0
+        # the tile's rows: per-run parameters, the controllers' and the plants' matrices
+        for r in range(_PRM + n):
+            for l in range(nl):
+                Q[r, l] = prm[r, t0 + l]
+        for l in range(nl):
+            pc = cidx[t0 + l]
+            for r in range(nct):
+                Q[o_m00c + r, l] = ctab[pc, r]
+            pp = pidx[t0 + l]
+            for r in range(npl):
+                Q[o_al + r, l] = ptab[pp, r]
+        for l in range(nl):
+            hl[l] = h
+            fac[l] = np.exp(-h / Q[_EPS, l])
         for j in range(M):
-            X[j] = 0.0
+            for l in range(nl):
+                X[j, l] = 0.0
         for r in range(m_rows):
-            br[r] = 0.0
+            for l in range(nl):
+                br[r, l] = 0.0
         if switching:
-            _switch_fns(X, X, br, b, n, nq, N, lam, phi, ki, sat, g0, dg0)
+            _switch_fns(X, X, br, 0, nl, n, Q, g0, dg0)
             for r in range(m_rows):
-                br[r] = _branch(g0[r])
+                for l in range(nl):
+                    br[r, l] = _branch(g0[r, l])
+        full = 0
         for k in range(nT):
-            _f(X, br, b, P, pr, arrs, fl, k1, sig, extra, wk)
+            _rhs(X, br, 0, nl, P, Q, ny, flags, k1, sig, ext, wk)
             for j in range(keep.shape[0]):
                 r = keep[j]
+                dst = rec[j, k]
                 if r < ny:                                 # a link output, C x
-                    a = 0.0
-                    for c in range(N):
-                        a += C[r, c, b] * X[c]
+                    for l in range(nl):
+                        a = 0.0
+                        for c in range(N):
+                            a += Q[o_c + r * N + c, l] * X[c, l]
+                        dst[t0 - b0 + l] = a
                 elif r == ny:
-                    a = extra[2]
+                    for l in range(nl):
+                        dst[t0 - b0 + l] = ext[2, l]
                 elif r == ny + 1:
-                    a = extra[0]
+                    for l in range(nl):
+                        dst[t0 - b0 + l] = ext[0, l]
                 elif r == ny + 2:
-                    a = extra[1]
+                    for l in range(nl):
+                        dst[t0 - b0 + l] = ext[1, l]
                 elif r == ny + 3:
-                    a = ref[b] - X[0]
+                    for l in range(nl):
+                        dst[t0 - b0 + l] = Q[_REF, l] - X[0, l]
                 elif r < ny + 4 + n:
-                    a = sig[r - ny - 4]
+                    for l in range(nl):
+                        dst[t0 - b0 + l] = sig[r - ny - 4, l]
                 else:
-                    a = wk[r - ny - 4 - n]
-                rec[b - b0, j, k] = a
+                    for l in range(nl):
+                        dst[t0 - b0 + l] = wk[r - ny - 4 - n, l]
             if k == nT - 1:
                 break
             for _j in range(m_sub):
                 if not switching:
                     if _j > 0:
-                        _f(X, br, b, P, pr, arrs, fl, k1, sig, extra, wk)
-                    _rk4(X, br, h, k1, b, P, pr, arrs, fl, X1, sig, extra, wk, wr)
-                    rhs_count[b] += 4
+                        _rhs(X, br, 0, nl, P, Q, ny, flags, k1, sig, ext, wk)
+                    _rk4(X, br, hl, k1, 0, nl, P, Q, ny, flags, X1, sig, ext, wk, wr)
+                    full += 1
                     for j in range(M):
-                        X[j] = X1[j]
+                        for l in range(nl):
+                            X[j, l] = X1[j, l]
                     continue
-                if _j > 0:
-                    pass                                   # k1 carried from the last sub-step
-                rem = h
-                for it in range(_MAX_SPLITS + 1):
-                    _rk4(X, br, rem, k1, b, P, pr, arrs, fl, X1, sig, extra, wk, wr)
-                    _decay(X1, X, br, rem, n, N, eps[b])
-                    _f(X1, br, b, P, pr, arrs, fl, kend, sig, extra, wk)
-                    rhs_count[b] += 4
-                    _switch_fns(X1, kend, br, b, n, nq, N, lam, phi, ki, sat, g1, dg1)
-                    cross = False
+                # the whole tile, branches frozen (k1 carried from the last sub-step)
+                _rk4(X, br, hl, k1, 0, nl, P, Q, ny, flags, X1, sig, ext, wk, wr)
+                _decay(X1, X, br, fac, 0, nl, n, N)
+                _rhs(X1, br, 0, nl, P, Q, ny, flags, kend, sig, ext, wk)
+                full += 1
+                _switch_fns(X1, kend, br, 0, nl, n, Q, g1, dg1)
+                any_cross = False
+                for l in range(nl):
+                    c = 0.0
                     for r in range(m_rows):
-                        if _carried(g1[r], br[r], hyst) != br[r]:
-                            cross = True
-                    if cross and it == _MAX_SPLITS:
-                        cross = False
-                    if not cross:
-                        for j in range(M):
-                            X[j] = X1[j]
-                            k1[j] = kend[j]
-                        break
-                    _switch_fns(X, k1, br, b, n, nq, N, lam, phi, ki, sat, g0, dg0)
-                    first = np.inf
-                    for r in range(m_rows):
-                        if _carried(g1[r], br[r], hyst) != br[r]:
-                            lev[r] = (1.0 if g1[r] > 0.0 else (-1.0 if g1[r] < 0.0 else 0.0)) \
-                                if br[r] == 0.0 else br[r]
-                            th[r] = _crossing(g0[r], g1[r], dg0[r], dg1[r], rem, lev[r])
-                        else:
-                            th[r] = np.inf
-                        if th[r] < first:
-                            first = th[r]
-                    row = 0
-                    for r in range(m_rows):
-                        if th[r] == first:
-                            row = r
-                            break
-                    dt1 = first * rem
-                    _rk4(X, br, dt1, k1, b, P, pr, arrs, fl, X2, sig, extra, wk, wr)
-                    _decay(X2, X, br, dt1, n, N, eps[b])
-                    for _ in range(REFINE_):
-                        _f(X2, br, b, P, pr, arrs, fl, kend, sig, extra, wk)
-                        _switch_fns(X2, kend, br, b, n, nq, N, lam, phi, ki, sat, g0, dg0)
-                        corr = (g0[row] - lev[row]) / dg0[row]
-                        if not math.isfinite(corr):
-                            corr = 0.0
-                        dt1 = min(max(dt1 - corr, 0.0), rem)
-                        _rk4(X, br, dt1, k1, b, P, pr, arrs, fl, X2, sig, extra, wk, wr)
-                        _decay(X2, X, br, dt1, n, N, eps[b])
-                        rhs_count[b] += 4
-                    for r in range(m_rows):
-                        bc[r] = br[r]
-                        if th[r] == first:
-                            bc[r] = lev[r] if br[r] == 0.0 else 0.0
-                    for r in range(m_rows):
-                        br[r] = bc[r]
-                    for j in range(M):
-                        X[j] = X2[j]
-                    _f(X, br, b, P, pr, arrs, fl, k1, sig, extra, wk)
-                    rhs_count[b] += 4
-                    rem = rem - dt1
-            ok = True
-            for j in range(M):
-                if not abs(X[j]) <= max_state:
-                    ok = False
-            if not ok:
-                bad[b] = True
+                        if _carried(g1[r, l], br[r, l], hyst) != br[r, l]:
+                            c = 1.0
+                    crossed[l] = c
+                    if c != 0.0:
+                        any_cross = True
                 for j in range(M):
-                    X[j] = 0.0
-                for r in range(m_rows):
-                    br[r] = 0.0
+                    for l in range(nl):
+                        if crossed[l] == 0.0:
+                            X[j, l] = X1[j, l]
+                            k1[j, l] = kend[j, l]
+                if any_cross:                              # the lanes that crossed: split
+                    for l in range(nl):
+                        if crossed[l] != 0.0:
+                            rhs_count[t0 + l] += _split_step(
+                                l, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g1, dg1, X2,
+                                hl, fac, bc, g0, dg0, th, lev, sig, ext, wk, wr)
+            for l in range(nl):
+                ok = True
+                for j in range(M):
+                    if not abs(X[j, l]) <= max_state:
+                        ok = False
+                if not ok:
+                    bad[t0 + l] = True
+                    for j in range(M):
+                        X[j, l] = 0.0
+                    for r in range(m_rows):
+                        br[r, l] = 0.0
+        for l in range(nl):
+            rhs_count[t0 + l] += 4 * full
 
 
 HYSTERESIS_ = HYSTERESIS
 REFINE_ = REFINE
 
 
-def _per_run(v, nb, dtype=float):
-    return np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=dtype), (nb,)))
-
-
-def _stack(a, nb, ndim):
-    """A LinkArrays field as (..., nb): shared arrays get the run axis."""
+def _rows(a, nb, ndim):
+    """A LinkArrays field as a table, one row per distinct model: (1, k) when shared, else (nb, k)."""
     a = np.asarray(a, dtype=float)
-    if a.ndim == ndim - 1:
-        a = a[..., None]
-    return np.ascontiguousarray(np.broadcast_to(a, a.shape[:-1] + (nb,)))
+    if a.ndim == ndim - 1 or a.shape[-1] == 1:          # shared by the chunk (no or a singleton axis)
+        return a.reshape(1, -1) if a.ndim == ndim - 1 else a.reshape(-1, 1).T
+    return a.reshape(-1, nb).T
+
+
+def _table(fields, nb):
+    """Distinct models' rows (P, k) of the fields [(array, ndim), ...], and each run's row index."""
+    parts = [_rows(a, nb, ndim) for a, ndim in fields]
+    P = max(p.shape[0] for p in parts)
+    tab = np.ascontiguousarray(np.concatenate([np.broadcast_to(p, (P, p.shape[1])) for p in parts],
+                                              axis=1))
+    idx = np.zeros(nb, dtype=np.int64) if P == 1 else np.arange(nb, dtype=np.int64)
+    return tab, idx
 
 
 def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
@@ -442,24 +647,19 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
     clipped = switching and bool(np.any(np.asarray(q.sat, dtype=bool)))
     m_rows = 2 * n if clipped else n
     pa, ca = q.pa, q.ca
-
-    def scal(v):
-        return _per_run(v, nb)
-
-    Al = _stack(pa.Al, nb, 3)
-    u = _stack(pa.u, nb, 2)
-    M0invT = _stack(pa.M0invT, nb, 3)
-    G = _stack(pa.G, nb, 3)
-    Gc = _stack(ca.G, nb, 3)
-    C = _stack(pa.C, nb, 3)
-    arrs = (Al, u, scal(pa.u00), M0invT, G, scal(ca.m00), Gc)
-    signs = np.ascontiguousarray(np.array([_per_run(s, nb) for s in q.signs]).reshape(n, nb)) \
-        if q.has_smc else np.zeros((n, nb))
-    zero = np.zeros(nb)
-    pr = (scal(q.ref), scal(q.kp), scal(q.kd), scal(q.lam) if q.has_smc else zero,
-          scal(q.phi) if q.has_smc else np.ones(nb), scal(q.ks) if q.has_smc else zero,
-          scal(q.ki) if q.has_int else zero, scal(q.leak) if q.has_int else zero,
-          scal(q.eps) if q.has_int else np.ones(nb), _per_run(q.sat, nb, bool), signs)
+    # per-run parameters: one row each (shared values broadcast along the row)
+    prm = np.empty((_PRM + n, nb))
+    smc, pi = q.has_smc, q.has_int
+    for r, v in ((_REF, q.ref), (_KP, q.kp), (_KD, q.kd), (_LAM, q.lam if smc else 0.0),
+                 (_PHI, q.phi if smc else 1.0), (_KS, q.ks if smc else 0.0),
+                 (_KI, q.ki if pi else 0.0), (_LEAK, q.leak if pi else 0.0),
+                 (_EPS, q.eps if pi else 1.0), (_SAT, q.sat if pi else False)):
+        prm[r] = v
+    for i in range(n):
+        prm[_PRM + i] = q.signs[i] if smc else 0.0
+    ny = np.shape(pa.C)[0]
+    ptab, pidx = _table([(pa.Al, 3), (pa.u, 2), (pa.u00, 1), (pa.M0invT, 3), (pa.G, 3), (pa.C, 3)], nb)
+    ctab, cidx = _table([(ca.m00, 1), (ca.G, 3)], nb)
     flags = tuple(1 if on else None for on in (q.nonlinear, q.modal, q.has_smc, q.has_int, switching,
                                                  clipped))
     T = np.asarray(ctx.T, dtype=float)
@@ -472,25 +672,29 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
     rhs = np.zeros(nb, dtype=np.int64)
     P = (0,) * n
     M = 2 * (n + 1) + (n if q.has_int else 0)
-    work = np.zeros(9 * M + 8 * m_rows + n + 3 + 5 * (n + 1))     # the kernel allocates nothing
+    nq = n + 1
+    rows = (_PRM + n + 1 + n * n + ptab.shape[1]) + 9 * M + 8 * m_rows + n + 3 + _WK * nq + 3
+    W = np.zeros((rows, min(_LANES, nb)))                     # the kernel allocates nothing
     data = getattr(out, "data", None)
     direct = isinstance(data, dict) and all(s in data for s in names)   # a SeriesRecorder (nT, nb)
-    rec = np.zeros((min(nb, _BLOCK), keep.size, T.size))          # run-major: the kernel's order
+    blk = min(nb, _BLOCK)
+    # time-major (signal, nT, runs): whole samples of a block, as the recorders take them
+    rec = np.empty((keep.size, T.size, blk))
     # Another recorder (e.g. MetricsRecorder) takes whole samples in time order: the chunk's
-    # series are gathered time-major here (bounded by the chunk size) and handed over once.
+    # series are gathered here (bounded by the chunk size) and handed over once.
     full = None if direct or nb <= _BLOCK else {s: np.empty((T.size, nb)) for s in names}
     for b0 in range(0, nb, _BLOCK):
         b1 = min(nb, b0 + _BLOCK)
-        kernel(P, pr, arrs, C, flags, T, int(m_sub), float(ctx.max_state), keep, rec, bad, rhs, work,
-               b0, b1)
+        kernel(P, flags, prm, ptab, pidx, ctab, cidx, ny, T, int(m_sub), float(ctx.max_state), keep,
+               rec, bad, rhs, W, b0, b1)
         for j, s in enumerate(names):
-            block = rec[:b1 - b0, j, :]                                # (runs, nT)
+            block = rec[j, :, :b1 - b0]                                # (nT, runs)
             if direct:
-                data[s][:, b0:b1] = block.T
+                data[s][:, b0:b1] = block
             elif full is not None:
-                full[s][:, b0:b1] = block.T
+                full[s][:, b0:b1] = block
             else:                                                      # the whole chunk: hand over
-                out.write_block(0, s, block.T)
+                out.write_block(0, s, block)
     if full is not None:
         for s in names:
             if hasattr(out, "write_block"):
