@@ -70,13 +70,14 @@ def _offsets(n, ny):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _rhs(X, br, lo, hi, P, Q, ny, flags, dX, sig, ext, wk):
+def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk):
     """Ẋ of lanes lo ≤ l < hi at X (frozen branches br when flags[4] is on).
 
     ext rows (u_r, u_f, tau); sig rows σ_i; the modal forces are left in wk[:n]; wk is scratch
     (_WK nq rows). Each statement is one loop over the lanes (few arrays per loop: LLVM vectorizes
     it), in the numpy engine's order of operations.
     """
+    hi = lo + len(LN)               # LN: a tuple of lanes (its length is a constant)
     n = len(P)                  # P: a tuple of n zeros, flags: 1 (on) or None (off) per switch,
     nq = n + 1                  # so that n and the structure are compile-time constants
     N = 2 * nq
@@ -246,8 +247,9 @@ def _rhs(X, br, lo, hi, P, Q, ny, flags, dX, sig, ext, wk):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _rk4(X, br, hl, k1, lo, hi, P, Q, ny, flags, out, sig, ext, wk, wr):
+def _rk4(X, br, hl, k1, lo, LN, P, Q, ny, flags, out, sig, ext, wk, wr):
     """One RK4 step of hl[l] for lanes lo ≤ l < hi into out (k1 given); wr: 4 M rows of scratch."""
+    hi = lo + len(LN)               # LN: a tuple of lanes (its length is a constant)
     m = X.shape[0]
     k2 = wr[0:m]
     k3 = wr[m:2 * m]
@@ -256,15 +258,15 @@ def _rk4(X, br, hl, k1, lo, hi, P, Q, ny, flags, out, sig, ext, wk, wr):
     for j in range(m):
         for l in range(lo, hi):
             xs[j, l] = X[j, l] + 0.5 * hl[l] * k1[j, l]
-    _rhs(xs, br, lo, hi, P, Q, ny, flags, k2, sig, ext, wk)
+    _rhs(xs, br, lo, LN, P, Q, ny, flags, k2, sig, ext, wk)
     for j in range(m):
         for l in range(lo, hi):
             xs[j, l] = X[j, l] + 0.5 * hl[l] * k2[j, l]
-    _rhs(xs, br, lo, hi, P, Q, ny, flags, k3, sig, ext, wk)
+    _rhs(xs, br, lo, LN, P, Q, ny, flags, k3, sig, ext, wk)
     for j in range(m):
         for l in range(lo, hi):
             xs[j, l] = X[j, l] + hl[l] * k3[j, l]
-    _rhs(xs, br, lo, hi, P, Q, ny, flags, k4, sig, ext, wk)
+    _rhs(xs, br, lo, LN, P, Q, ny, flags, k4, sig, ext, wk)
     for j in range(m):
         for l in range(lo, hi):
             out[j, l] = X[j, l] + (hl[l] / 6.0) * (k1[j, l] + 2.0 * k2[j, l] + 2.0 * k3[j, l]
@@ -272,8 +274,9 @@ def _rk4(X, br, hl, k1, lo, hi, P, Q, ny, flags, out, sig, ext, wk, wr):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _decay(Xn, Xo, br, fac, lo, hi, n, N):
+def _decay(Xn, Xo, br, fac, lo, LN, n, N):
     """The exact reset decay I·fac (fac = exp(−dt/ε) per lane) of the modes outside (br ≠ 0)."""
+    hi = lo + len(LN)               # LN: a tuple of lanes (its length is a constant)
     for i in range(n):
         for l in range(lo, hi):
             if br[i, l] != 0.0:
@@ -281,8 +284,9 @@ def _decay(Xn, Xo, br, fac, lo, hi, n, N):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _switch_fns(X, dX, br, lo, hi, n, Q, g, dg):
+def _switch_fns(X, dX, br, lo, LN, n, Q, g, dg):
     """The switching functions g (σ_i, and σ_i + K_I I_i for a clipped law) and their rates."""
+    hi = lo + len(LN)               # LN: a tuple of lanes (its length is a constant)
     nq = n + 1
     N = 2 * nq
     for i in range(n):
@@ -365,18 +369,19 @@ def _split_step(l, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g1, dg1, X2,
     M = X.shape[0]
     hyst = HYSTERESIS_
     eps = Q[_EPS, l]
-    lo, hi = l, l + 1
+    lo = l
+    ONE = (0,)                      # one lane
     count = 0
     rem = h
     for it in range(_MAX_SPLITS + 1):
         if it > 0:
             hl[l] = rem
-            _rk4(X, br, hl, k1, lo, hi, P, Q, ny, flags, X1, sig, ext, wk, wr)
+            _rk4(X, br, hl, k1, lo, ONE, P, Q, ny, flags, X1, sig, ext, wk, wr)
             fac[l] = np.exp(-rem / eps)
-            _decay(X1, X, br, fac, lo, hi, n, N)
-            _rhs(X1, br, lo, hi, P, Q, ny, flags, kend, sig, ext, wk)
+            _decay(X1, X, br, fac, lo, ONE, n, N)
+            _rhs(X1, br, lo, ONE, P, Q, ny, flags, kend, sig, ext, wk)
             count += 4
-            _switch_fns(X1, kend, br, lo, hi, n, Q, g1, dg1)
+            _switch_fns(X1, kend, br, lo, ONE, n, Q, g1, dg1)
             cross = False
             for r in range(m_rows):
                 if _carried(g1[r, l], br[r, l], hyst) != br[r, l]:
@@ -388,7 +393,7 @@ def _split_step(l, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g1, dg1, X2,
                     X[j, l] = X1[j, l]
                     k1[j, l] = kend[j, l]
                 break
-        _switch_fns(X, k1, br, lo, hi, n, Q, g0, dg0)
+        _switch_fns(X, k1, br, lo, ONE, n, Q, g0, dg0)
         first = np.inf
         for r in range(m_rows):
             if _carried(g1[r, l], br[r, l], hyst) != br[r, l]:
@@ -406,20 +411,20 @@ def _split_step(l, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g1, dg1, X2,
                 break
         dt1 = first * rem
         hl[l] = dt1
-        _rk4(X, br, hl, k1, lo, hi, P, Q, ny, flags, X2, sig, ext, wk, wr)
+        _rk4(X, br, hl, k1, lo, ONE, P, Q, ny, flags, X2, sig, ext, wk, wr)
         fac[l] = np.exp(-dt1 / eps)
-        _decay(X2, X, br, fac, lo, hi, n, N)
+        _decay(X2, X, br, fac, lo, ONE, n, N)
         for _ in range(REFINE_):
-            _rhs(X2, br, lo, hi, P, Q, ny, flags, kend, sig, ext, wk)
-            _switch_fns(X2, kend, br, lo, hi, n, Q, g0, dg0)
+            _rhs(X2, br, lo, ONE, P, Q, ny, flags, kend, sig, ext, wk)
+            _switch_fns(X2, kend, br, lo, ONE, n, Q, g0, dg0)
             corr = (g0[row, l] - lev[row, l]) / dg0[row, l]
             if not math.isfinite(corr):
                 corr = 0.0
             dt1 = min(max(dt1 - corr, 0.0), rem)
             hl[l] = dt1
-            _rk4(X, br, hl, k1, lo, hi, P, Q, ny, flags, X2, sig, ext, wk, wr)
+            _rk4(X, br, hl, k1, lo, ONE, P, Q, ny, flags, X2, sig, ext, wk, wr)
             fac[l] = np.exp(-dt1 / eps)
-            _decay(X2, X, br, fac, lo, hi, n, N)
+            _decay(X2, X, br, fac, lo, ONE, n, N)
             count += 4
         for r in range(m_rows):
             bc[r, l] = br[r, l]
@@ -429,7 +434,7 @@ def _split_step(l, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g1, dg1, X2,
             br[r, l] = bc[r, l]
         for j in range(M):
             X[j, l] = X2[j, l]
-        _rhs(X, br, lo, hi, P, Q, ny, flags, k1, sig, ext, wk)
+        _rhs(X, br, lo, ONE, P, Q, ny, flags, k1, sig, ext, wk)
         count += 4
         rem = rem - dt1
     hl[l] = h
@@ -438,7 +443,7 @@ def _split_step(l, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g1, dg1, X2,
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def kernel(P, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, keep, rec, bad,
+def kernel(P, LN, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, keep, rec, bad,
            rhs_count, W, b0, b1):
     """Runs b0 ≤ b < b1, in tiles of W.shape[1] lanes: rec[j, k, b - b0] = signal keep[j] at T[k]
     (ids: the link outputs C x, then tau, u_r, u_f, theta_error, sigma_i, f_i).
@@ -455,7 +460,7 @@ def kernel(P, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, keep,
     ns = n if flags[3] is not None else 0
     M = N + ns
     nT = T.shape[0]
-    L = W.shape[1]
+    L = len(LN)                     # lanes per tile (W has L columns)
     h = (T[1] - T[0]) / m_sub
     hyst = HYSTERESIS_
     o_m00c, _o_gc, o_al, _o_u, _o_u00, _o_mi, _o_g, o_c, nQ = _offsets(n, ny)
@@ -504,33 +509,34 @@ def kernel(P, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, keep,
     for t0 in range(b0, b1, L):
         nl = min(b1, t0 + L) - t0
         # the tile's rows: per-run parameters, the controllers' and the plants' matrices
-        for r in range(_PRM + n):
-            for l in range(nl):
-                Q[r, l] = prm[r, t0 + l]
-        for l in range(nl):
-            pc = cidx[t0 + l]
+        # (a last tile of nl < L runs is padded with copies of its last run, not recorded)
+        for l in range(L):
+            b = t0 + min(l, nl - 1)
+            for r in range(_PRM + n):
+                Q[r, l] = prm[r, b]
+            pc = cidx[b]
             for r in range(nct):
                 Q[o_m00c + r, l] = ctab[pc, r]
-            pp = pidx[t0 + l]
+            pp = pidx[b]
             for r in range(npl):
                 Q[o_al + r, l] = ptab[pp, r]
-        for l in range(nl):
+        for l in range(L):
             hl[l] = h
             fac[l] = np.exp(-h / Q[_EPS, l])
         for j in range(M):
-            for l in range(nl):
+            for l in range(L):
                 X[j, l] = 0.0
         for r in range(m_rows):
-            for l in range(nl):
+            for l in range(L):
                 br[r, l] = 0.0
         if switching:
-            _switch_fns(X, X, br, 0, nl, n, Q, g0, dg0)
+            _switch_fns(X, X, br, 0, LN, n, Q, g0, dg0)
             for r in range(m_rows):
-                for l in range(nl):
+                for l in range(L):
                     br[r, l] = _branch(g0[r, l])
         full = 0
         for k in range(nT):
-            _rhs(X, br, 0, nl, P, Q, ny, flags, k1, sig, ext, wk)
+            _rhs(X, br, 0, LN, P, Q, ny, flags, k1, sig, ext, wk)
             for j in range(keep.shape[0]):
                 r = keep[j]
                 dst = rec[j, k]
@@ -563,22 +569,25 @@ def kernel(P, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, keep,
             for _j in range(m_sub):
                 if not switching:
                     if _j > 0:
-                        _rhs(X, br, 0, nl, P, Q, ny, flags, k1, sig, ext, wk)
-                    _rk4(X, br, hl, k1, 0, nl, P, Q, ny, flags, X1, sig, ext, wk, wr)
+                        _rhs(X, br, 0, LN, P, Q, ny, flags, k1, sig, ext, wk)
+                    _rk4(X, br, hl, k1, 0, LN, P, Q, ny, flags, X1, sig, ext, wk, wr)
                     full += 1
                     for j in range(M):
-                        for l in range(nl):
+                        for l in range(L):
                             X[j, l] = X1[j, l]
                     continue
                 # the whole tile, branches frozen (k1 carried from the last sub-step)
-                _rk4(X, br, hl, k1, 0, nl, P, Q, ny, flags, X1, sig, ext, wk, wr)
-                _decay(X1, X, br, fac, 0, nl, n, N)
-                _rhs(X1, br, 0, nl, P, Q, ny, flags, kend, sig, ext, wk)
+                _rk4(X, br, hl, k1, 0, LN, P, Q, ny, flags, X1, sig, ext, wk, wr)
+                _decay(X1, X, br, fac, 0, LN, n, N)
+                _rhs(X1, br, 0, LN, P, Q, ny, flags, kend, sig, ext, wk)
                 full += 1
-                _switch_fns(X1, kend, br, 0, nl, n, Q, g1, dg1)
+                _switch_fns(X1, kend, br, 0, LN, n, Q, g1, dg1)
                 any_cross = False
-                for l in range(nl):
+                for l in range(L):
                     c = 0.0
+                    if l >= nl:                            # a padding lane: not split
+                        crossed[l] = c
+                        continue
                     for r in range(m_rows):
                         if _carried(g1[r, l], br[r, l], hyst) != br[r, l]:
                             c = 1.0
@@ -586,7 +595,7 @@ def kernel(P, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, keep,
                     if c != 0.0:
                         any_cross = True
                 for j in range(M):
-                    for l in range(nl):
+                    for l in range(L):
                         if crossed[l] == 0.0:
                             X[j, l] = X1[j, l]
                             k1[j, l] = kend[j, l]
@@ -596,13 +605,14 @@ def kernel(P, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, keep,
                             rhs_count[t0 + l] += _split_step(
                                 l, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g1, dg1, X2,
                                 hl, fac, bc, g0, dg0, th, lev, sig, ext, wk, wr)
-            for l in range(nl):
+            for l in range(L):
                 ok = True
                 for j in range(M):
                     if not abs(X[j, l]) <= max_state:
                         ok = False
                 if not ok:
-                    bad[t0 + l] = True
+                    if l < nl:
+                        bad[t0 + l] = True
                     for j in range(M):
                         X[j, l] = 0.0
                     for r in range(m_rows):
@@ -674,7 +684,8 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
     M = 2 * (n + 1) + (n if q.has_int else 0)
     nq = n + 1
     rows = (_PRM + n + 1 + n * n + ptab.shape[1]) + 9 * M + 8 * m_rows + n + 3 + _WK * nq + 3
-    W = np.zeros((rows, min(_LANES, nb)))                     # the kernel allocates nothing
+    lanes = _LANES                    # one compiled tile width (a small batch pads its one tile)
+    W = np.zeros((rows, lanes))                               # the kernel allocates nothing
     data = getattr(out, "data", None)
     direct = isinstance(data, dict) and all(s in data for s in names)   # a SeriesRecorder (nT, nb)
     blk = min(nb, _BLOCK)
@@ -685,8 +696,8 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
     full = None if direct or nb <= _BLOCK else {s: np.empty((T.size, nb)) for s in names}
     for b0 in range(0, nb, _BLOCK):
         b1 = min(nb, b0 + _BLOCK)
-        kernel(P, flags, prm, ptab, pidx, ctab, cidx, ny, T, int(m_sub), float(ctx.max_state), keep,
-               rec, bad, rhs, W, b0, b1)
+        kernel(P, (0,) * lanes, flags, prm, ptab, pidx, ctab, cidx, ny, T, int(m_sub),
+               float(ctx.max_state), keep, rec, bad, rhs, W, b0, b1)
         for j, s in enumerate(names):
             block = rec[j, :, :b1 - b0]                                # (nT, runs)
             if direct:
