@@ -59,6 +59,7 @@ def test_numba_engine_equals_the_numpy_engine(table1, loop, law, kw):
     b = simulate_batch(loop, p, law=law, link=table1, tf=3.0, outputs="all", engine="numba", **kw)
     assert a.info["engine"] == "numpy" and b.info["engine"] == "numba"
     assert a.info["rhs_per_run"] == b.info["rhs_per_run"]      # the same steps and splits
+    assert a.info.get("split_steps") == b.info.get("split_steps")
     _agree(a, b)
 
 
@@ -75,6 +76,34 @@ def test_numba_engine_two_modes_other_links_one_run_and_divergence(law):
     a = simulate_batch("pd", p, tf=2.0, max_state=2.0, engine="numpy")
     b = simulate_batch("pd", p, tf=2.0, max_state=2.0, engine="numba")
     assert b.diverged.tolist() == [False, True]
+    _agree(a, b)
+
+
+def test_numba_tiles_lanes_crossing_at_different_steps_and_partial_tiles(table1):
+    """Lanes of one tile cross |sigma| = 1 at different steps (only those redo the step), the last
+    tile is partial (B not a multiple of the lanes) and a chunk spans two kernel blocks; per-run
+    plants and controllers (controller_model="plant")."""
+    pytest.importorskip("numba", reason="numba not installed (pip install flexctl[fast])")
+    from flexctl.sim._numba_continuous import _BLOCK, _LANES
+
+    B = _BLOCK + _LANES // 2 + 3                   # two blocks, the last tile partial
+    assert B % _LANES
+    rng = np.random.default_rng(7)
+    p = {"kp": rng.uniform(3.0, 8.0, B), "reference": rng.uniform(0.5, 1.5, B),
+         "ks": rng.uniform(0.3, 3.0, B), "lam": rng.uniform(2.0, 12.0, B),
+         "phi": rng.uniform(0.02, 0.3, B), "link_EI": rng.choice([10.0, 11.82, 13.0], B)}
+    kw = dict(law="zero-offset", link=table1, tf=1.5, outputs=("theta", "tau", "sigma_1"),
+              controller_model="plant", chunk_size=B)
+    a = simulate_batch("hybrid", p, engine="numpy", **kw)
+    b = simulate_batch("hybrid", p, engine="numba", **kw)
+    assert a.info["split_steps"] == b.info["split_steps"] > B      # many crossings ...
+    assert a.info["rhs_per_run"] == b.info["rhs_per_run"]
+    s = a.outputs["sigma_1"]
+    outside = np.abs(s) > 1.0
+    first = np.where(outside.any(axis=1), np.argmax(outside, axis=1), -1)
+    # ... at different output steps across the runs (hence across the lanes of each tile)
+    for t0 in range(0, B, _LANES):
+        assert np.unique(first[t0:t0 + _LANES]).size > 1
     _agree(a, b)
 
 

@@ -358,11 +358,12 @@ def _crossing(y0, y1, d0, d1, h, level):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _split_step(l, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g1, dg1, X2, hl, fac, bc, g0,
-                dg0, th, lev, sig, ext, wk, wr):
+def _split_step(l, b, splits, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g1, dg1, X2, hl,
+                fac, bc, g0, dg0, th, lev, sig, ext, wk, wr):
     """The rest of one switching-aware step of lane l, whose full step (X1, kend, g1, dg1 from X
     over h) crossed: the split logic of :func:`flexctl.sim.switching.switching_rk4_step` on the
-    one lane. X, k1, br are updated in place; returns the right-hand sides it took."""
+    one lane (run b). X, k1, br are updated in place, splits[b] counts the splits; returns the
+    right-hand sides it took."""
     n = len(P)
     nq = n + 1
     N = 2 * nq
@@ -436,6 +437,7 @@ def _split_step(l, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g1, dg1, X2,
             X[j, l] = X2[j, l]
         _rhs(X, br, lo, ONE, P, Q, ny, flags, k1, sig, ext, wk)
         count += 4
+        splits[b] += 1
         rem = rem - dt1
     hl[l] = h
     fac[l] = np.exp(-h / eps)
@@ -444,7 +446,7 @@ def _split_step(l, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g1, dg1, X2,
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def kernel(P, LN, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, keep, rec, bad,
-           rhs_count, W, b0, b1):
+           rhs_count, splits, W, b0, b1):
     """Runs b0 ≤ b < b1, in tiles of W.shape[1] lanes: rec[j, k, b - b0] = signal keep[j] at T[k]
     (ids: the link outputs C x, then tau, u_r, u_f, theta_error, sigma_i, f_i).
 
@@ -603,8 +605,8 @@ def kernel(P, LN, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, k
                     for l in range(nl):
                         if crossed[l] != 0.0:
                             rhs_count[t0 + l] += _split_step(
-                                l, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g1, dg1, X2,
-                                hl, fac, bc, g0, dg0, th, lev, sig, ext, wk, wr)
+                                l, t0 + l, splits, h, P, Q, ny, flags, m_rows, X, k1, br, X1,
+                                kend, g1, dg1, X2, hl, fac, bc, g0, dg0, th, lev, sig, ext, wk, wr)
             for l in range(L):
                 ok = True
                 for j in range(M):
@@ -680,6 +682,7 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
     keep = np.array([labels.index(s) for s in names], dtype=np.int64)
     bad = np.zeros(nb, dtype=np.bool_)
     rhs = np.zeros(nb, dtype=np.int64)
+    splits = np.zeros(nb, dtype=np.int64)
     P = (0,) * n
     M = 2 * (n + 1) + (n if q.has_int else 0)
     nq = n + 1
@@ -697,7 +700,7 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
     for b0 in range(0, nb, _BLOCK):
         b1 = min(nb, b0 + _BLOCK)
         kernel(P, (0,) * lanes, flags, prm, ptab, pidx, ctab, cidx, ny, T, int(m_sub),
-               float(ctx.max_state), keep, rec, bad, rhs, W, b0, b1)
+               float(ctx.max_state), keep, rec, bad, rhs, splits, W, b0, b1)
         for j, s in enumerate(names):
             block = rec[j, :, :b1 - b0]                                # (nT, runs)
             if direct:
@@ -716,4 +719,6 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
     if stats is not None:
         stats["rhs"] = stats.get("rhs", 0) + int(rhs.sum())
         stats["rhs_per_run"] = float(rhs.mean())
+        if switching:
+            stats["splits"] = stats.get("splits", 0) + int(splits.sum())
     return out.result(), bad

@@ -89,6 +89,7 @@ from ..plant.model import (
     _FIELDS,
     PARAM_PREFIX,
     FlexibleLink,
+    LinkArrays,
     cached_link,
     check_link,
     default_link,
@@ -378,6 +379,12 @@ def _per_run(value, rows):
     return float(value)
 
 
+def _take_runs(stacked, index):
+    """The runs' columns ``index`` of models stacked along the last axis (``stack_link_arrays``)."""
+    return LinkArrays(stacked.n_modes, *(np.asarray(getattr(stacked, f))[..., index]
+                                         for f in LinkArrays._fields[1:]))
+
+
 def _stack_scalars(values, index, rows):
     """Per-element scalars from one value per model: float if all equal, else (B_chunk,)."""
     vals = np.asarray(values, dtype=float)[index[rows]]
@@ -625,6 +632,10 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         sat_all = np.isin(per, LAW_SATURATES)
     plant_arrays = [m.arrays for m in models]
     ctrl_arrays = [m.arrays for m in cmodels]
+    # the distinct models stacked once (..., P); a chunk takes its runs' columns (the values of
+    # stack_link_arrays(arrays, index) without restacking every model per chunk)
+    plant_stack, ctrl_stack = (stack_link_arrays(a) if len(a) > 1 else None
+                               for a in (plant_arrays, ctrl_arrays))
     if loop == "fuzzy":
         vsigns = [float(vibration_sign(m)) for m in cmodels]
         zoh = [zoh_matrices(m._A, m._Bv[:, None], dt) for m in models] if plant == "linear" else None
@@ -644,8 +655,10 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
             pa, ca = plant_arrays[midx[b0]], ctrl_arrays[cidx[b0]]
         else:
             p = {k: _per_run(v, rows) for k, v in table.items()}
-            pa = stack_link_arrays(plant_arrays, midx[rows])
-            ca = stack_link_arrays(ctrl_arrays, cidx[rows])
+            pa = _take_runs(plant_stack, midx[rows]) if plant_stack is not None \
+                else stack_link_arrays(plant_arrays)
+            ca = _take_runs(ctrl_stack, cidx[rows]) if ctrl_stack is not None \
+                else stack_link_arrays(ctrl_arrays)
         common = dict(n=n, nb=nb, plant=pa, ctrl=ca, p=p, nonlinear=plant == "nonlinear", T=T,
                       max_state=max_state)
         if loop == "fuzzy":
