@@ -3,7 +3,9 @@
 The rows of ``benchmarks/bench.py`` (``simulate_batch(loop, params, law=..., tf=10.0,
 outputs=())``, params ``reference`` ~ U(0.5, 1.5) and ``kp`` ~ U(4, 6); the 400-plant row over
 ``link_payload_mass`` × ``link_EI`` on a 20 × 20 grid), timed as the whole call (front end,
-kernel, metrics) / B, the median of ``--reps`` calls after an untimed warm-up call.
+kernel, metrics) / B, the median of ``--reps`` calls after an untimed warm-up call; beside the
+wall time, the process's CPU time (on a shared machine with more runnable processes than cores
+the wall time also counts the waits for a core).
 
     python benchmarks/bench_continuous_rows.py [--B 10000] [--reps 3] [--engines numpy numba]
 """
@@ -50,15 +52,17 @@ def main():
             else:
                 params = batch_params(loop, args.B, np.random.default_rng(0))
             flexctl.simulate_batch(loop, None, law=law, link=link, tf=0.1, outputs=(), engine=engine)
-            runs = []
+            runs, cpu = [], []
             for _ in range(args.reps):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 res = flexctl.simulate_batch(loop, params, law=law, link=link, tf=10.0, outputs=(),
                                              engine=engine)
                 runs.append(time.perf_counter() - t0)
+                cpu.append(time.process_time() - c0)
             per = [r / len(res) * 1e3 for r in runs]
-            print(f"  {engine:6s} {name:34s} {statistics.median(per):7.3f} ms/traj "
-                  f"(runs {', '.join(f'{p:.3f}' for p in per)})", flush=True)
+            print(f"  {engine:6s} {name:34s} wall {statistics.median(per):7.3f} ms/traj "
+                  f"(runs {', '.join(f'{p:.3f}' for p in per)}), CPU "
+                  f"{statistics.median(cpu) / len(res) * 1e3:7.3f} ms/traj", flush=True)
 
 
 if __name__ == "__main__":
