@@ -27,6 +27,7 @@ Roots of the determinant are bracketed on a fine grid of βL and refined with
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -35,6 +36,20 @@ from scipy.optimize import brentq
 from .._validate import check_finite_array, check_int, check_nonnegative, check_positive
 from ..plant.params import SCALE_RANGE, LinkParams, check_payload
 from ..vocabulary import MAX_MODES
+
+
+@functools.lru_cache(maxsize=8)
+def _gauss_legendre(m: int) -> tuple[np.ndarray, np.ndarray]:
+    """The m-point Gauss–Legendre nodes and weights on [-1, 1], computed once per m.
+
+    ``numpy.polynomial.legendre.leggauss(120)`` costs ~7 ms, about half of building a
+    :class:`FlexibleLink`; a 400-plant batch builds 400 shapes with the same m. The arrays are
+    returned read-only (shared by every shape).
+    """
+    xg, wg = np.polynomial.legendre.leggauss(m)
+    xg.flags.writeable = False
+    wg.flags.writeable = False
+    return xg, wg
 
 __all__ = ["exact_frequencies", "exact_betas", "ModeShapes", "MAX_MODES"]
 
@@ -200,7 +215,7 @@ class ModeShapes:
             coeffs.append(np.linalg.svd(B)[2][-1])
         self.coeffs = np.array(coeffs)
         # Gauss–Legendre nodes on [0, L]: exact to rounding for these shapes.
-        xg, wg = np.polynomial.legendre.leggauss(max(120, 12 * self.n))
+        xg, wg = _gauss_legendre(max(120, 12 * self.n))
         self.quad_x = 0.5 * self.length * (xg + 1.0)
         self.quad_w = 0.5 * self.length * wg
         raw = self._eval_raw(self.quad_x, 0)
