@@ -13,7 +13,7 @@ right-hand side of an interconnect.
 
 from __future__ import annotations
 
-import control as ct
+from ._lazy import control as ct
 
 __all__ = ["ERROR_SUM", "error_junction"]
 

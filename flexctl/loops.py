@@ -22,10 +22,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import control as ct
 import numpy as np
 
 from ._guards import spectral_radius
+from ._lazy import control as ct
 from ._validate import (
     check_choice,
     check_name,

@@ -14,11 +14,10 @@ from __future__ import annotations
 
 import math
 
-import control as ct
 import numpy as np
-import scipy.signal
 
 from ._guards import MAX_SUBSTEPS, check_finite_result
+from ._lazy import control as ct
 from ._ops import mv
 from ._validate import check_choice, check_finite_array, check_int, check_name, check_positive
 
@@ -88,6 +87,8 @@ def zoh_matrices(A, B, dt):
     if not np.all(np.isfinite(big)) or np.abs(big).max() > 1e100:
         raise ValueError(f"dt = {dt:g} s times the entries of A, B is too large ({np.abs(big).max():.3g}) "
                          "for the matrix exponential e^(A dt): shorten dt.")
+    import scipy.signal  # here: scipy.signal costs ~0.4 s to import (flexctl compare needs no ZOH)
+
     with np.errstate(all="ignore"):
         Ad, Bd, _, _, _ = scipy.signal.cont2discrete((A, B, np.zeros((1, n)), np.zeros((1, m))), dt,
                                                      method="zoh")

@@ -45,9 +45,11 @@ def _fresh(code):
 def test_import_flexctl_does_not_import_control():
     out = _fresh("import sys, flexctl; print('control' in sys.modules, 'numpy' in sys.modules);"
                  "flexctl.TABLE1; print('control' in sys.modules);"
-                 "flexctl.FlexibleLink; print('control' in sys.modules)")
-    # nothing heavy at import; LinkParams needs no python-control; the link does
-    assert out == ["False", "False", "False", "True"]
+                 "flexctl.FlexibleLink; print('control' in sys.modules);"
+                 "flexctl.FlexibleLink().linear(); print('control' in sys.modules)")
+    # nothing heavy at import; LinkParams and the link's arrays need no python-control (it is
+    # imported on first use, flexctl._lazy); its StateSpace does
+    assert out == ["False", "False", "False", "False", "True"]
 
 
 def test_cli_help_does_not_import_control():

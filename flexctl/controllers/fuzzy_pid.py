@@ -18,10 +18,10 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import control as ct
 import numpy as np
 
 from .._guards import check_finite_result
+from .._lazy import control as ct
 from .._ops import clip, where
 from .._validate import check_name, check_positive, check_real, show
 from ..controllers.fuzzy import check_universe, fuzzy_block

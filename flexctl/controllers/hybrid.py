@@ -22,9 +22,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import control as ct
 import numpy as np
 
+from .._lazy import control as ct
 from .._ops import clip, sign, where
 from .._sentinel import DEFAULT
 from .._validate import (

@@ -17,10 +17,10 @@ with zero steady-state error without an integrator, on the linear and on the non
 
 from __future__ import annotations
 
-import control as ct
 import numpy as np
 
 from .._guards import check_finite_result
+from .._lazy import control as ct
 from .._validate import (
     check_finite_array,
     check_name,

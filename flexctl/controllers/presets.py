@@ -18,9 +18,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-import control as ct
 import numpy as np
 
+from .._lazy import control as ct
 from .._validate import (
     check_name,
     check_positive,

@@ -22,11 +22,11 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import control as ct
 import numpy as np
 import scipy.linalg
 
 from .._guards import check_finite_result
+from .._lazy import control as ct
 from .._ops import dot, mv
 from .._validate import (
     check_bool,

@@ -44,10 +44,10 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-import control as ct
 import numpy as np
 
 from .._guards import MAX_SAMPLES, MAX_STEPS, grid_points, spectral_radius
+from .._lazy import control as ct
 from .._validate import check_choice, check_finite_array, check_int, check_positive, check_real, show
 from ..guards import check_loop_params, warn_reference
 from ..loops import spec_of
