@@ -221,10 +221,16 @@ def check_path(name: str, value) -> Path:
 
 
 def check_response(name: str, value):
-    """Return ``value``, or raise unless it is a ``control.TimeResponseData``."""
-    import control as ct
+    """Return ``value``, or raise unless it is a ``control.TimeResponseData`` (or a ``_trace.Trace``).
 
-    if not isinstance(value, ct.TimeResponseData):
+    A :class:`flexctl._trace.Trace` (the arrays of a batch run) passes too; python-control is
+    not imported for the check when it has not been imported (nothing is a
+    ``TimeResponseData`` then).
+    """
+    from ._lazy import is_control
+    from ._trace import Trace
+
+    if not (isinstance(value, Trace) or is_control(value, "TimeResponseData")):
         raise TypeError(f"{name} must be a control.TimeResponseData (e.g. from flexctl.simulate), "
                         f"got {show(value)} of type {type(value).__name__}.")
     return value

@@ -78,6 +78,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._guards import MAX_BATCH_STEPS, check_step_count, grid_points
+from .._trace import Trace
 from .._validate import check_choice, check_int, check_positive, show
 from ..controllers.hybrid import (
     augmented_pd,
@@ -249,17 +250,23 @@ class BatchResult:
         """Run ``i`` as a ``control.TimeResponseData`` with the kept outputs (all by ``outputs="all"``).
 
         Same output names and order as the python-control loop; input
-        ``theta_ref``; no states.
+        ``theta_ref``; no states. ``self.trace(i).to_response()``.
         """
-        import control as ct
+        return self.trace(i).to_response()
 
+    def trace(self, i: int):
+        """Run ``i`` as plain arrays (:class:`flexctl._trace.Trace`), without python-control.
+
+        The data of :meth:`response` (``time``, ``outputs`` (n, T), ``output_labels``, the input
+        ``theta_ref``); :func:`flexctl.step_metrics` and the figures read it as a response, and
+        ``.to_response()`` gives the ``control.TimeResponseData``.
+        """
         i = check_int("i", i, -len(self), len(self) - 1)
         names = [s for s in self.output_labels if s in self.outputs]
         Y = np.array([self.outputs[s][i] for s in names])
         U = np.full((1, self.time.size), float(self.params["reference"][i]))
-        return ct.TimeResponseData(self.time, Y, None, U, issiso=False, output_labels=names,
-                                   input_labels=["theta_ref"], sysname=f"batch_{self.loop}[{i}]",
-                                   title=f"Batch response {i} ({self.loop})")
+        return Trace(self.time, Y, names, U, ["theta_ref"], sysname=f"batch_{self.loop}[{i}]",
+                     title=f"Batch response {i} ({self.loop})")
 
     def rows(self) -> list[dict]:
         """One dict per run: its parameters, ``diverged`` and the metrics (for CSV tables)."""

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._trace import ResponseMap
 from .._validate import check_choice, check_int, check_nonnegative, check_positive, check_real, show
 from ..guards import warn_reference
 from ..plant.model import FlexibleLink, paper_link
@@ -97,8 +98,11 @@ class CompareResult:
 
     Attributes
     ----------
-    responses : dict
-        ``(plant, controller) → control.TimeResponseData``.
+    responses : Mapping
+        ``(plant, controller) → control.TimeResponseData``: a read-only mapping
+        (:class:`flexctl._trace.ResponseMap`) that builds each response from the batch
+        run's arrays the first time it is read (python-control is imported then; the
+        CLI, which reads none, never imports it).
     metrics : dict
         ``(plant, controller) → StepMetrics``.
     rows : list of dict
@@ -467,7 +471,7 @@ def _run_group(job):
 
 def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, workers, preset,
                       show_bar=False):
-    """Every (plant, controller) response by the batch path.
+    """Every (plant, controller) response by the batch path, as a :class:`flexctl._trace.Trace`.
 
     Each loop structure is one simulate_batch call over its controllers and plants; its
     ``engine="auto"`` rule picks the engine (compare's calls, 2 to 8 runs, take the
@@ -515,7 +519,7 @@ def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, wor
         res, wall = done[i]
         timings[("batch", key)] = timings.get(("batch", key), 0.0) + wall
         for b, case in enumerate(cases_of[i]):
-            responses[case] = res.response(b)
+            responses[case] = res.trace(b)     # arrays: no python-control until read
     return responses, timings
 
 
@@ -731,7 +735,7 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
             metrics[(pname, ctrl)] = step_metrics(resp, reference, band, residual_after=res_after)
     rows = metrics_rows(metrics, responses, reference)
     claims = check_claims(responses, metrics, reference)
-    result = CompareResult(responses, metrics, rows, claims, timings=timings,
+    result = CompareResult(ResponseMap(responses), metrics, rows, claims, timings=timings,
                            verdict=verdict(claims), by_reading=claims_by_reading(claims))
     if figures:
         say("figures")
