@@ -232,6 +232,11 @@ def rk4_substeps(system, dt, *, max_phase: float = 0.1, x0=None, u0=None) -> int
                              f"{up.size}.")
         with np.errstate(all="ignore"):
             A = _jacobian(system, xp, up)
+    return _substeps_for(A, dt, max_phase)
+
+
+def _substeps_for(A, dt, max_phase=0.1):
+    """:func:`rk4_substeps` from the Jacobian ``A`` (checked ``dt`` and ``max_phase``)."""
     if not np.all(np.isfinite(A)):
         raise ValueError("the linearization of system is not finite; pass substeps explicitly.")
     rho = float(np.max(np.abs(np.linalg.eigvals(A))))

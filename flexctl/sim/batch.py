@@ -98,7 +98,7 @@ from ..plant.model import (
     stack_link_arrays,
 )
 from ..progress import bar
-from ..sampling import rk4_substeps, zoh_matrices
+from ..sampling import _substeps_for, central_jacobian, zoh_matrices
 from ..sim.metrics import METRIC_FIELDS, step_metrics_arrays
 from ..sim.simulation import FIXED_STEP, MAX_STATE, OUTPUT_STEP, _grid
 from ..vocabulary import (
@@ -847,12 +847,24 @@ def _plants(values, plant_keys, templates, tidx, B, controller_model):
     return models, midx, models, midx
 
 
+def _link_substeps(link, dt):
+    """``rk4_substeps(link.nonlinear(), dt)`` without building the nlsys (nor importing python-control).
+
+    The same central-difference Jacobian of the link's right-hand side at rest with τ = 0
+    (what :func:`flexctl.sampling.rk4_substeps` takes of the nlsys's ``updfcn``), the same rule.
+    """
+    x0 = np.zeros(2 * (link.n_modes + 1))
+    with np.errstate(all="ignore"):
+        A = central_jacobian(lambda x: link.state_derivative(x, 0.0), x0)
+    return _substeps_for(A, dt)
+
+
 def _fuzzy_grid(tf, dt, plant, controller_model, templates, cmodels, models):
     """The fuzzy loop's sample grid and plant substeps: ``(T, n_sub, info)`` (n_sub None: exact ZOH)."""
     T = np.arange(0.0, tf + dt / 2, dt)
     if plant == "nonlinear":
         steppers = cmodels if controller_model == "plant" else templates
-        n_sub = max(rk4_substeps(m.nonlinear(), dt) for m in list(steppers) + models)
+        n_sub = max(_link_substeps(m, dt) for m in list(steppers) + models)
         check_step_count((T.size - 1) * n_sub, MAX_BATCH_STEPS,
                          f"tf = {tf:g} s at dt = {dt:g} s with {n_sub} RK4 substeps per sample",
                          name="dt")
