@@ -78,6 +78,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._guards import MAX_BATCH_STEPS, check_step_count, grid_points
+from .._trace import Trace
 from .._validate import check_choice, check_int, check_positive, show
 from ..controllers.hybrid import (
     augmented_pd,
@@ -98,7 +99,7 @@ from ..plant.model import (
     stack_link_arrays,
 )
 from ..progress import bar
-from ..sampling import rk4_substeps, zoh_matrices
+from ..sampling import _substeps_for, central_jacobian, zoh_matrices
 from ..sim.metrics import METRIC_FIELDS, step_metrics_arrays
 from ..sim.simulation import FIXED_STEP, MAX_STATE, OUTPUT_STEP, _grid
 from ..vocabulary import (
@@ -250,17 +251,23 @@ class BatchResult:
         """Run ``i`` as a ``control.TimeResponseData`` with the kept outputs (all by ``outputs="all"``).
 
         Same output names and order as the python-control loop; input
-        ``theta_ref``; no states.
+        ``theta_ref``; no states. ``self.trace(i).to_response()``.
         """
-        import control as ct
+        return self.trace(i).to_response()
 
+    def trace(self, i: int):
+        """Run ``i`` as plain arrays (:class:`flexctl._trace.Trace`), without python-control.
+
+        The data of :meth:`response` (``time``, ``outputs`` (n, T), ``output_labels``, the input
+        ``theta_ref``); :func:`flexctl.step_metrics` and the figures read it as a response, and
+        ``.to_response()`` gives the ``control.TimeResponseData``.
+        """
         i = check_int("i", i, -len(self), len(self) - 1)
         names = [s for s in self.output_labels if s in self.outputs]
         Y = np.array([self.outputs[s][i] for s in names])
         U = np.full((1, self.time.size), float(self.params["reference"][i]))
-        return ct.TimeResponseData(self.time, Y, None, U, issiso=False, output_labels=names,
-                                   input_labels=["theta_ref"], sysname=f"batch_{self.loop}[{i}]",
-                                   title=f"Batch response {i} ({self.loop})")
+        return Trace(self.time, Y, names, U, ["theta_ref"], sysname=f"batch_{self.loop}[{i}]",
+                     title=f"Batch response {i} ({self.loop})")
 
     def rows(self) -> list[dict]:
         """One dict per run: its parameters, ``diverged`` and the metrics (for CSV tables)."""
@@ -857,12 +864,24 @@ def _plants(values, plant_keys, templates, tidx, B, controller_model):
     return models, midx, models, midx
 
 
+def _link_substeps(link, dt):
+    """``rk4_substeps(link.nonlinear(), dt)`` without building the nlsys (nor importing python-control).
+
+    The same central-difference Jacobian of the link's right-hand side at rest with τ = 0
+    (what :func:`flexctl.sampling.rk4_substeps` takes of the nlsys's ``updfcn``), the same rule.
+    """
+    x0 = np.zeros(2 * (link.n_modes + 1))
+    with np.errstate(all="ignore"):
+        A = central_jacobian(lambda x: link.state_derivative(x, 0.0), x0)
+    return _substeps_for(A, dt)
+
+
 def _fuzzy_grid(tf, dt, plant, controller_model, templates, cmodels, models):
     """The fuzzy loop's sample grid and plant substeps: ``(T, n_sub, info)`` (n_sub None: exact ZOH)."""
     T = np.arange(0.0, tf + dt / 2, dt)
     if plant == "nonlinear":
         steppers = cmodels if controller_model == "plant" else templates
-        n_sub = max(rk4_substeps(m.nonlinear(), dt) for m in list(steppers) + models)
+        n_sub = max(_link_substeps(m, dt) for m in list(steppers) + models)
         check_step_count((T.size - 1) * n_sub, MAX_BATCH_STEPS,
                          f"tf = {tf:g} s at dt = {dt:g} s with {n_sub} RK4 substeps per sample",
                          name="dt")
