@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["where", "clip", "sign", "maximum", "mv", "dot"]
+__all__ = ["where", "clip", "sign", "maximum", "mv", "dot", "nonzero_columns"]
 
 _ARRAY = np.ndarray
 
@@ -58,15 +58,38 @@ def maximum(a, b):
     return a if a > b else b
 
 
-def mv(M, v):
+def mv(M, v, out=None, cols=None):
     """Matrix–vector product Σ_j M[i, j] v[j] in the state-first convention.
 
     ``M`` is (r, c) (shared) or (r, c, *batch) (one matrix per element);
     ``v`` is (c,) or (c, *batch).  Returns (r,) or (r, *batch).
+
+    ``out``: where to write the product (its shape). ``cols``: for per-element
+    matrices, the columns that hold a non-zero entry (:func:`nonzero_columns`):
+    the sum then runs over those alone, in the order of the einsum it replaces
+    (the skipped terms are exact zeros), e.g. the zero θ and θ̇ columns of a
+    stacked ``[−M₀⁻¹K, −M₀⁻¹D]``.
     """
     if M.ndim == 2 and v.ndim <= 2:
-        return M.dot(v)
-    return np.einsum("ij...,j...->i...", M, v)
+        return M.dot(v) if out is None else np.dot(M, v, out=out)
+    if cols is None:
+        return np.einsum("ij...,j...->i...", M, v, out=out)
+    if not cols:
+        z = np.zeros((M.shape[0],) + np.broadcast_shapes(M.shape[2:], v.shape[1:]))
+        if out is None:
+            return z
+        out[...] = z
+        return out
+    j0 = cols[0]
+    out = np.multiply(M[:, j0], v[j0], out=out)
+    for j in cols[1:]:
+        out += M[:, j] * v[j]
+    return out
+
+
+def nonzero_columns(M) -> tuple:
+    """The columns j of ``M`` (r, c, *batch) with a non-zero (or NaN) entry, for :func:`mv`."""
+    return tuple(j for j in range(M.shape[1]) if np.any(M[:, j] != 0.0))
 
 
 def dot(a, b):

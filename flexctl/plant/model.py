@@ -27,7 +27,7 @@ import numpy as np
 import scipy.linalg
 
 from .._guards import check_finite_result
-from .._ops import dot, mv
+from .._ops import dot, mv, nonzero_columns
 from .._validate import (
     check_bool,
     check_choice,
@@ -44,7 +44,7 @@ from ..vocabulary import ACTUATIONS, MAX_MODES, PAYLOADS, SHAPES
 __all__ = ["FlexibleLink", "paper_link", "check_link", "cached_link", "default_link", "SHAPES", "PAYLOADS",
            "ACTUATIONS", "PARAM_PREFIX",
            "LinkArrays", "modal_force_labels",
-           "link_state_derivative", "link_output", "rigid_inertia", "hub_coriolis",
+           "link_state_derivative", "link_plan", "link_output", "rigid_inertia", "hub_coriolis",
            "stack_link_arrays"]
 
 
@@ -140,7 +140,8 @@ def modal_force_labels(n_modes: int) -> list[str]:
     return [f"f_delta_{i + 1}" for i in range(n_modes)]
 
 
-def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True, force=None):
+def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True, force=None, *, out=None,
+                          plan=None):
     """ẋ of the link for x = (q, q̇) and hub torque τ: the one right-hand side of the model.
 
     Parameters
@@ -157,10 +158,16 @@ def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True, force=N
     force : ndarray, shape (n, *batch), optional
         Generalized forces f on the modal equations (``actuation="modal"``,
         not physically realizable with a hub motor); None: none.
+    out : ndarray, shape (2(n+1), *batch), optional
+        Where to write ẋ (a batch engine's preallocated rows); default: a new array.
+    plan : dict, optional
+        :func:`link_plan` of ``m`` (the non-zero columns of its per-element
+        matrices): the products then skip exact zeros (same result).
 
     Returns
     -------
     ndarray, shape (2(n+1), *batch)
+        ẋ (``out`` when given).
 
     Notes
     -----
@@ -174,23 +181,37 @@ def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True, force=N
     """
     nq = m.n_modes + 1
     q, qd = x[:nq], x[nq:]
-    acc = mv(m.Al, x) + m.u * tau
+    cols = plan.get if plan is not None else {}.get
+    acc = mv(m.Al, x, cols=cols("Al")) + m.u * tau         # the batch shape of x, m and tau
     if force is not None:
-        acc = acc + mv(m.M0invT[:, 1:], force)
+        acc += mv(m.M0invT[:, 1:], force, cols=cols("M0invT_f"))
     if nonlinear:
         d, thd, dd = q[1:], qd[0], qd[1:]
-        Gd = mv(m.G, d)
+        Gd = mv(m.G, d, cols=cols("G"))
         g = dot(Gd, d)
         c = np.empty(acc.shape)
         c[0] = -2.0 * thd * dot(Gd, dd)
         c[1:] = (thd * thd) * Gd
-        a0 = acc + mv(m.M0invT, c)
-        coef = g * a0[0] / (1.0 + g * m.u00)
-        acc = a0 - coef * m.u
-    xdot = np.empty((2 * nq,) + acc.shape[1:])  # acc has the broadcast batch shape
+        acc += mv(m.M0invT, c, cols=cols("M0invT"))             # a0 = acc + M0⁻¹ c
+        coef = g * acc[0] / (1.0 + g * m.u00)
+        acc -= coef * m.u
+    xdot = np.empty((2 * nq,) + acc.shape[1:]) if out is None else out   # acc: the broadcast batch shape
     xdot[:nq] = qd
     xdot[nq:] = acc
     return xdot
+
+
+def link_plan(m: LinkArrays) -> dict | None:
+    """The non-zero columns of the per-element matrices of ``m`` (None: shared matrices, nothing to skip).
+
+    The ``plan`` of :func:`link_state_derivative`, computed once per batch chunk: with
+    stacked models the products skip the zero columns (the θ and θ̇ columns of
+    [−M₀⁻¹K, −M₀⁻¹D] when the hub has no stiffness and no damping).
+    """
+    if np.ndim(m.Al) == 2:
+        return None
+    return {"Al": nonzero_columns(m.Al), "G": nonzero_columns(m.G), "M0invT": nonzero_columns(m.M0invT),
+            "M0invT_f": nonzero_columns(m.M0invT[:, 1:])}
 
 
 def link_output(x, m: LinkArrays):
@@ -198,14 +219,20 @@ def link_output(x, m: LinkArrays):
     return mv(m.C, x)
 
 
-def rigid_inertia(m00, G, delta):
-    """Hub-row inertia M_θθ(δ) = M_θθ(0) + δᵀGδ, kg·m²; δ state-first (n, *batch)."""
-    return m00 + dot(delta, mv(G, delta))
+def rigid_inertia(m00, G, delta, cols=None):
+    """Hub-row inertia M_θθ(δ) = M_θθ(0) + δᵀGδ, kg·m²; δ state-first (n, *batch).
+
+    ``cols``: the non-zero columns of a per-element G (:func:`flexctl._ops.nonzero_columns`).
+    """
+    return m00 + dot(delta, mv(G, delta, cols=cols))
 
 
-def hub_coriolis(G, delta, delta_dot, theta_dot):
-    """Hub-equation Coriolis torque 2 θ̇ δᵀGδ̇, N·m; δ, δ̇ state-first (n, *batch)."""
-    return 2.0 * theta_dot * dot(delta, mv(G, delta_dot))
+def hub_coriolis(G, delta, delta_dot, theta_dot, cols=None):
+    """Hub-equation Coriolis torque 2 θ̇ δᵀGδ̇, N·m; δ, δ̇ state-first (n, *batch).
+
+    ``cols`` as in :func:`rigid_inertia`.
+    """
+    return 2.0 * theta_dot * dot(delta, mv(G, delta_dot, cols=cols))
 
 
 class FlexibleLink:

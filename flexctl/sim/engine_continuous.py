@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .._ops import nonzero_columns
 from ..controllers.hybrid import (
     augmented_pd_torque,
     pi_smc_rate,
@@ -24,7 +25,14 @@ from ..controllers.hybrid import (
     smc_branch,
     smc_surface,
 )
-from ..plant.model import LinkArrays, hub_coriolis, link_output, link_state_derivative, rigid_inertia
+from ..plant.model import (
+    LinkArrays,
+    hub_coriolis,
+    link_output,
+    link_plan,
+    link_state_derivative,
+    rigid_inertia,
+)
 from ..sampling import rk4_step
 from ..vocabulary import CONTINUOUS_SOLVERS  # noqa: F401 - re-exported (its __all__)
 from .engines import EngineInput, SeriesRecorder, check_unit_rows, freeze_diverged, link_output_labels
@@ -75,48 +83,68 @@ class _Loop:
                        signs=tuple(t(s) for s in self.signs))
 
 
-def _evaluate(X, q: _Loop, br=None):
-    """Ẋ of the loop and its signals (u_r, u_f, τ, σ's, modal forces); ``br``: frozen branches."""
-    n = q.n
-    nq = n + 1
-    N = 2 * nq
-    x = X[:N]
-    th, thd = x[0], x[nq]
-    d, dd = x[1:nq], x[nq + 1:]
-    ca = q.ca
-    # augmented PD (hybrid_loop's default: nonlinear terms with the nonlinear plant)
-    if q.nonlinear:
-        u_r = augmented_pd_torque(q.ref, th, thd, q.kp, q.kd, rigid_inertia(ca.m00, ca.G, d),
-                                  hub_coriolis(ca.G, d, dd, thd))
-    else:
-        u_r = augmented_pd_torque(q.ref, th, thd, q.kp, q.kd, ca.m00)
-    sig, rates, forces = [], [], []
-    u_f = 0.0
-    if q.has_smc:
-        for i in range(n):
-            s = smc_surface(d[i], dd[i], q.lam, q.phi)
-            sig.append(s)
-            b = None if br is None else br[i]
-            c = None if br is None or br.shape[0] == n else br[n + i]
-            term = pi_smc_torque(s, X[N + i] if q.has_int else 0.0, q.ki, q.ks, q.signs[i], q.smc_law,
-                                 saturate=q.sat, branch=b, clip_branch=c)
-            forces.append(term)
-            u_f = u_f + term
-            if q.has_int:
-                rates.append(pi_smc_rate(s, X[N + i], q.leak, q.eps, branch=b))
-    if q.modal:
-        tau = u_r + 0.0 * u_f            # the hub gets u_r alone (shape of the batch)
-        f = np.empty((n,) + np.shape(tau))
-        for i in range(n):
-            f[i] = forces[i]
-    else:
-        tau, f = u_r + u_f, None
-    ns = n if q.has_int else 0
-    dX = np.empty((N + ns,) + np.shape(tau))
-    dX[:N] = link_state_derivative(x, tau, q.pa, q.nonlinear, f)
-    for i in range(ns):
-        dX[N + i] = rates[i]
-    return dX, (u_r, u_f, tau, sig, forces)
+class _Rhs:
+    """Ẋ of the loop for one set of runs (a chunk, or the runs of a split step), and its signals.
+
+    One per loop structure and set of runs: what the structure is (nonlinear, modal, sliding
+    mode, integral states) and the plans of the stacked matrices (:func:`link_plan`, the
+    non-zero columns of per-run matrices) are read once; each call writes the link's rows of
+    Ẋ in place (``link_state_derivative(..., out=)``) instead of assembling copies.
+    """
+
+    def __init__(self, q: _Loop, plans=None):
+        self.q = q
+        self.nq = q.n + 1
+        self.N = 2 * self.nq
+        self.ns = q.n if q.has_int else 0
+        if plans is None:                # a subset of runs reuses the chunk's plans (zero stays zero)
+            plans = (link_plan(q.pa), nonzero_columns(q.ca.G) if np.ndim(q.ca.G) > 2 else None)
+        self.plans = plans
+        self.plan, self.cG = plans
+
+    def take(self, runs) -> _Rhs:
+        """The same right-hand side for the runs ``runs`` (index array) of its set."""
+        return _Rhs(self.q.take(runs), self.plans)
+
+    def __call__(self, X, br=None):
+        """Ẋ and (u_r, u_f, τ, σ's, modal forces) at X; ``br``: the frozen branches (switching)."""
+        q, nq, N, ns = self.q, self.nq, self.N, self.ns
+        n = q.n
+        th, thd = X[0], X[nq]
+        d, dd = X[1:nq], X[nq + 1:N]
+        ca = q.ca
+        # augmented PD (hybrid_loop's default: nonlinear terms with the nonlinear plant)
+        if q.nonlinear:
+            u_r = augmented_pd_torque(q.ref, th, thd, q.kp, q.kd, rigid_inertia(ca.m00, ca.G, d, self.cG),
+                                      hub_coriolis(ca.G, d, dd, thd, self.cG))
+        else:
+            u_r = augmented_pd_torque(q.ref, th, thd, q.kp, q.kd, ca.m00)
+        sig, rates, forces = [], [], []
+        u_f = 0.0
+        if q.has_smc:
+            for i in range(n):
+                s = smc_surface(d[i], dd[i], q.lam, q.phi)
+                sig.append(s)
+                b = None if br is None else br[i]
+                c = None if br is None or br.shape[0] == n else br[n + i]
+                term = pi_smc_torque(s, X[N + i] if q.has_int else 0.0, q.ki, q.ks, q.signs[i], q.smc_law,
+                                     saturate=q.sat, branch=b, clip_branch=c)
+                forces.append(term)
+                u_f = u_f + term
+                if q.has_int:
+                    rates.append(pi_smc_rate(s, X[N + i], q.leak, q.eps, branch=b))
+        dX = np.empty((N + ns,) + X.shape[1:])
+        if q.modal:                      # the hub gets u_r alone, the modes the forces
+            tau = u_r
+            f = np.empty((n,) + X.shape[1:])
+            for i in range(n):
+                f[i] = forces[i]
+        else:
+            tau, f = u_r + u_f, None
+        link_state_derivative(X[:N], tau, q.pa, q.nonlinear, f, out=dX[:N], plan=self.plan)
+        for i in range(ns):
+            dX[N + i] = rates[i]
+        return dX, (u_r, u_f, tau, sig, forces)
 
 
 def _loop_of(ctx: EngineInput) -> _Loop:
@@ -186,21 +214,26 @@ def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder, solver: st
     h = (T[1] - T[0]) / m_sub
     st = {} if stats is None else stats
 
+    evaluate = _Rhs(q)
+
     def rhs(t, X):
-        return _evaluate(X, q)[0]
+        return evaluate(X)[0]
 
     if switching:
         cache = {}
 
-        def loop_for(runs):
+        def rhs_for(runs):
             if runs is None:
-                return q
+                return evaluate
             if cache.get("key") is not runs:
-                cache["key"], cache["q"] = runs, q.take(runs)
-            return cache["q"]
+                cache["key"], cache["rhs"] = runs, evaluate.take(runs)
+            return cache["rhs"]
+
+        def loop_for(runs):
+            return rhs_for(runs).q
 
         def f(X, br, runs):
-            return _evaluate(X, loop_for(runs), br)[0]
+            return rhs_for(runs)(X, br)[0]
 
         clipped = q.sat is True or (isinstance(q.sat, np.ndarray) and bool(np.any(q.sat)))
 
@@ -228,9 +261,9 @@ def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder, solver: st
             if switching:
                 if k == 0:
                     br = smc_branch(sigma(X, X, None, np.zeros((2 * n if clipped else n, nb)))[0])
-                dX, (u_r, u_f, tau, sig, forces) = _evaluate(X, q, br)
+                dX, (u_r, u_f, tau, sig, forces) = evaluate(X, br)
             else:
-                dX, (u_r, u_f, tau, sig, forces) = _evaluate(X, q)
+                dX, (u_r, u_f, tau, sig, forces) = evaluate(X)
             if link_rec:
                 y = link_output(X[:N], pa)
                 for s in link_rec:
