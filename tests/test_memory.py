@@ -5,13 +5,15 @@ The independent truth for the recorder is :func:`flexctl.sim.metrics.step_metric
 the whole recorded series (the metrics' one definition): every field, to rounding.
 
 Memory is measured with ``tracemalloc`` (numpy's allocations are traced). A metrics-only run
-holds its θ series (8 bytes per sample: the settling time about the final value θ(t_f) needs
-the past, see MetricsRecorder) and O(1) sums for τ and w_tip —
-``MetricsRecorder.bytes_per_run(nT)`` ≈ 20 kB at tf = 10 s, 5 ms output, against ~96 kB per
-run before (three series and their transposed copy) — in chunks of at most
-``METRICS_CHUNK`` (1024) runs, so the peak does not grow with B. Measured: 10 000 PD runs,
-tf = 10 s, metrics only: peak 26 MB (918 MB before this change; 190 MB in one
-chunk of 10 000).
+of the numpy continuous engine with ``settle_about="reference"`` holds no series: θ is
+streamed (``MetricsRecorder(theta="stream")``, :class:`~flexctl.sim.engines.ThetaStream`:
+per-run sums, per-block min/max of θ, the engine's state every ~√(nT/2) samples for the replay
+of the block of the last exit about θ(t_f)), in chunks of at most ``STREAM_CHUNK`` runs.
+Otherwise (``settle_about="final"``, the fuzzy and numba engines) the θ series is kept
+(8 bytes per sample: the settling time about θ(t_f) needs the past), ~20 kB per run at
+tf = 10 s, 5 ms output, in chunks of at most ``METRICS_CHUNK`` (1024) runs. Either way the
+peak does not grow with B. Measured at 10 000 PD runs, tf = 10 s, metrics only: 26 MB with
+the θ series (918 MB before the recorder; 190 MB in one chunk of 10 000).
 """
 
 import tracemalloc
@@ -21,7 +23,7 @@ import pytest
 
 import flexctl.sim.batch as batch_module
 from flexctl import TABLE1, FlexibleLink
-from flexctl.sim.batch import METRICS_CHUNK, simulate_batch
+from flexctl.sim.batch import METRICS_CHUNK, STREAM_CHUNK, simulate_batch
 from flexctl.sim.engines import MetricsRecorder, SeriesRecorder
 from flexctl.sim.metrics import METRIC_FIELDS, step_metrics_arrays
 
@@ -87,6 +89,64 @@ def test_recorder_equals_step_metrics_arrays(nb, nT, block, band, about, residua
     _assert_same_metrics(_feed(rec, th, tau, w, by_block), want)
 
 
+def _series_replay(th):
+    """A replay from the true series: θ (m + 1, P) at k0 .. k0+m of each run (clipped at the end)."""
+    def replay(runs, k0, m):
+        idx = np.minimum(np.asarray(k0)[None, :] + np.arange(m + 1)[:, None], th.shape[1] - 1)
+        return th[runs[None, :], idx]
+    return replay
+
+
+@pytest.mark.parametrize("nb, nT, block, band, residual_after, by_block", [
+    (40, 2001, 64, 0.02, None, False),
+    (40, 2001, 64, 0.03, 2.5, True),                  # a band of its own beside 2 % and 5 %
+    (7, 700, 5, 0.05, 0.0, False),
+    (5, 401, 64, 0.1, 9.99, True),
+])
+def test_streamed_theta_equals_step_metrics_arrays(nb, nT, block, band, residual_after, by_block):
+    rng = np.random.default_rng(nb + nT)
+    t, th, ref, tau, w = _responses(rng, nb, nT)
+    th[3, 100:] = np.nan                               # a diverged run: NaN metrics
+    want = step_metrics_arrays(t, th, ref, band, tau=tau, w_tip=w, residual_after=residual_after)
+    rec = MetricsRecorder(t, nb, ref, band, residual_after=residual_after, block=block, theta="stream")
+    assert rec.theta is None and rec.checkpoint_every == MetricsRecorder.stream_every(nT)
+    replayed = []
+    replay = _series_replay(th)
+
+    def spy(runs, k0, m):
+        replayed.append(runs.size)
+        return replay(runs, k0, m)
+
+    if by_block:
+        for k0 in range(0, nT, 37):
+            for s, v in (("theta", th), ("tau", tau), ("w_tip", w)):
+                rec.write_block(k0, s, v[:, k0:k0 + 37].T)
+    else:
+        for k in range(nT):
+            for s, v in (("theta", th), ("tau", tau), ("w_tip", w)):
+                rec.write(k, s, v[:, k])
+    _assert_same_metrics(rec.result(replay=spy), want)
+    assert replayed == [2 * (nb - 1)]                  # one block per run and final band (2 %, 5 %)
+
+
+def test_streamed_theta_needs_the_reference_band_and_the_replay():
+    t = np.linspace(0, 1, 11)
+    with pytest.raises(ValueError, match="settle_about='reference'"):
+        MetricsRecorder(t, 2, settle_about="final", theta="stream")
+    rec = MetricsRecorder(t, 2, theta="stream")
+    for k in range(11):
+        for s in ("theta", "tau", "w_tip"):
+            rec.write(k, s, np.full(2, t[k]))
+    with pytest.raises(ValueError, match="replay"):
+        rec.result()
+    rec = MetricsRecorder(t, 2, theta="stream")
+    for k in range(11):
+        for s in ("theta", "tau", "w_tip"):
+            rec.write(k, s, np.full(2, t[k]))
+    with pytest.raises(RuntimeError, match="reproduce"):        # a replay that is not the run
+        rec.result(replay=lambda runs, k0, m: np.ones((m + 1, runs.size)))
+
+
 def test_recorder_wants_the_samples_in_order():
     rec = MetricsRecorder(np.linspace(0, 1, 11), 2)
     rec.write(0, "tau", np.zeros(2))
@@ -102,9 +162,14 @@ def link1():
 @pytest.mark.parametrize("loop, params, kw", [
     ("pd", {"kp": [3.0, 5.0, 7.0], "reference": [1.0, -0.5, 2.0]}, {}),
     ("hybrid", {"ks": [3.0, 4.0, 5.0], "link_payload_mass": [0.0, 0.2, 0.5]}, {"settle_about": "final"}),
+    ("hybrid", {"ks": [3.0, 4.0, 5.0], "link_payload_mass": [0.0, 0.2, 0.5]}, {}),      # θ streamed
+    ("hybrid", {"kp": [3.0, 5.0, 7.0], "reference": [1.0, -0.5, 2.0]},
+     {"law": "paper-saturated", "band": 0.03}),                                           # replayed branches
+    ("hybrid", {"kp": [3.0, 5.0, 7.0]}, {"law": "sign", "solver": "fixed-step"}),
     ("fuzzy", {"vib_kud": [0.1, 0.12, 0.14], "reference": [1.0, 0.5, -1.5]}, {"band": 0.05}),
     ("fuzzy", {"hub_kupi": [1.5e-5, 5e-2, 1.0]}, {"max_state": 50.0}),     # diverging runs
-], ids=["pd", "hybrid-final", "fuzzy-5pct", "fuzzy-diverged"])
+], ids=["pd", "hybrid-final", "hybrid-stream", "saturated-stream", "sign-stream", "fuzzy-5pct",
+        "fuzzy-diverged"])
 def test_metrics_only_batch_equals_the_series_path(link1, loop, params, kw):
     series = simulate_batch(loop, params, link=link1, tf=2.0, outputs=("theta", "tau", "w_tip"), **kw)
     only = simulate_batch(loop, params, link=link1, tf=2.0, outputs=(), **kw)
@@ -135,12 +200,13 @@ def _peak(f):
         tracemalloc.stop()
 
 
-def _metrics_only_peak(link, B, tf):
+def _metrics_only_peak(link, B, tf, settle_about="final"):
     simulate_batch("pd", {"kp": [4.0, 5.0]}, link=link, tf=0.5, outputs=())    # imports, caches
     res, peak = _peak(lambda: simulate_batch("pd", {"kp": np.linspace(3, 7, B)}, link=link, tf=tf,
-                                             outputs=(), engine="numpy"))   # its chunk rule
+                                             outputs=(), engine="numpy",    # its chunk rule
+                                             settle_about=settle_about))
     nT = res.time.size
-    assert res.info["chunk_size"] == min(B, METRICS_CHUNK)
+    assert res.info["chunk_size"] == min(B, METRICS_CHUNK if settle_about == "final" else STREAM_CHUNK)
     assert np.all(np.isfinite(res.metrics["settling_time"]))
     return peak, nT
 
@@ -152,25 +218,40 @@ def test_metrics_only_memory_per_run_is_the_theta_series(link1):
     assert peak <= B * 30e3, peak / MB                 # ~20 kB per run (96 kB before)
 
 
+def test_streamed_metrics_hold_no_series(link1):
+    # settle_about="reference" on the numpy continuous engine: no θ series; the peak at 1000 runs
+    # (one chunk) is under that of the θ series alone (8 MB)
+    B = 1000
+    peak, nT = _metrics_only_peak(link1, B, 10.0, settle_about="reference")
+    streamed = MetricsRecorder.bytes_per_run(nT, theta="stream", state_rows=6)
+    assert streamed < MetricsRecorder.bytes_per_run(nT) / 2
+    assert peak < B * 8 * nT, peak / MB
+
+
 @pytest.mark.slow
-def test_10000_run_metrics_only_sweep_stays_under_the_stated_peak(link1):
+@pytest.mark.parametrize("settle_about", ["final", "reference"])
+def test_10000_run_metrics_only_sweep_stays_under_the_stated_peak(link1, settle_about):
     B = 10_000
-    peak, nT = _metrics_only_peak(link1, B, 10.0)
+    peak, nT = _metrics_only_peak(link1, B, 10.0, settle_about)
     assert peak <= PEAK_10K, peak / MB
-    # constant in B: one chunk's recorder (and the (B,) parameter and metric arrays)
-    assert peak <= METRICS_CHUNK * MetricsRecorder.bytes_per_run(nT) + OVERHEAD, peak / MB
+    if settle_about == "final":
+        # constant in B: one chunk's recorder (and the (B,) parameter and metric arrays)
+        assert peak <= METRICS_CHUNK * MetricsRecorder.bytes_per_run(nT) + OVERHEAD, peak / MB
 
 
-@pytest.mark.parametrize("outputs", [(), ("theta",)])
-def test_chunk_rule_counts_what_a_chunk_holds(monkeypatch, link1, outputs):
-    budget = 3 * MB
+@pytest.mark.parametrize("outputs, settle_about, budget", [
+    ((), "final", 3 * MB), (("theta",), "reference", 3 * MB), ((), "reference", MB // 2)])
+def test_chunk_rule_counts_what_a_chunk_holds(monkeypatch, link1, outputs, settle_about, budget):
     monkeypatch.setattr(batch_module, "MEMORY_BUDGET", budget)
     B, tf = 300, 4.0
     simulate_batch("pd", {"kp": [4.0, 5.0]}, link=link1, tf=0.5, outputs=outputs)
     res, peak = _peak(lambda: simulate_batch("pd", {"kp": np.linspace(3, 7, B)}, link=link1, tf=tf,
-                                             outputs=outputs, engine="numpy"))   # its chunk rule
+                                             outputs=outputs, engine="numpy",   # its chunk rule
+                                             settle_about=settle_about))
     nT = res.time.size
-    per_run = (MetricsRecorder.bytes_per_run(nT) if not outputs else
+    stream = not outputs and settle_about == "reference"
+    per_run = (MetricsRecorder.bytes_per_run(nT, theta="stream", state_rows=6) if stream else
+               MetricsRecorder.bytes_per_run(nT) if not outputs else
                SeriesRecorder.bytes_per_run(list(outputs) + ["tau", "w_tip"], nT))
     assert res.info["chunk_size"] == budget // per_run < B
     kept = B * nT * 8 * len(outputs)                   # the returned series themselves

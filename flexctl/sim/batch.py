@@ -144,6 +144,10 @@ MEMORY_BUDGET = 512 * 2**20
 #: with the numba fuzzy engine), and the numpy engines' per-call cost is still amortized
 #: (1000 and 2000 runs per chunk equally fast).
 METRICS_CHUNK = 1024
+#: The same for the numpy continuous engine with θ streamed (``settle_about="reference"``: no θ
+#: series, ~3 kB per run): larger chunks amortize numpy's per-call cost (1.5x per run from 1024
+#: to 4096 runs, measured).
+STREAM_CHUNK = 2048
 
 _PLANT = tuple(PARAM_PREFIX + f for f in _FIELDS)
 _PLANT_POSITIVE = {PARAM_PREFIX + f for f in ("length", "rho", "EI", "hub_inertia")}
@@ -596,8 +600,14 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         engine_used = "numba" if B >= (NUMBA_AUTO_MIN_RUNS if _numba_cache_warm() else
                                        NUMBA_AUTO_COLD_RUNS) else "numpy"
         run_cont, run_fz, engine_used = _engines(engine_used, loop)
+    # θ streamed (no series) where the engine can replay a block: the numpy continuous engine,
+    # settling about the reference (MetricsRecorder(theta="stream"))
+    stream = metrics_only and loop != "fuzzy" and settle_about == "reference" and engine_used == "numpy"
+    if stream:
+        per_run = MetricsRecorder.bytes_per_run(nT, theta="stream", state_rows=4 * n + 2)
     if chunk_size is None:
-        chunk_size = max(1, min(B, MEMORY_BUDGET // per_run, METRICS_CHUNK if metrics_only else B))
+        cap = (STREAM_CHUNK if stream else METRICS_CHUNK) if metrics_only else B
+        chunk_size = max(1, min(B, MEMORY_BUDGET // per_run, cap))
         if metrics_only and engine_used == "numba" and loop != "fuzzy":
             # the continuous kernel runs blocks of NUMBA_BLOCK runs: one block per chunk hands
             # the metrics recorder whole samples without a second copy of the series
@@ -609,7 +619,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     def recorder(nb, reference):
         if metrics_only:
             return MetricsRecorder(T, nb, reference, band, residual_after=residual_after,
-                                   settle_about=settle_about)
+                                   settle_about=settle_about,
+                                   theta="stream" if stream and nb > 1 else "series")
         return SeriesRecorder(record, nT, nb)
 
     series = {s: np.empty((B, nT)) for s in keep}

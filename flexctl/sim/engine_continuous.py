@@ -215,55 +215,20 @@ def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder, solver: st
     st = {} if stats is None else stats
 
     evaluate = _Rhs(q)
-
-    def rhs(t, X):
-        return evaluate(X)[0]
-
-    if switching:
-        cache = {}
-
-        def rhs_for(runs):
-            if runs is None:
-                return evaluate
-            if cache.get("key") is not runs:
-                cache["key"], cache["rhs"] = runs, evaluate.take(runs)
-            return cache["rhs"]
-
-        def loop_for(runs):
-            return rhs_for(runs).q
-
-        def f(X, br, runs):
-            return rhs_for(runs)(X, br)[0]
-
-        clipped = q.sat is True or (isinstance(q.sat, np.ndarray) and bool(np.any(q.sat)))
-
-        def sigma(X, dX, runs, br):
-            # the switching functions: sigma_i (layer) and, for the clipped law, rho_i's
-            # argument z_i = sigma_i + K_I I_i inside the layer (0 elsewhere: no switching)
-            qq = loop_for(runs)
-            s = [smc_surface(X[1 + i], X[nq + 1 + i], qq.lam, qq.phi) for i in range(n)]
-            ds = [smc_surface(dX[1 + i], dX[nq + 1 + i], qq.lam, qq.phi) for i in range(n)]
-            if clipped:
-                for i in range(n):
-                    on = (br[i] == 0.0) & qq.sat
-                    s.append(np.where(on, s[i] + qq.ki * X[N + i], 0.0))
-                    ds.append(np.where(on, ds[i] + qq.ki * dX[N + i], 0.0))
-            return np.array(s), np.array(ds)
-
-        def decay(X_new, X_old, br, dt, runs):
-            eps = loop_for(runs).eps
-            for i in range(n):
-                out_i = br[i] != 0.0
-                X_new[N + i] = np.where(out_i, reset_decay(X_old[N + i], dt, eps), X_new[N + i])
-
+    first_branches, advance = _integrator(evaluate, switching, m_sub, h, ctx.max_state, st)
+    every = getattr(out, "checkpoint_every", None)     # a recorder that replays blocks (θ streamed)
+    ck = None
     with np.errstate(all="ignore"):
+        br = first_branches(X)
         for k in range(nT):
-            if switching:
-                if k == 0:
-                    br = smc_branch(sigma(X, X, None, np.zeros((2 * n if clipped else n, nb)))[0])
-                dX, (u_r, u_f, tau, sig, forces) = evaluate(X, br)
-            else:
-                dX, (u_r, u_f, tau, sig, forces) = evaluate(X)
+            if every and k % every == 0:
+                if ck is None:
+                    nblk = -(-nT // every)
+                    ck = (np.empty((nblk,) + X.shape), None if br is None else np.empty((nblk,) + br.shape))
+                ck[0][k // every] = X
+                if br is not None:
+                    ck[1][k // every] = br
+            dX, (u_r, u_f, tau, sig, forces) = evaluate(X, br)
             if link_rec:
                 y = link_output(X[:N], pa)
                 for s in link_rec:
@@ -279,19 +244,99 @@ def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder, solver: st
                     out.write(k, s, extra[s])
             if k == nT - 1:
                 break
-            t = T[k]
-            if switching:
-                kk = dX
-                for j in range(m_sub):
-                    X, br, kk = switching_rk4_step(f, X, h, br, kk, sigma, decay, smc_branch, stats=st,
-                                                   t=t + j * h)
-                if freeze_diverged(X, bad, ctx.max_state, nb):
-                    br[:, bad] = 0.0
-            else:
-                for j in range(m_sub):
-                    X = rk4_step(rhs, t + j * h, X, h, k1=dX if j == 0 else None)
-                st["rhs"] = st.get("rhs", 0) + 4 * m_sub * nb
-                freeze_diverged(X, bad, ctx.max_state, nb)
+            X, br = advance(X, br, dX, T[k], bad)
     if "rhs" in st:
         st["rhs_per_run"] = st["rhs"] / nb
-    return out.result(), bad
+    if not every:
+        return out.result(), bad
+
+    def replay(runs, k0, m):
+        """θ at output indices k0 .. k0+m of the runs ``runs``, from the checkpoints at k0."""
+        j = np.asarray(k0) // every
+        Xr = np.ascontiguousarray(ck[0][j, :, runs].T)
+        br_r = None if ck[1] is None else np.ascontiguousarray(ck[1][j, :, runs].T)
+        sub = evaluate.take(runs)
+        _, adv = _integrator(sub, switching, m_sub, h, ctx.max_state, {})
+        bad_r = np.zeros(runs.size, dtype=bool)
+        th = np.empty((m + 1, runs.size))
+        with np.errstate(all="ignore"):
+            for i in range(m + 1):
+                th[i] = Xr[0]
+                if i < m:
+                    Xr, br_r = adv(Xr, br_r, sub(Xr, br_r)[0], 0.0, bad_r)
+        return th
+
+    return out.result(replay=replay), bad
+
+
+def _integrator(evaluate: _Rhs, switching: bool, m_sub: int, h: float, max_state: float, st: dict):
+    """The step of one output interval (m_sub steps of h) for the runs of ``evaluate``.
+
+    Returns ``first_branches(X)`` (the branches at the start: None for classical RK4) and
+    ``advance(X, br, dX, t, bad)`` → (X, br) one output interval later (``dX``: Ẋ at X;
+    ``bad``: the diverged runs, updated in place and their state zeroed).
+    """
+    q = evaluate.q
+    n = q.n
+    nq = n + 1
+    N = 2 * nq
+    if not switching:
+        def rhs(t, X):
+            return evaluate(X)[0]
+
+        def advance(X, br, dX, t, bad):
+            for j in range(m_sub):
+                X = rk4_step(rhs, t + j * h, X, h, k1=dX if j == 0 else None)
+            st["rhs"] = st.get("rhs", 0) + 4 * m_sub * bad.size
+            freeze_diverged(X, bad, max_state, bad.size)
+            return X, br
+
+        return (lambda X: None), advance
+    cache = {}
+
+    def rhs_for(runs):
+        if runs is None:
+            return evaluate
+        if cache.get("key") is not runs:
+            cache["key"], cache["rhs"] = runs, evaluate.take(runs)
+        return cache["rhs"]
+
+    def loop_for(runs):
+        return rhs_for(runs).q
+
+    def f(X, br, runs):
+        return rhs_for(runs)(X, br)[0]
+
+    clipped = q.sat is True or (isinstance(q.sat, np.ndarray) and bool(np.any(q.sat)))
+
+    def sigma(X, dX, runs, br):
+        # the switching functions: sigma_i (layer) and, for the clipped law, rho_i's
+        # argument z_i = sigma_i + K_I I_i inside the layer (0 elsewhere: no switching)
+        qq = loop_for(runs)
+        s = [smc_surface(X[1 + i], X[nq + 1 + i], qq.lam, qq.phi) for i in range(n)]
+        ds = [smc_surface(dX[1 + i], dX[nq + 1 + i], qq.lam, qq.phi) for i in range(n)]
+        if clipped:
+            for i in range(n):
+                on = (br[i] == 0.0) & qq.sat
+                s.append(np.where(on, s[i] + qq.ki * X[N + i], 0.0))
+                ds.append(np.where(on, ds[i] + qq.ki * dX[N + i], 0.0))
+        return np.array(s), np.array(ds)
+
+    def decay(X_new, X_old, br, dt, runs):
+        eps = loop_for(runs).eps
+        for i in range(n):
+            out_i = br[i] != 0.0
+            X_new[N + i] = np.where(out_i, reset_decay(X_old[N + i], dt, eps), X_new[N + i])
+
+    def first_branches(X):
+        return smc_branch(sigma(X, X, None, np.zeros((2 * n if clipped else n, X.shape[1])))[0])
+
+    def advance(X, br, dX, t, bad):
+        kk = dX
+        for j in range(m_sub):
+            X, br, kk = switching_rk4_step(f, X, h, br, kk, sigma, decay, smc_branch, stats=st, t=t + j * h)
+        if freeze_diverged(X, bad, max_state, bad.size):
+            br[:, bad] = 0.0
+        return X, br
+
+    return first_branches, advance
