@@ -101,6 +101,7 @@ class _Rhs:
             plans = (link_plan(q.pa), nonzero_columns(q.ca.G) if np.ndim(q.ca.G) > 2 else None)
         self.plans = plans
         self.plan, self.cG = plans
+        self.work = {}                   # link_state_derivative's temporaries, reused call to call
 
     def take(self, runs) -> _Rhs:
         """The same right-hand side for the runs ``runs`` (index array) of its set."""
@@ -141,7 +142,8 @@ class _Rhs:
                 f[i] = forces[i]
         else:
             tau, f = u_r + u_f, None
-        link_state_derivative(X[:N], tau, q.pa, q.nonlinear, f, out=dX[:N], plan=self.plan)
+        link_state_derivative(X[:N], tau, q.pa, q.nonlinear, f, out=dX[:N], plan=self.plan,
+                              work=self.work)
         for i in range(ns):
             dX[N + i] = rates[i]
         return dX, (u_r, u_f, tau, sig, forces)
