@@ -118,7 +118,7 @@ from .engine_fuzzy import run_fuzzy
 from .engines import EngineInput, MetricsRecorder, SeriesRecorder
 
 __all__ = ["simulate_batch", "BatchResult", "batch_params", "LOOPS", "CONTROLLER_MODELS",
-           "METRIC_SIGNALS", "MEMORY_BUDGET", "METRICS_CHUNK"]
+           "METRIC_SIGNALS", "MEMORY_BUDGET", "METRICS_CHUNK", "STREAM_CHUNK"]
 
 #: Outputs the metrics are computed from (always recorded).
 METRIC_SIGNALS = ("theta", "tau", "w_tip")
@@ -145,8 +145,9 @@ MEMORY_BUDGET = 512 * 2**20
 #: (1000 and 2000 runs per chunk equally fast).
 METRICS_CHUNK = 1024
 #: The same for the numpy continuous engine with θ streamed (``settle_about="reference"``: no θ
-#: series, ~3 kB per run): larger chunks amortize numpy's per-call cost (1.5x per run from 1024
-#: to 4096 runs, measured).
+#: series, ~3 kB per run in the recorder): larger chunks amortize numpy's per-call cost (the
+#: right-hand side: 92 ns per run at 1024 runs, 71 at 2048, 58 at 4096, measured; 2048 keeps
+#: the peak of a 10 000-run sweep under that of 1024 runs with the θ series).
 STREAM_CHUNK = 2048
 
 _PLANT = tuple(PARAM_PREFIX + f for f in _FIELDS)
@@ -447,9 +448,12 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         Time series to keep (default the metric signals theta, tau, w_tip;
         ``()`` keeps none, ``"all"`` every output of the loop). With ``()``
         the metrics are accumulated as the runs go
-        (:class:`~flexctl.sim.engines.MetricsRecorder`: only the θ series is
-        held, 8 bytes per output sample and run, for the settling times about
-        θ(t_f)); the same metrics as with the series, to rounding.
+        (:class:`~flexctl.sim.engines.MetricsRecorder`); the same metrics as
+        with the series, to rounding. The numpy continuous engine with
+        ``settle_about="reference"`` holds no series (θ streamed,
+        :class:`~flexctl.sim.engines.ThetaStream`: the settling times about
+        θ(t_f) from the replay of one block per run); otherwise the θ series is
+        held, 8 bytes per output sample and run, for the settling times about θ(t_f).
     band, residual_after, settle_about : optional
         Passed to :func:`flexctl.step_metrics_arrays` (2 %,
         min(3 s, tf/2) as in :func:`flexctl.compare`, "reference").
@@ -461,9 +465,10 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         holds within :data:`MEMORY_BUDGET` (512 MB): with kept ``outputs``
         the recorded series and their transposed copy
         (:meth:`~flexctl.sim.engines.SeriesRecorder.bytes_per_run`), metrics-only
-        (``outputs=()``) the θ series alone, the other metrics being
+        (``outputs=()``) the θ series (or its stream) alone, the other metrics being
         accumulated as the runs go (:class:`~flexctl.sim.engines.MetricsRecorder`),
-        and at most :data:`METRICS_CHUNK` (1024) runs.
+        and at most :data:`METRICS_CHUNK` (1024) runs (:data:`STREAM_CHUNK`, 2048,
+        with θ streamed).
     actuation : {"hub", "modal"}, optional
         As in :func:`flexctl.hybrid_loop`: ``"modal"`` applies u_f as a
         generalized force on the modal equations (the paper's simulation,
