@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["where", "clip", "sign", "maximum", "mv", "dot", "nonzero_columns", "buffer"]
+__all__ = ["where", "clip", "sign", "maximum", "mv", "dot", "nonzero_columns"]
 
 _ARRAY = np.ndarray
 
@@ -92,27 +92,13 @@ def nonzero_columns(M) -> tuple:
     return tuple(j for j in range(M.shape[1]) if np.any(M[:, j] != 0.0))
 
 
-def dot(a, b, out=None):
-    """Σ_i a[i] b[i] over the leading (state) axis: a scalar or a (*batch) array (``out``: written there)."""
+def dot(a, b):
+    """Σ_i a[i] b[i] over the leading (state) axis: a scalar or a (*batch) array."""
     if a.ndim == 1 and b.ndim == 1:
         return a.dot(b)
     if a.shape[0] <= 4:            # a few modes: elementwise products beat einsum's overhead
-        s = np.multiply(a[0], b[0], out=out)
+        s = a[0] * b[0]
         for i in range(1, a.shape[0]):
-            s += a[i] * b[i]
+            s = s + a[i] * b[i]
         return s
-    return np.einsum("i...,i...->...", a, b, out=out)
-
-
-def buffer(work, name, shape):
-    """The array ``work[name]`` of ``shape`` (allocated on first use); None when ``work`` is None.
-
-    A batch engine's workspace: temporaries written with ``out=`` into the same memory at
-    every call instead of fresh arrays (None: the callee allocates, as without a workspace).
-    """
-    if work is None:
-        return None
-    a = work.get(name)
-    if a is None or a.shape != shape:
-        a = work[name] = np.empty(shape)
-    return a
+    return np.einsum("i...,i...->...", a, b)

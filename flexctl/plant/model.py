@@ -27,7 +27,7 @@ import numpy as np
 import scipy.linalg
 
 from .._guards import check_finite_result
-from .._ops import buffer, dot, mv, nonzero_columns
+from .._ops import dot, mv, nonzero_columns
 from .._validate import (
     check_bool,
     check_choice,
@@ -141,7 +141,7 @@ def modal_force_labels(n_modes: int) -> list[str]:
 
 
 def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True, force=None, *, out=None,
-                          plan=None, work=None):
+                          plan=None):
     """ẋ of the link for x = (q, q̇) and hub torque τ: the one right-hand side of the model.
 
     Parameters
@@ -163,9 +163,6 @@ def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True, force=N
     plan : dict, optional
         :func:`link_plan` of ``m`` (the non-zero columns of its per-element
         matrices): the products then skip exact zeros (same result).
-    work : dict, optional
-        With ``out``: a workspace (:func:`flexctl._ops.buffer`) whose arrays take the
-        temporaries, reused from call to call (same result).
 
     Returns
     -------
@@ -185,29 +182,19 @@ def link_state_derivative(x, tau, m: LinkArrays, nonlinear: bool = True, force=N
     nq = m.n_modes + 1
     q, qd = x[:nq], x[nq:]
     cols = plan.get if plan is not None else {}.get
-    bs = out.shape[1:] if out is not None else None
-    if work is None or out is None:
-        def buf(name, rows):
-            return None
-    else:
-        def buf(name, rows):                   # the workspace's rows (the batch shape of out)
-            return buffer(work, name, (rows,) + bs if rows else bs)
-    acc = mv(m.Al, x, cols=cols("Al"), out=buf("acc", nq))
-    acc = np.add(acc, np.multiply(m.u, tau, out=buf("t", nq)),          # the linear model
-                 out=None if out is None else acc)                     # (acc: the batch shape)
+    acc = mv(m.Al, x, cols=cols("Al")) + m.u * tau         # the batch shape of x, m and tau
     if force is not None:
-        acc += mv(m.M0invT[:, 1:], force, cols=cols("M0invT_f"), out=buf("t", nq))
+        acc += mv(m.M0invT[:, 1:], force, cols=cols("M0invT_f"))
     if nonlinear:
         d, thd, dd = q[1:], qd[0], qd[1:]
-        Gd = mv(m.G, d, cols=cols("G"), out=buf("Gd", m.n_modes))
-        g = dot(Gd, d, out=buf("g", 0))
-        c = np.empty(acc.shape) if work is None or out is None else buf("c", nq)
-        np.multiply(np.multiply(thd, -2.0, out=buf("a", 0)), dot(Gd, dd, out=buf("b", 0)), out=c[:1])
-        np.multiply(np.multiply(thd, thd, out=buf("a", 0)), Gd, out=c[1:])
-        acc += mv(m.M0invT, c, cols=cols("M0invT"), out=buf("t", nq))   # a0 = acc + M0⁻¹ c
-        coef = np.multiply(g, acc[0], out=buf("a", 0))
-        coef /= np.add(np.multiply(g, m.u00, out=buf("b", 0)), 1.0, out=buf("b", 0))
-        acc -= np.multiply(coef, m.u, out=buf("t", nq))
+        Gd = mv(m.G, d, cols=cols("G"))
+        g = dot(Gd, d)
+        c = np.empty(acc.shape)
+        c[0] = -2.0 * thd * dot(Gd, dd)
+        c[1:] = (thd * thd) * Gd
+        acc += mv(m.M0invT, c, cols=cols("M0invT"))             # a0 = acc + M0⁻¹ c
+        coef = g * acc[0] / (1.0 + g * m.u00)
+        acc -= coef * m.u
     xdot = np.empty((2 * nq,) + acc.shape[1:]) if out is None else out   # acc: the broadcast batch shape
     xdot[:nq] = qd
     xdot[nq:] = acc

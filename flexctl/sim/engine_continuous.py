@@ -83,11 +83,6 @@ class _Loop:
                        signs=tuple(t(s) for s in self.signs))
 
 
-#: Runs from which a right-hand side keeps a workspace for the link's temporaries (per RHS at
-#: 100 runs: 8 % slower with it; at 2048: equal with one plant, 17 % faster with per-run plants).
-WORK_MIN_RUNS = 512
-
-
 class _Rhs:
     """Ẋ of the loop for one set of runs (a chunk, or the runs of a split step), and its signals.
 
@@ -97,7 +92,7 @@ class _Rhs:
     Ẋ in place (``link_state_derivative(..., out=)``) instead of assembling copies.
     """
 
-    def __init__(self, q: _Loop, nb: int, plans=None):
+    def __init__(self, q: _Loop, plans=None):
         self.q = q
         self.nq = q.n + 1
         self.N = 2 * self.nq
@@ -106,13 +101,10 @@ class _Rhs:
             plans = (link_plan(q.pa), nonzero_columns(q.ca.G) if np.ndim(q.ca.G) > 2 else None)
         self.plans = plans
         self.plan, self.cG = plans
-        # link_state_derivative's temporaries, reused call to call: from WORK_MIN_RUNS runs on
-        # (fewer: the workspace's bookkeeping costs more than fresh arrays, measured)
-        self.work = {} if nb >= WORK_MIN_RUNS else None
 
     def take(self, runs) -> _Rhs:
         """The same right-hand side for the runs ``runs`` (index array) of its set."""
-        return _Rhs(self.q.take(runs), len(runs), self.plans)
+        return _Rhs(self.q.take(runs), self.plans)
 
     def __call__(self, X, br=None):
         """Ẋ and (u_r, u_f, τ, σ's, modal forces) at X; ``br``: the frozen branches (switching)."""
@@ -149,8 +141,7 @@ class _Rhs:
                 f[i] = forces[i]
         else:
             tau, f = u_r + u_f, None
-        link_state_derivative(X[:N], tau, q.pa, q.nonlinear, f, out=dX[:N], plan=self.plan,
-                              work=self.work)
+        link_state_derivative(X[:N], tau, q.pa, q.nonlinear, f, out=dX[:N], plan=self.plan)
         for i in range(ns):
             dX[N + i] = rates[i]
         return dX, (u_r, u_f, tau, sig, forces)
@@ -223,7 +214,7 @@ def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder, solver: st
     h = (T[1] - T[0]) / m_sub
     st = {} if stats is None else stats
 
-    evaluate = _Rhs(q, nb)
+    evaluate = _Rhs(q)
     first_branches, advance = _integrator(evaluate, switching, m_sub, h, ctx.max_state, st)
     every = getattr(out, "checkpoint_every", None)     # a recorder that replays blocks (θ streamed)
     ck = None
