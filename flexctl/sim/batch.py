@@ -123,7 +123,7 @@ from .engine_scalar import run_continuous_scalar, run_fuzzy_scalar
 from .engines import EngineInput, MetricsRecorder, SeriesRecorder
 
 __all__ = ["simulate_batch", "BatchResult", "batch_params", "LOOPS", "CONTROLLER_MODELS",
-           "METRIC_SIGNALS", "MEMORY_BUDGET", "METRICS_CHUNK"]
+           "METRIC_SIGNALS", "MEMORY_BUDGET", "METRICS_CHUNK", "STREAM_CHUNK"]
 
 #: Outputs the metrics are computed from (always recorded).
 METRIC_SIGNALS = ("theta", "tau", "w_tip")
@@ -155,6 +155,11 @@ MEMORY_BUDGET = 512 * 2**20
 #: with the numba fuzzy engine), and the numpy engines' per-call cost is still amortized
 #: (1000 and 2000 runs per chunk equally fast).
 METRICS_CHUNK = 1024
+#: The same for the numpy continuous engine with θ streamed (``settle_about="reference"``: no θ
+#: series, ~3 kB per run in the recorder): larger chunks amortize numpy's per-call cost (the
+#: right-hand side: 92 ns per run at 1024 runs, 71 at 2048, 58 at 4096, measured; 2048 keeps
+#: the peak of a 10 000-run sweep under that of 1024 runs with the θ series).
+STREAM_CHUNK = 2048
 
 _PLANT = tuple(PARAM_PREFIX + f for f in _FIELDS)
 _PLANT_POSITIVE = {PARAM_PREFIX + f for f in ("length", "rho", "EI", "hub_inertia")}
@@ -466,9 +471,12 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         Time series to keep (default the metric signals theta, tau, w_tip;
         ``()`` keeps none, ``"all"`` every output of the loop). With ``()``
         the metrics are accumulated as the runs go
-        (:class:`~flexctl.sim.engines.MetricsRecorder`: only the θ series is
-        held, 8 bytes per output sample and run, for the settling times about
-        θ(t_f)); the same metrics as with the series, to rounding.
+        (:class:`~flexctl.sim.engines.MetricsRecorder`); the same metrics as
+        with the series, to rounding. The numpy continuous engine with
+        ``settle_about="reference"`` holds no series (θ streamed,
+        :class:`~flexctl.sim.engines.ThetaStream`: the settling times about
+        θ(t_f) from the replay of one block per run); otherwise the θ series is
+        held, 8 bytes per output sample and run, for the settling times about θ(t_f).
     band, residual_after, settle_about : optional
         Passed to :func:`flexctl.step_metrics_arrays` (2 %,
         min(3 s, tf/2) as in :func:`flexctl.compare`, "reference").
@@ -480,9 +488,10 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         holds within :data:`MEMORY_BUDGET` (512 MB): with kept ``outputs``
         the recorded series and their transposed copy
         (:meth:`~flexctl.sim.engines.SeriesRecorder.bytes_per_run`), metrics-only
-        (``outputs=()``) the θ series alone, the other metrics being
+        (``outputs=()``) the θ series (or its stream) alone, the other metrics being
         accumulated as the runs go (:class:`~flexctl.sim.engines.MetricsRecorder`),
-        and at most :data:`METRICS_CHUNK` (1024) runs.
+        and at most :data:`METRICS_CHUNK` (1024) runs (:data:`STREAM_CHUNK`, 2048,
+        with θ streamed).
     actuation : {"hub", "modal"}, optional
         As in :func:`flexctl.hybrid_loop`: ``"modal"`` applies u_f as a
         generalized force on the modal equations (the paper's simulation,
@@ -621,8 +630,14 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         per_run = SeriesRecorder.bytes_per_run(record, nT)
     if engine == "auto":                 # a few runs: plain floats; many: numba if installed
         run_cont, run_fz, engine_used = _engines(_auto_engine(B), loop)
+    # θ streamed (no series) where the engine can replay a block: the numpy continuous engine,
+    # settling about the reference (MetricsRecorder(theta="stream"))
+    stream = metrics_only and loop != "fuzzy" and settle_about == "reference" and engine_used == "numpy"
+    if stream:
+        per_run = MetricsRecorder.bytes_per_run(nT, theta="stream", state_rows=4 * n + 2)
     if chunk_size is None:
-        chunk_size = max(1, min(B, MEMORY_BUDGET // per_run, METRICS_CHUNK if metrics_only else B))
+        cap = (STREAM_CHUNK if stream else METRICS_CHUNK) if metrics_only else B
+        chunk_size = max(1, min(B, MEMORY_BUDGET // per_run, cap))
         if metrics_only and engine_used == "numba" and loop != "fuzzy":
             # the continuous kernel runs blocks of NUMBA_BLOCK runs: one block per chunk hands
             # the metrics recorder whole samples without a second copy of the series
@@ -640,7 +655,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
             if not theta_store:
                 theta_store.append(np.empty((nT, min(B, chunk_size))))
             return MetricsRecorder(T, nb, reference, band, residual_after=residual_after,
-                                   settle_about=settle_about, theta_store=theta_store[0][:, :nb])
+                                   settle_about=settle_about, theta_store=theta_store[0][:, :nb],
+                                   theta="stream" if stream and nb > 1 else "series")
         return SeriesRecorder(record, nT, nb)
 
     series = {s: np.empty((B, nT)) for s in keep}
