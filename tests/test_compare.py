@@ -217,3 +217,25 @@ def test_numbers_do_not_depend_on_the_engine(monkeypatch):
                 assert a[col] == pytest.approx(v, rel=1e-9, abs=1e-15, nan_ok=True), (b["controller"], col)
             else:
                 assert a[col] == v, (b["controller"], col)
+
+
+def test_a_structure_of_several_controllers_is_one_call_per_plant(monkeypatch):
+    """The PI-law structure (4 controllers × 2 plants) goes to the plain-float engine one run at a
+    time: compare makes it one call per plant (equal shares for two workers), the others one
+    call each; every (plant, controller) is simulated exactly once."""
+    import flexctl.sim.batch as batch_mod
+
+    calls = []
+    run = batch_mod.simulate_batch
+
+    def spy(loop, *args, **kwargs):
+        calls.append((loop, kwargs.get("actuation", "hub"), kwargs.get("law"),
+                      tuple(id(lk) for lk in kwargs["link"])))     # the plant objects
+        return run(loop, *args, **kwargs)
+
+    monkeypatch.setattr(batch_mod, "simulate_batch", spy)
+    res = compare(None, plant="both", tf=0.2, figures=False, workers=0)
+    pi = [c for c in calls if c[0] == "hybrid" and c[1] == "hub" and isinstance(c[2], list)]
+    assert len(pi) == 2 and all(len(c[2]) == 4 and len(set(c[3])) == 1 for c in pi)
+    assert pi[0][3] != pi[1][3]                                    # one call per plant
+    assert sum(len(c[3]) for c in calls) == len(res.rows) == 2 * len(CONTROLLERS)

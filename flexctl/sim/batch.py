@@ -652,11 +652,13 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
 
     def recorder(nb, reference):
         if metrics_only:
+            if stream and nb > 1:        # θ reduced as it arrives: no series, no buffer
+                return MetricsRecorder(T, nb, reference, band, residual_after=residual_after,
+                                       settle_about=settle_about, theta="stream")
             if not theta_store:
                 theta_store.append(np.empty((nT, min(B, chunk_size))))
             return MetricsRecorder(T, nb, reference, band, residual_after=residual_after,
-                                   settle_about=settle_about, theta_store=theta_store[0][:, :nb],
-                                   theta="stream" if stream and nb > 1 else "series")
+                                   settle_about=settle_about, theta_store=theta_store[0][:, :nb])
         return SeriesRecorder(record, nT, nb)
 
     series = {s: np.empty((B, nT)) for s in keep}

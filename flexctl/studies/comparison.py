@@ -420,6 +420,14 @@ def _sig(resp, name, scale=1.0):
     return np.asarray(resp.outputs[resp.output_labels.index(name)]) * scale
 
 
+def _import_plots():
+    """Import the figures' modules (matplotlib.pyplot, ~0.3 s) — in the parent, while the
+    workers simulate."""
+    import matplotlib.pyplot  # noqa: F401
+
+    from ..studies import plots  # noqa: F401
+
+
 def _figures(responses, plants, controllers, reference, band, lengths=None):
     """Figs. 4–7 per plant, drawn by :func:`flexctl.studies.plots.compare_figures` (one palette)."""
     from ..studies.plots import compare_figures
@@ -470,7 +478,7 @@ def _run_group(job):
 
 
 def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, workers, preset,
-                      show_bar=False):
+                      show_bar=False, while_waiting=None):
     """Every (plant, controller) response by the batch path, as a :class:`flexctl._trace.Trace`.
 
     Each loop structure is one simulate_batch call over its controllers and plants; its
@@ -478,20 +486,25 @@ def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, wor
     plain-float engine). The calls are independent: they run in ``workers`` processes, the
     longest first. Returns the responses and the wall time of each call.
     """
-    from ..sim.batch import simulate_batch  # noqa: F401 - imported once, before the workers fork
+    from ..sim.batch import SCALAR_AUTO_MAX_RUNS, simulate_batch  # noqa: F401 - once, before the fork
 
     groups = _batch_groups(ctrls)
     jobs, cases_of = [], []
     for key, members in groups.items():
         cases = [(pname, c) for c in members for pname in links]
-        laws = [CONTROLLERS[c][1] for _, c in cases]
-        kw = dict(link=[links[p] for p, _ in cases], tf=tf, params={"reference": reference},
-                  outputs="all", band=band, residual_after=res_after)
-        if key == "fuzzy":
-            kw["dt"] = dt
-            kw["preset"] = preset
-        jobs.append((key, laws, kw))
-        cases_of.append(cases)
+        # A structure of several controllers is one call per plant when its runs go to the
+        # plain-float engine one at a time anyway: the workers then get equal shares (the
+        # four PI-law runs of a plant against the rest), not one call of 8 runs on one core.
+        split = len(members) > 1 and len(cases) <= SCALAR_AUTO_MAX_RUNS and len(links) > 1
+        for part in ([[cs for cs in cases if cs[0] == p] for p in links] if split else [cases]):
+            laws = [CONTROLLERS[c][1] for _, c in part]
+            kw = dict(link=[links[p] for p, _ in part], tf=tf, params={"reference": reference},
+                      outputs="all", band=band, residual_after=res_after)
+            if key == "fuzzy":
+                kw["dt"] = dt
+                kw["preset"] = preset
+            jobs.append((key, laws, kw))
+            cases_of.append(part)
     for k, members in enumerate(groups.values(), 1):
         n = len(members) * len(links)
         say(f"[{k}/{len(groups)}] {plural(n, 'run')}: {', '.join(members)} on the "
@@ -506,6 +519,8 @@ def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, wor
 
         with cf.ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
             futs = {pool.submit(_run_group, jobs[i]): i for i in order}
+            if while_waiting is not None:     # e.g. the figures' imports, while the workers run
+                while_waiting()
             for f in cf.as_completed(futs):
                 done[futs[f]] = f.result()
                 pbar.update(1)
@@ -716,7 +731,8 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     responses, metrics, timings = {}, {}, {}
     if engine == "batch":
         found, timings = _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say,
-                                           workers, preset, show_bar)
+                                           workers, preset, show_bar,
+                                           while_waiting=_import_plots if figures else None)
     total = len(links) * len(ctrls)
     k = 0
     for pname, link in links.items():

@@ -683,11 +683,17 @@ def sweep_map(result, axes: dict | None = None, random: bool | None = None, *, c
     return fig
 
 
+#: zlib level of the PNGs :func:`save` writes (1: fast; matplotlib's default is 6).
+PNG_COMPRESS_LEVEL = 1
+
+
 def save(fig, out, name: str, formats=("png",), dpi: int = DPI) -> list[Path]:
     """Save a Figure or ControlPlot as ``out/name.<fmt>`` (png, svg, pdf) at ≥ 150 dpi.
 
     Figs. 4–7 (laid out once with fixed margins when drawn) are written as they are; any other
     figure with a tight bounding box (``bbox_inches="tight"``), which lays it out again.
+    PNGs are compressed at zlib level :data:`PNG_COMPRESS_LEVEL` (lossless; measured on
+    Figs. 4–7: 12 % larger files than matplotlib's level 6, the encoding 3–4× faster).
     """
     fig = getattr(fig, "figure", fig)
     bbox = None if fig in _FIXED else "tight"
@@ -696,6 +702,7 @@ def save(fig, out, name: str, formats=("png",), dpi: int = DPI) -> list[Path]:
         if fmt not in FIG_FORMATS:
             raise ValueError(f"figure format must be one of {FIG_FORMATS}; got {fmt!r}.")
         p = Path(out) / f"{name}.{fmt}"
-        fig.savefig(p, dpi=max(int(dpi), DPI), bbox_inches=bbox)
+        kw = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if fmt == "png" else {}
+        fig.savefig(p, dpi=max(int(dpi), DPI), bbox_inches=bbox, **kw)
         paths.append(p)
     return paths
