@@ -14,9 +14,11 @@ repetitions, and every ratio is formed from two numbers of this run:
    (goal: within 1.5×);
 3. the agreement of one batch run with the python-control run;
 4. the closed-form fuzzy block against scikit-fuzzy, per evaluation;
-5. ``flexctl compare`` (default arguments, fresh subprocess) and ``flexctl --help``: wall time
+5. one run (B = 1) on the plain-float engine (``engine="scalar"``), beside python-control and
+   the B = 1 column of the engines;
+6. ``flexctl compare`` (default arguments, fresh subprocess) and ``flexctl --help``: wall time
    and CPU time (user + sys, its worker processes included);
-6. the peak memory of a metrics-only batch of the largest B (fresh subprocess, VmHWM).
+7. the peak memory of a metrics-only batch of the largest B (fresh subprocess, VmHWM).
 
 ``--quick``: B = 1 and 10, one repetition, the memory batch at B = 1000 (under a minute on two
 cores). ``--json FILE`` writes every number, the machine and the settings.
@@ -200,6 +202,27 @@ def batch_times(link, sizes, reps, engine_list):
                 out[(name, engine_name(engine), B)] = row
                 print(f"    {engine_name(engine):20s} {name:34s} B = {n:6d}: {_median(runs):8.2f} s "
                       f"({row['per_traj_s'] * 1e3:.3f} ms per trajectory)", flush=True)
+    return out
+
+
+def single_run_times(link, reps):
+    """{loop: seconds} of one run (B = 1) on the plain-float engine (``engine="scalar"``, what
+    ``engine="auto"`` takes for at most ``SCALAR_AUTO_MAX_RUNS`` runs, e.g. ``flexctl compare``'s);
+    ``{}`` before the engine existed."""
+    from flexctl.vocabulary import BATCH_ENGINES
+
+    if "scalar" not in BATCH_ENGINES:
+        return {}
+    out = {}
+    for name, (loop, law) in LOOPS.items():
+        _call("scalar", loop, None, law, link, tf=0.1)
+        runs = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            _call("scalar", loop, None, law, link)
+            runs.append(time.perf_counter() - t0)
+        out[name] = {"runs_s": runs, "median_s": _median(runs)}
+        print(f"    scalar               {name:34s} B =      1: {out[name]['median_s']:8.3f} s", flush=True)
     return out
 
 
@@ -389,6 +412,23 @@ def print_report(data, sizes):
         print("Untimed warm-up call before each loop (JIT compilation, caches), longest per engine: "
               + ", ".join(f"{e}: {w:.2f} s" for e, w in warm.items()))
 
+    if data.get("single_run"):
+        print("\n## One run (B = 1), seconds per 10 s trajectory: python-control, the numpy and numba "
+              "engines, the plain-float engine (`engine=\"scalar\"`, which `engine=\"auto\"` takes "
+              "for a few runs)\n")
+        engs = [e for e in ("numpy", "numba") if any(k.endswith(f"|{e}|1") for k in data["batch"])]
+        print("| loop | python-control | " + " | ".join(engs)
+              + " | plain-float | python-control / plain-float |")
+        print("|---|---|" + "---|" * len(engs) + "---|---|")
+        for name, r in data["single_run"].items():
+            pc = data["python_control"][name]["median_s"]
+            cells = []
+            for e in engs:
+                v = data["batch"].get(f"{name}|{e}|1", {})
+                cells.append(f"{v['per_traj_s']:.3f}" if "per_traj_s" in v else "—")
+            print(f"| {name} | {pc:.3f} | " + " | ".join(cells) + f" | {r['median_s']:.3f} | "
+                  f"{pc / r['median_s']:.1f}× |")
+
     print("\n## Agreement of one batch run with the python-control run (10 s, Table 1)\n")
     print("| loop | engine | reference | step | max abs err θ (rad) | τ (N m) | w_tip (m) "
           "| settling time (s) | IAE (rel) |")
@@ -460,6 +500,8 @@ def run(argv=None) -> dict:
     bt = batch_times(link, sizes, reps, engine_list)
     data["batch"] = {f"{k[0]}|{k[1]}|{k[2]}": v for k, v in bt.items()}
     data["goals"] = goal_rows(pc, bt, sizes)
+    print("one run on the plain-float engine ...", flush=True)
+    data["single_run"] = single_run_times(link, reps)
     print("agreement, fuzzy block ...", flush=True)
     data["agreement"] = agreement(link, resp, engine_list)
     data["fuzzy_block"] = fuzzy_eval()
