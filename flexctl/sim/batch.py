@@ -451,8 +451,9 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         Final time, s.
     step : float, optional
         RK4 step of the continuous loops, s (default in the module notes:
-        min(5 ms, 0.5/max|λ|), and also ≤ ``reset_time`` for the PI laws
-        under ``solver="fixed-step"``).
+        min(2.5 ms, 0.25/max|λ|) for the PI laws under ``solver="switching"``;
+        min(5 ms, 0.5/max|λ|) otherwise, and also ≤ ``reset_time`` for the PI
+        laws under ``solver="fixed-step"``).
     output_step : float, optional
         Output grid of the continuous loops, s (default 5 ms, as ``simulate``).
     dt : float, optional
