@@ -139,7 +139,7 @@ def cmd_compare(args) -> int:
                   fig_formats=fig_formats, progress=None if args.quiet else _progress,
                   engine=args.engine, params=params, n_modes=args.modes)
     _close(res.figures)
-    for line in short_verdict(res.claims, args.out, fig_formats):
+    for line in short_verdict(res.claims, args.out, fig_formats, formats, args.verbose):
         print(line)
     if not args.verbose:
         return 0

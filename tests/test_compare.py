@@ -239,3 +239,12 @@ def test_a_structure_of_several_controllers_is_one_call_per_plant(monkeypatch):
     assert len(pi) == 2 and all(len(c[2]) == 4 and len(set(c[3])) == 1 for c in pi)
     assert pi[0][3] != pi[1][3]                                    # one call per plant
     assert sum(len(c[3]) for c in calls) == len(res.rows) == 2 * len(CONTROLLERS)
+
+
+def test_the_files_line_names_what_was_written():
+    from flexctl.studies.comparison import short_verdict
+
+    line = short_verdict([], "out/dir", ("png", "svg"), ("md", "csv", "json"))[-1]
+    assert line == "Files: out/dir (tables .md/.csv/.json, Figs. 4–7 .png/svg); --verbose prints the tables."
+    line = short_verdict([], "out/dir", verbose=True)[-1]
+    assert line == "Files: out/dir (tables .md/.csv, Figs. 4–7 .png)."

@@ -345,7 +345,8 @@ def verdict(claims: list[dict]) -> list[str]:
                      "equation; NOT physically realizable with one hub motor): its own claims "
                      "(2.5 s at the 5 % band, no overshoot, zero error by ~3 s, no ripple) hold "
                      + _per_plant({p: f"{by[(p, modal)]['own_held']} of {n}" for p in plants}) + ".")
-    hub = [c for c in CLAIM_HYBRIDS if CONTROLLERS[c][2] == "hub" and all((p, c) in by for p in plants)]
+    hub = [c for c in CLAIM_HYBRIDS if plants and CONTROLLERS[c][2] == "hub"
+           and all((p, c) in by for p in plants)]
     if hub:
         each = ", ".join(f"{CONTROLLERS[c][1]} " + "/".join(str(by[(p, c)]["own_held"]) for p in plants)
                          for c in hub)
@@ -373,13 +374,15 @@ def verdict(claims: list[dict]) -> list[str]:
     return lines
 
 
-def short_verdict(claims: list[dict], out=None, fig_formats=("png",)) -> list[str]:
+def short_verdict(claims: list[dict], out=None, fig_formats=("png",), formats=("md", "csv"),
+                  verbose: bool = False) -> list[str]:
     """The three lines ``flexctl compare`` prints first: claims held, under which reading, files.
 
     1. the hybrid's own claims (of :data:`OWN_HYBRID_CLAIMS`) as the paper simulated it (modal
        force, not physically realizable) and under the best hub-motor law, per plant;
     2. the fuzzy stand-in's own claims, and how often the hybrid beats it on tracking;
-    3. where the files are (``out``), and that ``--verbose`` prints the tables.
+    3. where the files are (``out``; tables in ``formats``, figures in ``fig_formats``) and,
+       unless ``verbose`` (the tables follow), that ``--verbose`` prints the tables.
     """
     summary = claims_by_reading(claims)
     plants = list(dict.fromkeys(r["plant"] for r in summary))
@@ -392,7 +395,8 @@ def short_verdict(claims: list[dict], out=None, fig_formats=("png",)) -> list[st
                      + _per_plant({p: f"{by[(p, modal)]['own_held']} of its {n} own claims"
                                    for p in plants})
                      + " hold with u_f as a modal force (NOT physically realizable)")
-    hub = [c for c in CLAIM_HYBRIDS if CONTROLLERS[c][2] == "hub" and all((p, c) in by for p in plants)]
+    hub = [c for c in CLAIM_HYBRIDS if plants and CONTROLLERS[c][2] == "hub"
+           and all((p, c) in by for p in plants)]
     if hub:
         best = max(hub, key=lambda c: sum(by[(p, c)]["own_held"] for p in plants))
         n = by[(plants[0], best)]["own_checked"]
@@ -412,7 +416,9 @@ def short_verdict(claims: list[dict], out=None, fig_formats=("png",)) -> list[st
         line2 += "."
     where = f"Files: {out}" if out is not None else "No files written (out=None)"
     figs = "/".join(dict.fromkeys(fig_formats))
-    line3 = where + f" (tables .md/.csv, Figs. 4–7 .{figs}); --verbose prints the tables."
+    tables = "/".join(f".{f}" for f in dict.fromkeys(formats))
+    line3 = where + f" (tables {tables}, Figs. 4–7 .{figs})" + ("." if verbose else
+                                                               "; --verbose prints the tables.")
     return [line1, line2, line3] if line2 else [line1, line3]
 
 
