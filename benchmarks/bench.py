@@ -112,6 +112,16 @@ def _median(values):
     return statistics.median(values) if values else float("nan")
 
 
+def timed_median(fn, repeat=3):
+    """Median wall time, s, of ``repeat`` calls of ``fn()`` (the benchmarks' one timing loop)."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
 # ---------------------------------------------------------------------------------- python-control
 def python_control_loop(link, name):
     import flexctl

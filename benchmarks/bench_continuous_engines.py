@@ -11,25 +11,19 @@ Also one python-control run per loop (``simulate``), the reference. Medians of 3
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
+import sys
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench import timed_median  # noqa: E402
 
 from flexctl import TABLE1, FlexibleLink, hybrid_loop, pi_smc, simulate, simulate_batch
 from flexctl.sim.batch import _numba_available
 
 CASES = {"pd": ("pd", "zero-offset"), "zero-offset": ("hybrid", "zero-offset"),
          "paper": ("hybrid", "paper"), "sign": ("hybrid", "sign")}
-
-
-def _median(fn, repeat=3):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def main():
@@ -51,7 +45,7 @@ def main():
     for case in args.cases:
         loop, law = CASES[case]
         smc = None if loop == "pd" else pi_smc(link, law=law)
-        pc = _median(lambda smc=smc: simulate(hybrid_loop(link, smc=smc), tf=args.tf), 1)
+        pc = timed_median(lambda smc=smc: simulate(hybrid_loop(link, smc=smc), tf=args.tf), 1)
         print(f"\n{case}: python-control simulate (one run) {pc * 1e3:.0f} ms")
         for B in args.sizes:
             ref = np.linspace(0.5, 1.5, B)
@@ -62,15 +56,15 @@ def main():
                 return simulate_batch(loop, {"reference": ref}, law=law, link=link, tf=args.tf,
                                       engine=engine, solver=solver, outputs=())
 
-            row["before (numpy, RK4)"] = _median(lambda: run("numpy", "fixed-step"), rep) / B
+            row["before (numpy, RK4)"] = timed_median(lambda: run("numpy", "fixed-step"), rep) / B
             if law != "sign" and loop == "hybrid":
-                row["numpy, switching"] = _median(lambda: run("numpy"), rep) / B
+                row["numpy, switching"] = timed_median(lambda: run("numpy"), rep) / B
             if numba:
                 if law != "sign" and loop == "hybrid":
-                    row["numba, RK4"] = _median(lambda: run("numba", "fixed-step"), rep) / B
-                    row["numba, switching"] = _median(lambda: run("numba"), rep) / B
+                    row["numba, RK4"] = timed_median(lambda: run("numba", "fixed-step"), rep) / B
+                    row["numba, switching"] = timed_median(lambda: run("numba"), rep) / B
                 else:
-                    row["numba"] = _median(lambda: run("numba"), rep) / B
+                    row["numba"] = timed_median(lambda: run("numba"), rep) / B
             base = row["before (numpy, RK4)"]
             cells = "  ".join(f"{k} {v * 1e3:.3f} ({base / v:.1f}x, {pc / v:.0f}x pc)"
                               for k, v in row.items())

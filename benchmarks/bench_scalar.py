@@ -11,10 +11,13 @@ at which ``engine="auto"`` takes the plain-float engine).
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
+import sys
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench import timed_median  # noqa: E402
 
 from flexctl import TABLE1, FlexibleLink, simulate_batch
 
@@ -26,15 +29,6 @@ CASES = {
     "modal": {"loop": "hybrid", "law": "paper", "actuation": "modal"},
     "fuzzy": {"loop": "fuzzy"},
 }
-
-
-def _median(fn, repeat=3):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def _call(case, B, engine, link, tf):
@@ -56,7 +50,7 @@ def main():
     print(f"{'loop':>8} {'B':>4} {'numpy (s)':>10} {'scalar (s)':>11} {'scalar/run (s)':>15}")
     for case in args.cases:
         for B in args.sizes:
-            t = {e: _median(_call(case, B, e, link, args.tf), args.repeat) for e in ("numpy", "scalar")}
+            t = {e: timed_median(_call(case, B, e, link, args.tf), args.repeat) for e in ("numpy", "scalar")}
             print(f"{case:>8} {B:>4} {t['numpy']:>10.3f} {t['scalar']:>11.3f} {t['scalar'] / B:>15.3f}",
                   flush=True)
 

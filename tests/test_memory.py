@@ -51,7 +51,9 @@ def _responses(rng, nb, nT):
     return t, th, ref, tau, w
 
 
-def _feed(rec, th, tau, w, by_block):
+def _feed(rec, th, tau, w, by_block, **result_kw):
+    """Write the series into ``rec`` (in blocks of 37 samples, or sample by sample) and return
+    ``rec.result(**result_kw)``."""
     nb, nT = th.shape
     if by_block:
         for k0 in range(0, nT, 37):
@@ -61,7 +63,7 @@ def _feed(rec, th, tau, w, by_block):
         for k in range(nT):
             for s, v in (("theta", th), ("tau", tau), ("w_tip", w)):
                 rec.write(k, s, v[:, k] if nb > 1 else float(v[0, k]))
-    return rec.result()
+    return rec.result(**result_kw)
 
 
 def _assert_same_metrics(got, want, rtol=1e-12):
@@ -117,15 +119,7 @@ def test_streamed_theta_equals_step_metrics_arrays(nb, nT, block, band, residual
         replayed.append(runs.size)
         return replay(runs, k0, m)
 
-    if by_block:
-        for k0 in range(0, nT, 37):
-            for s, v in (("theta", th), ("tau", tau), ("w_tip", w)):
-                rec.write_block(k0, s, v[:, k0:k0 + 37].T)
-    else:
-        for k in range(nT):
-            for s, v in (("theta", th), ("tau", tau), ("w_tip", w)):
-                rec.write(k, s, v[:, k])
-    _assert_same_metrics(rec.result(replay=spy), want)
+    _assert_same_metrics(_feed(rec, th, tau, w, by_block, replay=spy), want)
     assert replayed == [2 * (nb - 1)]                  # one block per run and final band (2 %, 5 %)
 
 

@@ -648,14 +648,11 @@ def _table(fields, nb):
 def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
     """The numba twin of :func:`flexctl.sim.engine_continuous.run_continuous` (same arguments)."""
     from .engine_continuous import _loop_of
-    from .engines import link_output_labels
+    from .engines import check_continuous_input, link_output_labels
 
     q = _loop_of(ctx)
     n, nb = ctx.n, ctx.nb
-    switching = solver == "switching"
-    if switching and not q.has_int:
-        raise ValueError("solver='switching' is for the PI laws (an integral state per mode), got "
-                         f"law {ctx.law!r}.")
+    switching = check_continuous_input(ctx.plant.C, n, solver, q.has_int, ctx.law)
     clipped = switching and bool(np.any(np.asarray(q.sat, dtype=bool)))
     m_rows = 2 * n if clipped else n
     pa, ca = q.pa, q.ca

@@ -35,7 +35,13 @@ from ..plant.model import (
 )
 from ..sampling import rk4_step
 from ..vocabulary import CONTINUOUS_SOLVERS  # noqa: F401 - re-exported (its __all__)
-from .engines import EngineInput, SeriesRecorder, check_unit_rows, freeze_diverged, link_output_labels
+from .engines import (
+    EngineInput,
+    SeriesRecorder,
+    check_continuous_input,
+    freeze_diverged,
+    link_output_labels,
+)
 from .switching import switching_rk4_step
 
 __all__ = ["run_continuous", "CONTINUOUS_SOLVERS"]
@@ -190,18 +196,9 @@ def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder, solver: st
     nb, T = ctx.nb, ctx.T
     nq = n + 1
     N = 2 * nq
-    labels = [f"delta_{i + 1}" for i in range(n)]
     out_labels = link_output_labels(n)
-    # The controllers read the link outputs theta, theta_dot, delta_i, delta_i_dot, which
-    # are rows of C equal to unit vectors: they are the state components below.
-    check_unit_rows(pa.C, {"theta": (0, 0), "theta_dot": (1, nq),
-                           **{s: (7 + i, 1 + i) for i, s in enumerate(labels)},
-                           **{f"{s}_dot": (7 + n + i, nq + 1 + i) for i, s in enumerate(labels)}})
     q = _loop_of(ctx)
-    switching = solver == "switching"
-    if switching and not q.has_int:
-        raise ValueError("solver='switching' is for the PI laws (an integral state per mode), got "
-                         f"law {ctx.law!r}.")
+    switching = check_continuous_input(pa.C, n, solver, q.has_int, ctx.law)
     ns = n if q.has_int else 0
     record = out.names
     nT = T.size

@@ -59,8 +59,8 @@ from ..controllers.hybrid import (
     smc_branch,
     smc_surface,
 )
-from .engines import EngineInput, check_unit_rows, link_output_labels
-from .switching import HYSTERESIS, _hermite, _hermite_slope
+from .engines import EngineInput, check_continuous_input, check_unit_rows, link_output_labels
+from .switching import HYSTERESIS, hermite_crossing
 
 __all__ = ["run_continuous_scalar", "run_fuzzy_scalar"]
 
@@ -167,30 +167,6 @@ def _bad(x, max_state):
     return not all(abs(v) <= max_state for v in x)
 
 
-def _crossing(y0, y1, d0, d1, h, level):
-    """:func:`flexctl.sim.switching.hermite_crossing` for one switching function (floats)."""
-    g0, g1 = y0 - level, y1 - level
-    if not g0 * g1 < 0.0:
-        return 0.0
-    lo, hi = 0.0, 1.0
-    up = g1 > 0.0
-    for _ in range(12):
-        mid = 0.5 * (lo + hi)
-        if (_hermite(mid, y0, y1, d0, d1, h) - level > 0.0) == up:
-            hi = mid
-        else:
-            lo = mid
-    th = 0.5 * (lo + hi)
-    for _ in range(3):
-        g = _hermite(th, y0, y1, d0, d1, h) - level
-        s = _hermite_slope(th, y0, y1, d0, d1, h)
-        if s != 0.0:
-            new = th - g / s
-            if math.isfinite(new) and lo <= new <= hi:
-                th = new
-    return th
-
-
 class _Continuous:
     """The hybrid / PD-only loop of one run (the wiring of ``engine_continuous._evaluate``)."""
 
@@ -294,7 +270,9 @@ def _switching_step(q: _Continuous, X, h, br, k1, max_splits=8, stats=None, refi
         s0, ds0 = q.sigma(X, k1, br)
         level = [(1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)) if b == 0.0 else b
                  for s, b in zip(s1, br, strict=True)]
-        theta = [_crossing(s0[r], s1[r], ds0[r], ds1[r], rem, level[r]) if changed[r] else math.inf
+        # the crossing on the step's Hermite cubic: the numpy function on floats (rare: the
+        # steps that cross)
+        theta = [hermite_crossing(s0[r], s1[r], ds0[r], ds1[r], rem, level[r]) if changed[r] else math.inf
                  for r in range(len(br))]
         first = min(theta)
         which = [t == first for t in theta]
@@ -346,16 +324,9 @@ def run_continuous_scalar(ctx: EngineInput, m_sub: int, out, solver: str = "fixe
         raise ValueError(f"the scalar engine runs one run per chunk, got {ctx.nb}.")
     n, T = ctx.n, ctx.T
     q = _Continuous(ctx)
-    nq, N = q.pl.nq, q.pl.N
-    labels = [f"delta_{i + 1}" for i in range(n)]
+    N = q.pl.N
     out_labels = link_output_labels(n)
-    check_unit_rows(ctx.plant.C, {"theta": (0, 0), "theta_dot": (1, nq),
-                                  **{s: (7 + i, 1 + i) for i, s in enumerate(labels)},
-                                  **{f"{s}_dot": (7 + n + i, nq + 1 + i) for i, s in enumerate(labels)}})
-    switching = solver == "switching"
-    if switching and not q.has_int:
-        raise ValueError("solver='switching' is for the PI laws (an integral state per mode), got "
-                         f"law {ctx.law!r}.")
+    switching = check_continuous_input(ctx.plant.C, n, solver, q.has_int, ctx.law)
     ns = n if q.has_int else 0
     record = out.names
     nT = T.size

@@ -552,6 +552,26 @@ def link_output_labels(n):
             *d, *[f"{s}_dot" for s in d]]
 
 
+def check_continuous_input(C, n: int, solver: str, has_int: bool, law) -> bool:
+    """The checks every continuous engine makes of its input; returns whether ``solver`` is
+    ``"switching"``.
+
+    The controllers read the link outputs theta, theta_dot, delta_i, delta_i_dot, which are
+    rows of ``C`` equal to unit vectors (the state components the engines read instead); the
+    switching-aware RK4 needs an integral state per mode (the PI laws).
+    """
+    nq = n + 1
+    d = [f"delta_{i + 1}" for i in range(n)]
+    check_unit_rows(C, {"theta": (0, 0), "theta_dot": (1, nq),
+                        **{s: (7 + i, 1 + i) for i, s in enumerate(d)},
+                        **{f"{s}_dot": (7 + n + i, nq + 1 + i) for i, s in enumerate(d)}})
+    switching = solver == "switching"
+    if switching and not has_int:
+        raise ValueError("solver='switching' is for the PI laws (an integral state per mode), got "
+                         f"law {law!r}.")
+    return switching
+
+
 def check_unit_rows(C, labels_idx):
     for label, (row, col) in labels_idx.items():
         r = C[row]
