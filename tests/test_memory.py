@@ -262,8 +262,9 @@ def test_numba_metrics_only_memory_stays_bounded(link1):
     B = 2000
     res, peak = _peak(lambda: simulate_batch("pd", {"kp": np.linspace(3, 7, B)}, link=link1, tf=10.0,
                                              outputs=(), engine="numba"))
-    # one kernel block (256 runs) per chunk: its run-major buffer and the metrics recorder
-    assert res.info["engine"] == "numba" and res.info["chunk_size"] == 256
+    # one kernel block (256 runs) shared by the threads' chunks: their buffers and recorders
+    assert res.info["engine"] == "numba"
+    assert res.info["chunk_size"] == max(64, 256 // res.info["threads"])
     assert peak <= 40 * MB, peak / MB                   # 25 MB measured at B = 10 000
     ref = simulate_batch("pd", {"kp": np.linspace(3, 7, B)}, link=link1, tf=10.0, outputs=(),
                          engine="numpy")

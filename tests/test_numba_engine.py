@@ -107,12 +107,48 @@ def test_numba_tiles_lanes_crossing_at_different_steps_and_partial_tiles(table1)
     _agree(a, b)
 
 
+@pytest.mark.parametrize("loop, law", [("hybrid", "paper"), ("fuzzy", "zero-offset")])
+def test_numba_threads_run_chunks_side_by_side_with_the_same_runs(table1, loop, law):
+    """numba.get_num_threads() threads take the chunks (the kernels release the GIL): every run,
+    metric and divergence flag as on one thread, chunks assembled in order."""
+    numba = pytest.importorskip("numba", reason="numba not installed (pip install flexctl[fast])")
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba allows one thread here (NUMBA_NUM_THREADS=1)")
+    B = 150
+    rng = np.random.default_rng(5)
+    p = {"reference": rng.uniform(0.5, 1.5, B)}
+    if loop == "hybrid":
+        p["kp"] = rng.uniform(4.0, 6.0, B)
+        p["kp"][7] = 1e7                     # one run diverges: flagged in its own chunk only
+    kw = dict(law=law, link=table1, tf=1.0, engine="numba", chunk_size=64)
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = simulate_batch(loop, p, outputs=("theta", "tau"), **kw)
+        numba.set_num_threads(2)
+        two = simulate_batch(loop, p, outputs=("theta", "tau"), **kw)
+        two_m = simulate_batch(loop, p, outputs=(), **kw)
+    finally:
+        numba.set_num_threads(before)
+    assert one.info["threads"] == 1 and two.info["threads"] == 2 == two_m.info["threads"]
+    assert one.info["chunk_size"] == 64 == two.info["chunk_size"]
+    if loop == "hybrid":
+        assert one.diverged[7] and one.diverged.sum() == 1
+    np.testing.assert_array_equal(two.diverged, one.diverged)
+    for s in ("theta", "tau"):
+        np.testing.assert_array_equal(two.outputs[s], one.outputs[s])
+    for k, v in one.metrics.items():
+        if not isinstance(v, str):
+            np.testing.assert_array_equal(two.metrics[k], v, err_msg=k)
+            np.testing.assert_allclose(two_m.metrics[k], v, rtol=1e-12, atol=1e-12, err_msg=k)
+
+
 def test_auto_engine_and_numba_without_numba(monkeypatch, table1):
     assert BATCH_ENGINES == ("auto", "numpy", "numba", "scalar")
     monkeypatch.setattr(batch_mod, "_numba_available", lambda: False)
     many = {"kp": np.linspace(4.0, 6.0, batch_mod.SCALAR_AUTO_MAX_RUNS + 1)}   # a few: "scalar"
     res = simulate_batch("pd", many, link=table1, tf=0.5)
-    assert res.info["engine"] == "numpy"
+    assert res.info["engine"] == "numpy" and res.info["threads"] == 1
     with pytest.raises(ImportError, match=r"flexctl\[fast\]"):
         simulate_batch("pd", link=table1, tf=0.5, engine="numba")
     with pytest.raises(ValueError, match="engine"):

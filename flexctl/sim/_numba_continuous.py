@@ -70,7 +70,7 @@ def _offsets(n, ny):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk):
+def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk, nz):
     """Ẋ of lanes lo ≤ l < hi at X (frozen branches br when flags[4] is on).
 
     ext rows (u_r, u_f, tau); sig rows σ_i; the modal forces are left in wk[:n]; wk is scratch
@@ -176,6 +176,8 @@ def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk):
         for l in range(lo, hi):
             acc[l] = 0.0
         for c in range(N):
+            if nz[r * N + c] == 0:                       # zero on every lane of the tile
+                continue
             a, x = Q[o_al + r * N + c], X[c]
             for l in range(lo, hi):
                 acc[l] += a[l] * x[l]
@@ -247,7 +249,7 @@ def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _rk4(X, br, hl, k1, lo, LN, P, Q, ny, flags, out, sig, ext, wk, wr):
+def _rk4(X, br, hl, k1, lo, LN, P, Q, ny, flags, out, sig, ext, wk, wr, nz):
     """One RK4 step of hl[l] for lanes lo ≤ l < hi into out (k1 given); wr: 4 M rows of scratch."""
     hi = lo + len(LN)               # LN: a tuple of lanes (its length is a constant)
     m = X.shape[0]
@@ -258,15 +260,15 @@ def _rk4(X, br, hl, k1, lo, LN, P, Q, ny, flags, out, sig, ext, wk, wr):
     for j in range(m):
         for l in range(lo, hi):
             xs[j, l] = X[j, l] + 0.5 * hl[l] * k1[j, l]
-    _rhs(xs, br, lo, LN, P, Q, ny, flags, k2, sig, ext, wk)
+    _rhs(xs, br, lo, LN, P, Q, ny, flags, k2, sig, ext, wk, nz)
     for j in range(m):
         for l in range(lo, hi):
             xs[j, l] = X[j, l] + 0.5 * hl[l] * k2[j, l]
-    _rhs(xs, br, lo, LN, P, Q, ny, flags, k3, sig, ext, wk)
+    _rhs(xs, br, lo, LN, P, Q, ny, flags, k3, sig, ext, wk, nz)
     for j in range(m):
         for l in range(lo, hi):
             xs[j, l] = X[j, l] + hl[l] * k3[j, l]
-    _rhs(xs, br, lo, LN, P, Q, ny, flags, k4, sig, ext, wk)
+    _rhs(xs, br, lo, LN, P, Q, ny, flags, k4, sig, ext, wk, nz)
     for j in range(m):
         for l in range(lo, hi):
             out[j, l] = X[j, l] + (hl[l] / 6.0) * (k1[j, l] + 2.0 * k2[j, l] + 2.0 * k3[j, l]
@@ -359,7 +361,7 @@ def _crossing(y0, y1, d0, d1, h, level):
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _split_step(l, b, splits, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g1, dg1, X2, hl,
-                fac, bc, g0, dg0, th, lev, sig, ext, wk, wr):
+                fac, bc, g0, dg0, th, lev, sig, ext, wk, wr, nz):
     """The rest of one switching-aware step of lane l, whose full step (X1, kend, g1, dg1 from X
     over h) crossed: the split logic of :func:`flexctl.sim.switching.switching_rk4_step` on the
     one lane (run b). X, k1, br are updated in place, splits[b] counts the splits; returns the
@@ -377,10 +379,10 @@ def _split_step(l, b, splits, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g
     for it in range(_MAX_SPLITS + 1):
         if it > 0:
             hl[l] = rem
-            _rk4(X, br, hl, k1, lo, ONE, P, Q, ny, flags, X1, sig, ext, wk, wr)
+            _rk4(X, br, hl, k1, lo, ONE, P, Q, ny, flags, X1, sig, ext, wk, wr, nz)
             fac[l] = np.exp(-rem / eps)
             _decay(X1, X, br, fac, lo, ONE, n, N)
-            _rhs(X1, br, lo, ONE, P, Q, ny, flags, kend, sig, ext, wk)
+            _rhs(X1, br, lo, ONE, P, Q, ny, flags, kend, sig, ext, wk, nz)
             count += 4
             _switch_fns(X1, kend, br, lo, ONE, n, Q, g1, dg1)
             cross = False
@@ -412,18 +414,18 @@ def _split_step(l, b, splits, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g
                 break
         dt1 = first * rem
         hl[l] = dt1
-        _rk4(X, br, hl, k1, lo, ONE, P, Q, ny, flags, X2, sig, ext, wk, wr)
+        _rk4(X, br, hl, k1, lo, ONE, P, Q, ny, flags, X2, sig, ext, wk, wr, nz)
         fac[l] = np.exp(-dt1 / eps)
         _decay(X2, X, br, fac, lo, ONE, n, N)
         for _ in range(REFINE_):
-            _rhs(X2, br, lo, ONE, P, Q, ny, flags, kend, sig, ext, wk)
+            _rhs(X2, br, lo, ONE, P, Q, ny, flags, kend, sig, ext, wk, nz)
             _switch_fns(X2, kend, br, lo, ONE, n, Q, g0, dg0)
             corr = (g0[row, l] - lev[row, l]) / dg0[row, l]
             if not math.isfinite(corr):
                 corr = 0.0
             dt1 = min(max(dt1 - corr, 0.0), rem)
             hl[l] = dt1
-            _rk4(X, br, hl, k1, lo, ONE, P, Q, ny, flags, X2, sig, ext, wk, wr)
+            _rk4(X, br, hl, k1, lo, ONE, P, Q, ny, flags, X2, sig, ext, wk, wr, nz)
             fac[l] = np.exp(-dt1 / eps)
             _decay(X2, X, br, fac, lo, ONE, n, N)
             count += 4
@@ -435,7 +437,7 @@ def _split_step(l, b, splits, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g
             br[r, l] = bc[r, l]
         for j in range(M):
             X[j, l] = X2[j, l]
-        _rhs(X, br, lo, ONE, P, Q, ny, flags, k1, sig, ext, wk)
+        _rhs(X, br, lo, ONE, P, Q, ny, flags, k1, sig, ext, wk, nz)
         count += 4
         splits[b] += 1
         rem = rem - dt1
@@ -444,9 +446,9 @@ def _split_step(l, b, splits, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g
     return count
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy", _nrt=False, nogil=True)
 def kernel(P, LN, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, keep, rec, bad,
-           rhs_count, splits, W, b0, b1):
+           rhs_count, splits, W, nz, b0, b1):
     """Runs b0 ≤ b < b1, in tiles of W.shape[1] lanes: rec[j, k, b - b0] = signal keep[j] at T[k]
     (ids: the link outputs C x, then tau, u_r, u_f, theta_error, sigma_i, f_i).
 
@@ -522,6 +524,11 @@ def kernel(P, LN, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, k
             pp = pidx[b]
             for r in range(npl):
                 Q[o_al + r, l] = ptab[pp, r]
+        for e in range(nq * N):                  # the tile's non-zero entries of A_l
+            nz[e] = 0
+            for l in range(L):
+                if Q[o_al + e, l] != 0.0:
+                    nz[e] = 1
         for l in range(L):
             hl[l] = h
             fac[l] = np.exp(-h / Q[_EPS, l])
@@ -537,8 +544,11 @@ def kernel(P, LN, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, k
                 for l in range(L):
                     br[r, l] = _branch(g0[r, l])
         full = 0
+        fresh = False               # k1, ext, sig and the forces are those of X (all lanes)
         for k in range(nT):
-            _rhs(X, br, 0, LN, P, Q, ny, flags, k1, sig, ext, wk)
+            if not fresh:
+                _rhs(X, br, 0, LN, P, Q, ny, flags, k1, sig, ext, wk, nz)
+            fresh = switching       # a switching step ends with the right-hand side at its end
             for j in range(keep.shape[0]):
                 r = keep[j]
                 dst = rec[j, k]
@@ -571,17 +581,17 @@ def kernel(P, LN, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, k
             for _j in range(m_sub):
                 if not switching:
                     if _j > 0:
-                        _rhs(X, br, 0, LN, P, Q, ny, flags, k1, sig, ext, wk)
-                    _rk4(X, br, hl, k1, 0, LN, P, Q, ny, flags, X1, sig, ext, wk, wr)
+                        _rhs(X, br, 0, LN, P, Q, ny, flags, k1, sig, ext, wk, nz)
+                    _rk4(X, br, hl, k1, 0, LN, P, Q, ny, flags, X1, sig, ext, wk, wr, nz)
                     full += 1
                     for j in range(M):
                         for l in range(L):
                             X[j, l] = X1[j, l]
                     continue
                 # the whole tile, branches frozen (k1 carried from the last sub-step)
-                _rk4(X, br, hl, k1, 0, LN, P, Q, ny, flags, X1, sig, ext, wk, wr)
+                _rk4(X, br, hl, k1, 0, LN, P, Q, ny, flags, X1, sig, ext, wk, wr, nz)
                 _decay(X1, X, br, fac, 0, LN, n, N)
-                _rhs(X1, br, 0, LN, P, Q, ny, flags, kend, sig, ext, wk)
+                _rhs(X1, br, 0, LN, P, Q, ny, flags, kend, sig, ext, wk, nz)
                 full += 1
                 _switch_fns(X1, kend, br, 0, LN, n, Q, g1, dg1)
                 any_cross = False
@@ -606,13 +616,15 @@ def kernel(P, LN, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, k
                         if crossed[l] != 0.0:
                             rhs_count[t0 + l] += _split_step(
                                 l, t0 + l, splits, h, P, Q, ny, flags, m_rows, X, k1, br, X1,
-                                kend, g1, dg1, X2, hl, fac, bc, g0, dg0, th, lev, sig, ext, wk, wr)
+                                kend, g1, dg1, X2, hl, fac, bc, g0, dg0, th, lev, sig, ext, wk, wr,
+                                nz)
             for l in range(L):
                 ok = True
                 for j in range(M):
                     if not abs(X[j, l]) <= max_state:
                         ok = False
                 if not ok:
+                    fresh = False
                     if l < nl:
                         bad[t0 + l] = True
                     for j in range(M):
@@ -686,6 +698,7 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
     rows = (_PRM + n + 1 + n * n + ptab.shape[1]) + 9 * M + 8 * m_rows + n + 3 + _WK * nq + 3
     lanes = _LANES                    # one compiled tile width (a small batch pads its one tile)
     W = np.zeros((rows, lanes))                               # the kernel allocates nothing
+    nz = np.ones(nq * 2 * nq, dtype=np.int64)
     data = getattr(out, "data", None)
     direct = isinstance(data, dict) and all(s in data for s in names)   # a SeriesRecorder (nT, nb)
     blk = min(nb, _BLOCK)
@@ -697,7 +710,7 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
     for b0 in range(0, nb, _BLOCK):
         b1 = min(nb, b0 + _BLOCK)
         kernel(P, (0,) * lanes, flags, prm, ptab, pidx, ctab, cidx, ny, T, int(m_sub),
-               float(ctx.max_state), keep, rec, bad, rhs, splits, W, b0, b1)
+               float(ctx.max_state), keep, rec, bad, rhs, splits, W, nz, b0, b1)
         for j, s in enumerate(names):
             block = rec[j, :, :b1 - b0]                                # (nT, runs)
             if direct:

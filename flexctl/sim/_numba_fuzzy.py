@@ -127,7 +127,7 @@ def _layout(n):
             CR)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _kernel(k0, m, nT, P, bad, ntag, dt, zoh, n_sub, max_state, kind, row, buf):
     """Samples k0 .. k0+m-1 of every run: lane group by lane group (P (groups, rows·LANES)).
 

@@ -71,6 +71,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import threading
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -230,7 +231,8 @@ class BatchResult:
         All outputs of the loop, in the order of the python-control loop.
     info : dict
         Integration (``solver``, ``step``/``dt``, ``substeps``, ``output_step``),
-        ``n_models`` (distinct plants built), ``chunk_size`` and ``wall_time`` [s].
+        ``n_models`` (distinct plants built), ``chunk_size``, ``engine``,
+        ``threads`` (chunks run side by side) and ``wall_time`` [s].
     """
 
     loop: str
@@ -519,7 +521,12 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         :data:`NUMBA_AUTO_MIN_RUNS` runs (:data:`NUMBA_AUTO_COLD_RUNS` before
         its kernels are first compiled), else numpy. The fuzzy loop uses a
         compiled kernel only if ``flexctl.sim._numba_fuzzy`` provides one.
-        ``info["engine"]`` says which ran.
+        ``info["engine"]`` says which ran. The numba engine runs the chunks on
+        ``numba.get_num_threads()`` threads side by side (its kernels release
+        the GIL; the cores by default, ``NUMBA_NUM_THREADS`` or
+        ``numba.set_num_threads`` to change it; each run's numbers do not
+        depend on it, tests/test_numba_engine.py); ``info["threads"]`` says how
+        many ran (1 for the other engines).
 
     Returns
     -------
@@ -636,30 +643,35 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     stream = metrics_only and loop != "fuzzy" and settle_about == "reference" and engine_used == "numpy"
     if stream:
         per_run = MetricsRecorder.bytes_per_run(nT, theta="stream", state_rows=4 * n + 2)
+    threads = _engine_threads(engine_used)
     if chunk_size is None:
         cap = (STREAM_CHUNK if stream else METRICS_CHUNK) if metrics_only else B
-        chunk_size = max(1, min(B, MEMORY_BUDGET // per_run, cap))
+        # the chunks in flight (one per thread) share the memory budget
+        chunk_size = max(1, min(B, MEMORY_BUDGET // (per_run * threads), cap))
         if metrics_only and engine_used == "numba" and loop != "fuzzy":
             # the continuous kernel runs blocks of NUMBA_BLOCK runs: one block per chunk hands
-            # the metrics recorder whole samples without a second copy of the series
+            # the metrics recorder whole samples without a second copy of the series; the
+            # threads' chunks share one block's memory (tiles of _LANES runs at least)
             from ._numba_continuous import _BLOCK as NUMBA_BLOCK
+            from ._numba_continuous import _LANES
 
-            chunk_size = min(chunk_size, NUMBA_BLOCK)
+            chunk_size = min(chunk_size, max(_LANES, NUMBA_BLOCK // threads))
     chunk_size = check_int("chunk_size", chunk_size, lo=1)
     if engine_used == "scalar":          # the plain-float engine takes one run at a time
         chunk_size = 1
 
-    theta_store = []             # one θ buffer for the metrics-only chunks (no fresh pages per chunk)
+    local = threading.local()    # one θ buffer per thread for the metrics-only chunks
 
     def recorder(nb, reference):
         if metrics_only:
             if stream and nb > 1:        # θ reduced as it arrives: no series, no buffer
                 return MetricsRecorder(T, nb, reference, band, residual_after=residual_after,
                                        settle_about=settle_about, theta="stream")
-            if not theta_store:
-                theta_store.append(np.empty((nT, min(B, chunk_size))))
+            store = getattr(local, "theta", None)
+            if store is None:        # reused by the thread's next chunks: no fresh pages
+                store = local.theta = np.empty((nT, min(B, chunk_size)))
             return MetricsRecorder(T, nb, reference, band, residual_after=residual_after,
-                                   settle_about=settle_about, theta_store=theta_store[0][:, :nb])
+                                   settle_about=settle_about, theta_store=store[:, :nb])
         return SeriesRecorder(record, nT, nb)
 
     series = {s: np.empty((B, nT)) for s in keep}
@@ -685,11 +697,11 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     else:
         csigns = [coupling_signs(m).astype(float) for m in cmodels]
 
-    stats = {}
-    pbar = bar(B, f"simulate_batch {loop}", bool(progress) and B > chunk_size, unit="run")
-    for b0 in range(0, B, chunk_size):
+    def run_chunk(b0):
+        """Chunk b0's runs: (rows, diverged, metrics, the recorded series or None, stats)."""
         rows = slice(b0, min(B, b0 + chunk_size))
         nb = rows.stop - rows.start
+        st = {}
         if nb == 1:
             # One run: no batch axis at all -- the signals are numpy scalars and the
             # laws take their plain-float paths, as in the python-control callbacks.
@@ -721,30 +733,51 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                               modal=actuation == "modal",
                               signs=tuple(float(sg[0, i]) if np.all(sg[:, i] == sg[0, i]) else sg[:, i].copy()
                                           for i in range(n)), **pi_terms)
-            rec, bad = run_cont(ctx, m_sub, recorder(nb, p["reference"]), solver=solver,
-                                stats=stats)
-        diverged[rows] = bad
+            rec, bad = run_cont(ctx, m_sub, recorder(nb, p["reference"]), solver=solver, stats=st)
         if metrics_only:
             m = rec
             if bad.any():          # as the series path: a diverged run's metrics are NaN
                 for k in _RUN_METRICS:
                     m[k] = np.where(bad, np.nan, m[k])
-        else:
-            for s in keep:
-                series[s][rows] = rec[s]
-            for s in record:
-                if bad.any():
-                    rec[s][bad] = np.nan
-            m = step_metrics_arrays(T, rec["theta"], p["reference"], band, tau=rec["tau"],
-                                    w_tip=rec["w_tip"], residual_after=residual_after,
-                                    settle_about=settle_about)
-        del rec
-        for k, v in m.items():
-            if isinstance(v, str):
-                metrics[k] = v
-            else:
-                metrics.setdefault(k, np.empty(B))[rows] = v
-        pbar.update(nb)
+            return rows, bad, m, None, st
+        for s in record:
+            if bad.any():
+                rec[s][bad] = np.nan
+        m = step_metrics_arrays(T, rec["theta"], p["reference"], band, tau=rec["tau"],
+                                w_tip=rec["w_tip"], residual_after=residual_after,
+                                settle_about=settle_about)
+        return rows, bad, m, rec, st
+
+    stats = {}
+    pbar = bar(B, f"simulate_batch {loop}", bool(progress) and B > chunk_size, unit="run")
+    starts = range(0, B, chunk_size)
+    threads = min(threads, len(starts))
+    if threads > 1:              # the compiled kernels release the GIL: chunks side by side
+        from concurrent.futures import ThreadPoolExecutor
+
+        pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="flexctl-batch")
+        done = pool.map(run_chunk, starts)
+    else:
+        pool, done = None, map(run_chunk, starts)
+    try:
+        for rows, bad, m, rec, st in done:
+            diverged[rows] = bad
+            if rec is not None:
+                for s in keep:
+                    series[s][rows] = rec[s]
+            del rec
+            for k in ("rhs", "splits"):
+                if k in st:
+                    stats[k] = stats.get(k, 0) + st[k]
+            for k, v in m.items():
+                if isinstance(v, str):
+                    metrics[k] = v
+                else:
+                    metrics.setdefault(k, np.empty(B))[rows] = v
+            pbar.update(rows.stop - rows.start)
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
     pbar.close()
     for s in keep:
         series[s][diverged] = np.nan
@@ -753,6 +786,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                  "wall_time": time.perf_counter() - t_start})
     info["actuation"] = actuation
     info["engine"] = engine_used
+    info["threads"] = threads
     if "rhs" in stats:
         info["rhs_per_run"] = stats["rhs"] / B
         if solver == "switching":
@@ -760,6 +794,17 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     return BatchResult(loop=loop, law=laws if laws else law, plant=plant, time=T, outputs=series,
                        metrics=metrics, params=params_out, diverged=diverged, output_labels=labels,
                        info=info)
+
+
+def _engine_threads(engine_used):
+    """Threads running the chunks side by side: numba's thread count (``numba.get_num_threads()``:
+    the cores, or ``NUMBA_NUM_THREADS``, or what ``numba.set_num_threads`` set) for the compiled
+    engine, whose kernels release the GIL; 1 for the others."""
+    if engine_used != "numba":
+        return 1
+    import numba
+
+    return max(1, int(numba.get_num_threads()))
 
 
 def _numba_available() -> bool:
