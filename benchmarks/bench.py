@@ -7,7 +7,9 @@ repetitions, and every ratio is formed from two numbers of this run:
    ``simulate(fuzzy_loop(...))``, one run each) and of :func:`flexctl.simulate_batch` at B = 1,
    100 and 10 000, for each loop (PD only, hybrid with the zero-offset, paper and sign laws, fuzzy
    (PI+D)²) and each engine ``simulate_batch(engine=...)`` offers here (``numpy``, and ``numba``
-   when it imports; before the engines had the keyword: the one engine); the ratio
+   when it imports — on its default ``numba.get_num_threads()`` threads, the table says how
+   many, and again held to one thread, ``numba, 1 thread``; before the engines had the keyword:
+   the one engine); the ratio
    python-control / batch, the goals (≤ 0.5 ms per trajectory and ≥ 2000× at the largest B) and
    whether they are met;
 2. the same batch over 400 distinct plants (payload × EI, stacked matrices) against one plant
@@ -101,7 +103,13 @@ def engines() -> list:
 
     if "engine" not in inspect.signature(simulate_batch).parameters:
         return [None]
-    return ["numpy"] + (["numba"] if importlib.util.find_spec("numba") is not None else [])
+    if importlib.util.find_spec("numba") is None:
+        return ["numpy"]
+    return ["numpy", "numba", ONE_THREAD]
+
+
+#: The numba engine held to one thread (``numba.set_num_threads(1)``): what one core does.
+ONE_THREAD = "numba, 1 thread"
 
 
 def engine_name(engine) -> str:
@@ -174,6 +182,16 @@ def plant_params(link, B):
 def _call(engine, loop, params, law, link, tf=TF, outputs=()):
     import flexctl
 
+    if engine == ONE_THREAD:
+        import numba
+
+        before = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            return _call("numba", loop, params, law, link, tf, outputs)
+        finally:
+            numba.set_num_threads(before)
+
     kw = {} if engine is None else {"engine": engine}
     return flexctl.simulate_batch(loop, params, law=law, link=link, tf=tf, outputs=outputs, **kw)
 
@@ -208,7 +226,8 @@ def batch_times(link, sizes, reps, engine_list):
                 row = {"loop": name, "engine": engine_name(engine), "B": n, "plants": n_plants,
                        "runs_s": runs, "per_traj_s": _median(runs) / n, "warmup_s": warm,
                        "step_s": res.info.get("step", res.info.get("dt")),
-                       "chunk_size": res.info.get("chunk_size"), "n_models": res.info.get("n_models")}
+                       "chunk_size": res.info.get("chunk_size"), "n_models": res.info.get("n_models"),
+                       "threads": res.info.get("threads", 1)}
                 out[(name, engine_name(engine), B)] = row
                 print(f"    {engine_name(engine):20s} {name:34s} B = {n:6d}: {_median(runs):8.2f} s "
                       f"({row['per_traj_s'] * 1e3:.3f} ms per trajectory)", flush=True)
@@ -245,7 +264,8 @@ def goal_rows(pc, bt, sizes):
             continue
         ref = "hybrid (zero-offset)" if name == PLANTS_ROW else name
         ratio = pc[ref]["median_s"] / r["per_traj_s"]
-        row = {"loop": name, "engine": engine, "B": B, "python_control_s": pc[ref]["median_s"],
+        row = {"loop": name, "engine": engine, "B": B, "threads": r.get("threads", 1),
+               "python_control_s": pc[ref]["median_s"],
                "per_traj_s": {b: bt[(name, engine, b)]["per_traj_s"] for b in sizes
                               if (name, engine, b) in bt},
                "ratio": ratio, "goal_per_traj_met": r["per_traj_s"] <= GOAL_PER_TRAJ,
@@ -265,7 +285,7 @@ def agreement(link, resp, engine_list):
     import flexctl
 
     rows = []
-    for engine in engine_list:
+    for engine in [e for e in engine_list if e != ONE_THREAD]:     # the same numbers as numba
         for name, (loop, law) in LOOPS.items():
             ref = resp[name]
             try:
@@ -398,7 +418,8 @@ def print_report(data, sizes):
     print("|---|---|---|" + "---|" * len(sizes) + "---|---|---|")
     for r in data["goals"]:
         cells = " | ".join(_ms(r["per_traj_s"][b]) if b in r["per_traj_s"] else "—" for b in sizes)
-        print(f"| {r['loop']} | {r['engine']} | {_ms(r['python_control_s'])} | {cells} | "
+        eng = r["engine"] + (f", {r['threads']} threads" if r.get("threads", 1) > 1 else "")
+        print(f"| {r['loop']} | {eng} | {_ms(r['python_control_s'])} | {cells} | "
               f"{r['ratio']:.0f}× | {'yes' if r['goal_per_traj_met'] else 'NO'} | "
               f"{'yes' if r['goal_ratio_met'] else 'NO'} |")
     for r in data["goals"]:
@@ -518,7 +539,8 @@ def run(argv=None) -> dict:
     print("flexctl compare / --help (subprocesses) ...", flush=True)
     data["cli"] = cli_times(max(reps, 1))
     print("memory (subprocess) ...", flush=True)
-    data["memory"] = [batch_memory(1000 if args.quick else sizes[-1], e) for e in engine_list]
+    data["memory"] = [batch_memory(1000 if args.quick else sizes[-1], e) for e in engine_list
+                      if e != ONE_THREAD]
     data["load_end"] = load()
     print_report(data, sizes)
     if args.json:

@@ -97,38 +97,46 @@ def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk, nz):
     # augmented PD
     for l in range(lo, hi):
         v[l] = kd[l] * -thd[l] + kp[l] * (ref[l] - th[l])
+    # (each sum starts from its first term, as the numpy engine's dot / mv: no zero-fill pass)
     if nonlinear:
-        for l in range(lo, hi):
-            t1[l] = 0.0                                      # inertia delta' Gc delta
-            t2[l] = 0.0                                      # Coriolis delta' Gc delta_dot
-        for i in range(n):
-            for l in range(lo, hi):
-                t3[l] = 0.0
-                t4[l] = 0.0
+        for i in range(n):                  # t1: inertia delta' Gc delta, t2: delta' Gc delta_dot
             for j in range(n):
                 gc = Q[o_gc + i * n + j]
                 d, dd = X[1 + j], X[nq + 1 + j]
-                for l in range(lo, hi):
-                    t3[l] += gc[l] * d[l]
-                for l in range(lo, hi):
-                    t4[l] += gc[l] * dd[l]
+                if j == 0:
+                    for l in range(lo, hi):
+                        t3[l] = gc[l] * d[l]
+                    for l in range(lo, hi):
+                        t4[l] = gc[l] * dd[l]
+                else:
+                    for l in range(lo, hi):
+                        t3[l] += gc[l] * d[l]
+                    for l in range(lo, hi):
+                        t4[l] += gc[l] * dd[l]
             di = X[1 + i]
-            for l in range(lo, hi):
-                t1[l] += di[l] * t3[l]
-            for l in range(lo, hi):
-                t2[l] += di[l] * t4[l]
+            if i == 0:
+                for l in range(lo, hi):
+                    t1[l] = di[l] * t3[l]
+                for l in range(lo, hi):
+                    t2[l] = di[l] * t4[l]
+            else:
+                for l in range(lo, hi):
+                    t1[l] += di[l] * t3[l]
+                for l in range(lo, hi):
+                    t2[l] += di[l] * t4[l]
         for l in range(lo, hi):
             u_r[l] = (m00c[l] + t1[l]) * v[l] + 2.0 * thd[l] * t2[l]
     else:
         for l in range(lo, hi):
             u_r[l] = m00c[l] * v[l]
-    for l in range(lo, hi):
-        u_f[l] = 0.0
-    for i in range(n):
-        fi = force[i]
+    if not has_smc:
         for l in range(lo, hi):
-            fi[l] = 0.0
-    if has_smc:
+            u_f[l] = 0.0
+        for i in range(n):
+            fi = force[i]
+            for l in range(lo, hi):
+                fi[l] = 0.0
+    else:
         lam, phi, ks = Q[_LAM], Q[_PHI], Q[_KS]
         ki, leak, eps, sat = Q[_KI], Q[_LEAK], Q[_EPS], Q[_SAT]
         for i in range(n):
@@ -160,10 +168,16 @@ def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk, nz):
                     sl = s[l]
                     rho[l] = 1.0 if sl > 0.0 else (-1.0 if sl < 0.0 else 0.0)
             sg, fi = Q[_PRM + i], force[i]
-            for l in range(lo, hi):
-                term = (-ks[l] * sg[l]) * rho[l]
-                fi[l] = term
-                u_f[l] = u_f[l] + term
+            if i == 0:
+                for l in range(lo, hi):
+                    term = (-ks[l] * sg[l]) * rho[l]
+                    fi[l] = term
+                    u_f[l] = term
+            else:
+                for l in range(lo, hi):
+                    term = (-ks[l] * sg[l]) * rho[l]
+                    fi[l] = term
+                    u_f[l] = u_f[l] + term
     if modal:
         for l in range(lo, hi):
             tau[l] = u_r[l]
@@ -173,47 +187,62 @@ def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk, nz):
     # link_state_derivative: the accelerations go straight into dX's lower rows
     for r in range(nq):
         acc = dX[nq + r]
-        for l in range(lo, hi):
-            acc[l] = 0.0
+        first = True
         for c in range(N):
             if nz[r * N + c] == 0:                       # zero on every lane of the tile
                 continue
             a, x = Q[o_al + r * N + c], X[c]
-            for l in range(lo, hi):
-                acc[l] += a[l] * x[l]
+            if first:
+                for l in range(lo, hi):
+                    acc[l] = a[l] * x[l]
+                first = False
+            else:
+                for l in range(lo, hi):
+                    acc[l] += a[l] * x[l]
         u = Q[o_u + r]
-        for l in range(lo, hi):
-            acc[l] = acc[l] + u[l] * tau[l]
+        if first:
+            for l in range(lo, hi):
+                acc[l] = u[l] * tau[l]
+        else:
+            for l in range(lo, hi):
+                acc[l] = acc[l] + u[l] * tau[l]
     if modal:
         for r in range(nq):
             acc = dX[nq + r]
-            for l in range(lo, hi):
-                t2[l] = 0.0
             for i in range(n):
                 mi, fi = Q[o_mi + r * nq + 1 + i], force[i]
-                for l in range(lo, hi):
-                    t2[l] += mi[l] * fi[l]
+                if i == 0:
+                    for l in range(lo, hi):
+                        t2[l] = mi[l] * fi[l]
+                else:
+                    for l in range(lo, hi):
+                        t2[l] += mi[l] * fi[l]
             for l in range(lo, hi):
                 acc[l] += t2[l]
     if nonlinear:
         g, gdd = t1, t2
-        for l in range(lo, hi):
-            g[l] = 0.0
-            gdd[l] = 0.0
         o_gd = n + 5                                       # rows of G delta, then c, then a0
         for i in range(n):
             gd = wk[o_gd + i]
-            for l in range(lo, hi):
-                gd[l] = 0.0
             for j in range(n):
                 gij, d = Q[o_g + i * n + j], X[1 + j]
-                for l in range(lo, hi):
-                    gd[l] += gij[l] * d[l]
+                if j == 0:
+                    for l in range(lo, hi):
+                        gd[l] = gij[l] * d[l]
+                else:
+                    for l in range(lo, hi):
+                        gd[l] += gij[l] * d[l]
             d, dd = X[1 + i], X[nq + 1 + i]
-            for l in range(lo, hi):
-                g[l] += gd[l] * d[l]
-            for l in range(lo, hi):
-                gdd[l] += gd[l] * dd[l]
+            if i == 0:
+                for l in range(lo, hi):
+                    g[l] = gd[l] * d[l]
+                for l in range(lo, hi):
+                    gdd[l] = gd[l] * dd[l]
+            else:
+                for l in range(lo, hi):
+                    g[l] += gd[l] * d[l]
+                for l in range(lo, hi):
+                    gdd[l] += gd[l] * dd[l]
         o_cc = o_gd + n                                    # c = (-2 thd gdd, thd^2 G delta)
         c0 = wk[o_cc]
         for l in range(lo, hi):
@@ -225,12 +254,14 @@ def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk, nz):
         o_a0 = o_cc + nq
         for r in range(nq):
             a0 = wk[o_a0 + r]
-            for l in range(lo, hi):
-                a0[l] = 0.0
             for j in range(nq):
                 mi, cj = Q[o_mi + r * nq + j], wk[o_cc + j]
-                for l in range(lo, hi):
-                    a0[l] += mi[l] * cj[l]
+                if j == 0:
+                    for l in range(lo, hi):
+                        a0[l] = mi[l] * cj[l]
+                else:
+                    for l in range(lo, hi):
+                        a0[l] += mi[l] * cj[l]
             acc = dX[nq + r]
             for l in range(lo, hi):
                 a0[l] = acc[l] + a0[l]
