@@ -121,11 +121,22 @@ def cmd_analyze(args) -> int:
 
 def cmd_compare(args) -> int:
     """Reproduce the paper's comparison: figures, metrics table, claims."""
+    from .studies._forked import early_drawer
+
+    # First: the process that draws the figures imports matplotlib while this one imports the
+    # rest and simulates (no drawer: no fork, one core; the figures are drawn here, headless).
+    with early_drawer() as drawer:
+        return _compare(args, headless=drawer is None)
+
+
+def _compare(args, headless: bool) -> int:
+    """``flexctl compare`` once the drawer is started; ``headless``: select Agg first."""
     import time
 
-    import matplotlib
+    if headless:
+        import matplotlib
 
-    matplotlib.use("Agg")
+        matplotlib.use("Agg")
     from .plant.params import load_params
     from .readout import plural
     from .studies.comparison import compare, short_verdict
@@ -137,8 +148,7 @@ def cmd_compare(args) -> int:
     fig_formats = _fig_formats(args)
     res = compare(args.out, plant=args.plant, tf=args.tf, dt=args.dt, formats=formats,
                   fig_formats=fig_formats, progress=None if args.quiet else _progress,
-                  engine=args.engine, params=params, n_modes=args.modes)
-    _close(res.figures)
+                  engine=args.engine, params=params, n_modes=args.modes, keep_figures=False)
     for line in short_verdict(res.claims, args.out, fig_formats, formats, args.verbose):
         print(line)
     if not args.verbose:

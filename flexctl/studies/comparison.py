@@ -23,6 +23,7 @@ from ..plant.params import TABLE1
 from ..progress import bar
 from ..readout import DRIFT_RULE, drift, num, overshoot_text, plural
 from ..sim.metrics import step_metrics
+from ..studies._forked import can_fork, claim_drawer, import_plots, run_shares, save_compare_figures, split
 from ..studies.reporting import prepare_out, save_figure
 from ..vocabulary import (
     CLAIM_HYBRIDS,
@@ -426,14 +427,6 @@ def _sig(resp, name, scale=1.0):
     return np.asarray(resp.outputs[resp.output_labels.index(name)]) * scale
 
 
-def _import_plots():
-    """Import the figures' modules (matplotlib.pyplot, ~0.3 s) — in the parent, while the
-    workers simulate."""
-    import matplotlib.pyplot  # noqa: F401
-
-    from ..studies import plots  # noqa: F401
-
-
 def _figures(responses, plants, controllers, reference, band, lengths=None):
     """Figs. 4–7 per plant, drawn by :func:`flexctl.studies.plots.compare_figures` (one palette)."""
     from ..studies.plots import compare_figures
@@ -544,32 +537,9 @@ def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, wor
     return responses, timings
 
 
-def _save_part(figures, names, outdir, fig_formats, conn):
-    """Save ``names`` of ``figures`` (in a forked child) and send back the paths or the error."""
-    try:
-        conn.send({n: save_figure(figures[n], outdir, n, fig_formats) for n in names})
-    except BaseException as exc:  # noqa: BLE001 - handed to the parent, which raises it
-        try:
-            conn.send(exc)
-        except Exception:  # noqa: BLE001 - an exception that does not pickle
-            conn.send(RuntimeError(f"{type(exc).__name__}: {exc}"))
-    finally:
-        conn.close()
-
-
-def _can_fork_savers() -> bool:
-    """Whether the drawn figures can be saved in forked children.
-
-    Only with the Agg backend (the CLI's; no GUI state to inherit), the fork start method
-    (not on Windows) and no other thread in this process (a fork copies only the calling one).
-    """
-    import multiprocessing as mp
-    import threading
-
-    import matplotlib
-
-    return (matplotlib.get_backend().lower() == "agg" and "fork" in mp.get_all_start_methods()
-            and threading.active_count() == 1)
+def _processes(workers, n: int) -> int:
+    """Processes for ``n`` figures: ``workers`` (default the number of cores), at most ``n``."""
+    return min((os.cpu_count() or 1) if workers is None else workers, n)
 
 
 def _save_figures(figures, outdir, fig_formats, workers, side_task=None):
@@ -577,50 +547,97 @@ def _save_figures(figures, outdir, fig_formats, workers, side_task=None):
 
     Rendering Figs. 4–7 at 150 dpi is most of what the figures cost: with ``workers`` > 1
     (default: the number of cores) forked children, which inherit the drawn figures, save
-    equal shares of them while this process runs ``side_task`` (the tables) and saves its own.
+    equal shares of them while this process runs ``side_task`` (the tables) and saves its own
+    (:func:`flexctl.studies._forked.run_shares`).
     """
     names = list(figures)
-    n = min(os.cpu_count() or 1, len(names)) if workers is None else min(workers, len(names))
-    if n < 2 or not _can_fork_savers():
+    n = _processes(workers, len(names))
+    if n < 2 or not can_fork():
         paths = [p for name in names for p in save_figure(figures[name], outdir, name, fig_formats)]
         return paths, (side_task() if side_task else [])
-    import multiprocessing as mp
+    tasks = [lambda part=part: {name: save_figure(figures[name], outdir, name, fig_formats)
+                                for name in part} for part in split(names, n)]
+    results, side = run_shares(tasks, side_task)
+    done = {name: paths for r in results for name, paths in r.items()}
+    return [p for name in names for p in done[name]], (side if side_task else [])
 
-    ctx = mp.get_context("fork")
-    own = names[:max(1, len(names) // n)]      # an equal share (the tables cost ~20 ms)
-    rest = names[len(own):]
-    parts = [rest[i::n - 1] for i in range(n - 1)]
-    children = []
-    for part in parts:
-        recv, send = ctx.Pipe(duplex=False)
-        proc = ctx.Process(target=_save_part, args=(figures, part, outdir, fig_formats, send),
-                           daemon=True)
-        proc.start()
-        send.close()
-        children.append((proc, recv))
-    done = {}
-    try:
-        side = side_task() if side_task else []
-        done.update({name: save_figure(figures[name], outdir, name, fig_formats) for name in own})
-        for proc, recv in children:
-            try:
-                got = recv.recv()
-            except EOFError:
-                got = RuntimeError(f"the process saving figures exited with status {proc.exitcode}")
-            if isinstance(got, BaseException):
-                raise got
-            done.update(got)
-    finally:
-        for proc, recv in children:
-            recv.close()
-            proc.join()
-    return [p for name in names for p in done[name]], side
+
+def _figures_and_files(result, responses, links, ctrls, reference, band, outdir, formats,
+                       fig_formats, workers, say, figures, keep_figures, drawer):
+    """Draw Figs. 4–7 of ``responses`` (if ``figures``) and write the files of ``result``.
+
+    With a ``drawer`` (:func:`flexctl.studies._forked.claim_drawer`) the figures are drawn and
+    saved there while this process writes the tables; else drawn here, kept in
+    ``result.figures`` when ``keep_figures`` (closed once saved otherwise; not drawn at all
+    without ``outdir``) and saved in shares (:func:`_save_figures`). Fills ``result.files``.
+    """
+    fig_args = (responses, list(links), ctrls, reference, band,
+                {p: lk.params.length for p, lk in links.items()})
+    tables = None
+    if outdir is not None:
+        from ..studies.frames import write_compare_tables
+
+        def tables():
+            return write_compare_tables(result, outdir, formats)
+
+    drawn = {}
+    if figures and (keep_figures or outdir is not None):
+        say("figures")
+        if drawer is not None:
+            n = _processes(workers, 4 * len(links))
+            figs, table_files = drawer.run(save_compare_figures, (*fig_args, outdir, fig_formats, n),
+                                           tables)
+            result.files += figs + table_files
+            return
+        drawn = _figures(*fig_args)
+    if outdir is not None:
+        figs, table_files = _save_figures(drawn, outdir, fig_formats, workers, tables)
+        result.files += figs + table_files
+    if keep_figures:
+        result.figures = drawn
+    elif drawn:
+        import matplotlib.pyplot as plt
+
+        for fig in drawn.values():
+            plt.close(fig)
+
+
+def _simulate_all(links, ctrls, engine, tf, dt, reference, band, res_after, say, workers, preset,
+                  show_bar, while_waiting=None):
+    """Every (plant, controller) response of :func:`compare` and its metrics: (responses, metrics, timings).
+
+    ``engine="batch"``: :func:`_simulate_batches` (``while_waiting`` runs while its workers
+    simulate); ``"python-control"``: one ``simulate`` per loop, here.
+    """
+    from ..sim.simulation import simulate
+
+    responses, metrics, timings = {}, {}, {}
+    if engine == "batch":
+        found, timings = _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say,
+                                           workers, preset, show_bar, while_waiting=while_waiting)
+    total = len(links) * len(ctrls)
+    k = 0
+    for pname, link in links.items():
+        for ctrl in ctrls:
+            if engine == "batch":
+                resp = found[(pname, ctrl)]
+            else:
+                k += 1
+                fam, law, act = CONTROLLERS[ctrl]
+                say(f"[{k}/{total}] {ctrl} on the {pname} plant")
+                t0 = time.perf_counter()
+                loop = _build_loop(link, fam, law, act, dt, preset)
+                resp = simulate(loop, tf=tf, reference=reference)
+                timings[(pname, ctrl)] = time.perf_counter() - t0
+            responses[(pname, ctrl)] = resp
+            metrics[(pname, ctrl)] = step_metrics(resp, reference, band, residual_after=res_after)
+    return responses, metrics, timings
 
 
 def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *,
             controllers=None, reference: float = 1.0, band: float = 0.02,
             residual_after: float = 3.0, formats=("md", "csv"), fig_formats=("png",),
-            figures: bool = True, progress=None, engine: str = "batch",
+            figures: bool = True, keep_figures: bool = True, progress=None, engine: str = "batch",
             workers=None, fuzzy_preset=None, params=None, n_modes: int = 1) -> CompareResult:
     """Reproduce the paper's comparison on a step of ``reference`` rad.
 
@@ -650,6 +667,12 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         Figure formats (PNG at 150 dpi).
     figures : bool, optional
         Draw the figures.
+    keep_figures : bool, optional
+        Keep the drawn figures in ``result.figures`` (default). False: the figures are only
+        written to ``out`` and ``result.figures`` stays empty (the CLI's way; same files): they
+        are drawn and saved in forked processes, this one writing the tables meanwhile (with
+        ``workers`` 0 or 1, no fork or a non-Agg matplotlib backend: drawn here, saved, closed).
+        Without ``out`` nothing is drawn.
     progress : callable or bool, optional
         A callable is called with a one-line message before each simulation;
         a callable or True also shows a progress bar over the batches (tqdm,
@@ -669,8 +692,8 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         under ``("batch", structure)``.
     workers : int, optional
         Processes running the simulate_batch calls side by side (``engine="batch"``)
-        and saving the figures; default one per call up to the number of cores;
-        0 or 1: in this process.
+        and saving (with ``keep_figures=False`` drawing) the figures; default one per call up
+        to the number of cores; 0 or 1: in this process.
     fuzzy_preset : FuzzyPreset, optional
         Scalings of the fuzzy stand-in (default :data:`flexctl.PAPER_FUZZY`,
         tuned by :func:`flexctl.tune_fuzzy` with the hybrid's own peak torque,
@@ -689,7 +712,7 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         reading); ``claims`` one row per claim, reading and plant.
     """
     from .._guards import grid_points
-    from ..sim.simulation import OUTPUT_STEP, simulate
+    from ..sim.simulation import OUTPUT_STEP
 
     tf = check_positive("tf", tf)
     dt = check_positive("dt", dt)
@@ -734,43 +757,22 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     show_bar = progress is True          # a message callback (the CLI) prints its own lines
     res_after = residual_window(tf, residual_after)
     t_start = time.perf_counter()
-    responses, metrics, timings = {}, {}, {}
-    if engine == "batch":
-        found, timings = _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say,
-                                           workers, preset, show_bar,
-                                           while_waiting=_import_plots if figures else None)
-    total = len(links) * len(ctrls)
-    k = 0
-    for pname, link in links.items():
-        for ctrl in ctrls:
-            if engine == "batch":
-                resp = found[(pname, ctrl)]
-            else:
-                k += 1
-                fam, law, act = CONTROLLERS[ctrl]
-                say(f"[{k}/{total}] {ctrl} on the {pname} plant")
-                t0 = time.perf_counter()
-                loop = _build_loop(link, fam, law, act, dt, preset)
-                resp = simulate(loop, tf=tf, reference=reference)
-                timings[(pname, ctrl)] = time.perf_counter() - t0
-            responses[(pname, ctrl)] = resp
-            metrics[(pname, ctrl)] = step_metrics(resp, reference, band, residual_after=res_after)
-    rows = metrics_rows(metrics, responses, reference)
-    claims = check_claims(responses, metrics, reference)
-    result = CompareResult(ResponseMap(responses), metrics, rows, claims, timings=timings,
-                           verdict=verdict(claims), by_reading=claims_by_reading(claims))
-    if figures:
-        say("figures")
-        result.figures = _figures(responses, list(links), ctrls, reference, band,
-                                  {p: lk.params.length for p, lk in links.items()})
-    if outdir is not None:
-        from ..studies.frames import write_compare_tables
-
-        def tables():
-            return write_compare_tables(result, outdir, formats)
-
-        figs, table_files = _save_figures(result.figures, outdir, fig_formats, workers, tables)
-        result.files += figs + table_files
+    drawer, owned = (claim_drawer(_processes(workers, 4 * len(links)))
+                     if figures and not keep_figures and outdir is not None else (None, False))
+    try:
+        draw_here = figures and drawer is None and (keep_figures or outdir is not None)
+        responses, metrics, timings = _simulate_all(
+            links, ctrls, engine, tf, dt, reference, band, res_after, say, workers, preset, show_bar,
+            while_waiting=import_plots if draw_here else None)
+        rows = metrics_rows(metrics, responses, reference)
+        claims = check_claims(responses, metrics, reference)
+        result = CompareResult(ResponseMap(responses), metrics, rows, claims, timings=timings,
+                               verdict=verdict(claims), by_reading=claims_by_reading(claims))
+        _figures_and_files(result, responses, links, ctrls, reference, band, outdir, formats,
+                           fig_formats, workers, say, figures, keep_figures, drawer)
+    finally:
+        if owned:
+            drawer.close()
     result.timings["total"] = time.perf_counter() - t_start
     return result
 

@@ -410,19 +410,34 @@ def compare_figures(responses: dict, plants, controllers, reference: float = 1.0
     lengths : dict, optional
         Plant → link length L [m] (for Fig. 7's tip error; default 1.22 m, Table 1).
     """
-    figs = {}
+    return {name: draw() for name, draw in
+            _compare_figure_makers(responses, plants, controllers, reference, band, lengths).items()}
+
+
+def _compare_figure_makers(responses: dict, plants, controllers, reference: float = 1.0,
+                          band: float = 0.02, lengths=None) -> dict:
+    """What :func:`compare_figures` draws, not drawn yet: ``{name: draw}``, ``draw()`` → Figure.
+
+    Same parameters, names and order as :func:`compare_figures`; each figure can be drawn on its
+    own (a share of them in another process: :func:`flexctl.studies._forked.save_compare_figures`).
+    """
+    from functools import partial
+
+    makers = {}
     for plant in plants:
         rs = {c: responses[(plant, c)] for c in controllers if (plant, c) in responses}
         if not rs:
             continue
         sub = f", {reference:g} rad step — plant: {plant}"
         L = (lengths or {}).get(plant, 1.22)
-        figs[f"fig4_tracking_{plant}"] = tracking(rs, reference, band, title="Fig. 4 — hub tracking" + sub)
-        figs[f"fig5_vibration_{plant}"] = vibration(rs, title="Fig. 5 — first-mode suppression" + sub)
-        figs[f"fig6_torque_{plant}"] = torque(rs, title="Fig. 6 — control torque" + sub)
-        figs[f"fig7_errors_{plant}"] = errors(rs, reference, band, length=L,
-                                              title="Fig. 7 — tracking errors" + sub)
-    return figs
+        makers[f"fig4_tracking_{plant}"] = partial(tracking, rs, reference, band,
+                                                   title="Fig. 4 — hub tracking" + sub)
+        makers[f"fig5_vibration_{plant}"] = partial(vibration, rs,
+                                                    title="Fig. 5 — first-mode suppression" + sub)
+        makers[f"fig6_torque_{plant}"] = partial(torque, rs, title="Fig. 6 — control torque" + sub)
+        makers[f"fig7_errors_{plant}"] = partial(errors, rs, reference, band, length=L,
+                                                 title="Fig. 7 — tracking errors" + sub)
+    return makers
 
 
 # --------------------------------------------------------------------------

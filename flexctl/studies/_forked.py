@@ -1,0 +1,262 @@
+"""Work in forked processes: shares of a job side by side, and the process that draws the figures.
+
+:func:`flexctl.compare` saves Figs. 4–7 in shares (:func:`run_shares`) and, when the caller does
+not keep the figures (``keep_figures=False``, the CLI), draws them too in a :class:`Drawer`: a
+process forked early that imports matplotlib and the plotting modules while the caller imports
+and simulates, then draws and saves its share of the figures while a child of it draws the rest
+(:func:`save_compare_figures`). A child's exception is raised in the caller.
+
+This module imports nothing heavy at import time (``flexctl compare`` forks the drawer before it
+imports numpy).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+
+__all__ = ["can_fork", "run_shares", "split", "Drawer", "early_drawer", "claim_drawer",
+           "save_compare_figures", "import_plots"]
+
+#: The drawer started by :func:`early_drawer`, waiting for the next comparison of this process.
+_pending = None
+
+
+def can_fork() -> bool:
+    """Whether work can go to forked children of this process.
+
+    Only with the fork start method (not on Windows), no other thread in this process (a fork
+    copies only the calling one) and matplotlib not imported or on the Agg backend (the CLI's; no
+    GUI state to inherit).
+    """
+    import multiprocessing as mp
+    import threading
+
+    mpl = sys.modules.get("matplotlib")
+    return ("fork" in mp.get_all_start_methods() and threading.active_count() == 1
+            and (mpl is None or mpl.get_backend().lower() == "agg"))
+
+
+def split(items: list, n: int) -> list[list]:
+    """``items`` in ``n`` contiguous shares of equal length (the first ones one longer)."""
+    k, extra = divmod(len(items), n)
+    bounds = [0]
+    for i in range(n):
+        bounds.append(bounds[-1] + k + (i < extra))
+    return [items[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+
+
+def _send_outcome(conn, task) -> None:
+    """Send ``task()`` or the exception it raised through ``conn``; never raise (a forked child's end)."""
+    try:
+        try:
+            out = task()
+        except BaseException as exc:  # noqa: BLE001 - handed to the parent, which raises it
+            out = exc
+        try:
+            conn.send(out)
+        except (BrokenPipeError, ConnectionResetError):   # the parent is gone (it raised)
+            pass
+        except Exception as exc:  # noqa: BLE001 - a result or an exception that does not pickle
+            bad = out if isinstance(out, BaseException) else exc
+            conn.send(RuntimeError(f"{type(bad).__name__}: {bad}"))
+    except BaseException:  # noqa: BLE001 - interrupted, or the parent is gone: exit quietly
+        pass
+    finally:
+        conn.close()
+
+
+def _received(conn, proc, what: str):
+    """The outcome a forked child sent (its exception raised), or RuntimeError if it died."""
+    try:
+        got = conn.recv()
+    except EOFError:
+        proc.join()
+        got = RuntimeError(f"the process {what} exited with status {proc.exitcode}")
+    if isinstance(got, BaseException):
+        raise got
+    return got
+
+
+def run_shares(tasks: list, side_task=None, what: str = "saving figures"):
+    """Run ``tasks[1:]`` in forked children and ``side_task`` then ``tasks[0]`` here.
+
+    Returns (the tasks' results in order, ``side_task()``'s result or None). A child's exception
+    is raised here (``what`` names the work in the message of a child that died), after every
+    child has ended. The caller checks :func:`can_fork` first.
+    """
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    children = []
+    for task in tasks[1:]:
+        recv, send = ctx.Pipe(duplex=False)
+        proc = ctx.Process(target=_send_outcome, args=(send, task), daemon=True)
+        proc.start()
+        send.close()
+        children.append((proc, recv))
+    try:
+        side = side_task() if side_task else None
+        results = [tasks[0]()] + [_received(recv, proc, what) for proc, recv in children]
+    finally:
+        for proc, recv in children:
+            recv.close()
+            proc.join()
+    return results, side
+
+
+def import_plots() -> None:
+    """Import what drawing Figs. 4–7 takes (matplotlib.pyplot, the plotting modules: ~0.4 s)."""
+    import matplotlib.pyplot  # noqa: F401
+
+    from ..sim import metrics  # noqa: F401 - Fig. 4's settling marks
+    from . import plots, reporting  # noqa: F401
+
+
+def _warm_up() -> None:
+    """A drawer's imports: matplotlib on Agg (it only writes files), then :func:`import_plots`."""
+    import matplotlib
+
+    if matplotlib.get_backend().lower() != "agg":
+        matplotlib.use("Agg")
+    import_plots()
+
+
+def _serve(jobs, results, parent_ends) -> None:
+    """A drawer's life: import, wait for one job ``(function, args)``, send its outcome, exit.
+
+    ``parent_ends`` (the caller's ends of the two pipes, inherited by the fork) are closed first.
+    A ``None`` message or EOF instead of a job: the caller stopped before the figures; exit.
+    """
+    for conn in parent_ends:
+        conn.close()
+    try:
+        _warm_up()
+        failed = None
+    except BaseException as exc:  # noqa: BLE001 - raised in the caller with the job's outcome
+        failed = exc
+    try:
+        job = jobs.recv()
+    except BaseException:  # noqa: BLE001 - EOF or interrupted: no job
+        job = None
+    finally:
+        jobs.close()
+    if job is None:
+        results.close()
+        return
+    func, args = job
+
+    def task():
+        if failed is not None:
+            raise failed
+        return func(*args)
+
+    _send_outcome(results, task)
+
+
+class Drawer:
+    """A forked process that imports the plotting modules now and runs one job later.
+
+    Start it early (:func:`early_drawer`), while this process imports and simulates; :meth:`run`
+    sends it the job and returns its result. Single use; :meth:`close` ends it.
+    """
+
+    def __init__(self):
+        import multiprocessing as mp
+
+        ctx = mp.get_context("fork")
+        jobs_recv, self._jobs = ctx.Pipe(duplex=False)
+        self._results, results_send = ctx.Pipe(duplex=False)
+        self._sent = False
+        # not a daemon: it forks children of its own (save_compare_figures)
+        self._proc = ctx.Process(target=_serve, args=(jobs_recv, results_send, (self._jobs, self._results)),
+                                 daemon=False)
+        self._proc.start()
+        jobs_recv.close()
+        results_send.close()
+
+    def run(self, func, args: tuple, side_task=None):
+        """``func(*args)`` in the drawer and ``side_task()`` here meanwhile: (both results).
+
+        ``func`` must be importable by name (it is pickled with its arguments). The drawer's
+        exception is raised here; a drawer that died raises RuntimeError.
+        """
+        self._sent = True
+        try:
+            self._jobs.send((func, args))
+        except OSError:                        # it died before the job (BrokenPipeError)
+            pass
+        side = side_task() if side_task else None
+        return _received(self._results, self._proc, "drawing figures"), side
+
+    def close(self) -> None:
+        """End the drawer: without a job it exits at once; with one, when the job is done."""
+        if not self._sent and not self._jobs.closed:
+            # "no job": not only EOF, since processes forked later (a pool) share the pipe's end
+            with contextlib.suppress(OSError):
+                self._jobs.send(None)
+        self._jobs.close()
+        self._results.close()
+        self._proc.join()
+
+
+@contextlib.contextmanager
+def early_drawer():
+    """Start a :class:`Drawer` now, for the next ``compare(keep_figures=False)`` of this process.
+
+    The CLI enters this first thing (before numpy is imported): the drawer's imports run beside
+    this process's. Yields the drawer, or None (no fork, fewer than two cores: the figures are
+    drawn in this process). The drawer is closed on exit.
+    """
+    global _pending
+    drawer = Drawer() if (os.cpu_count() or 1) >= 2 and can_fork() else None
+    _pending = drawer
+    try:
+        yield drawer
+    finally:
+        _pending = None
+        if drawer is not None:
+            drawer.close()
+
+
+def claim_drawer(processes: int):
+    """The drawer for a comparison: :func:`early_drawer`'s (taken; not closed here), else None.
+
+    Without an early drawer, a new one when ``processes`` >= 2 and :func:`can_fork`; the caller
+    closes a new one (``owned`` True). Returns (drawer or None, owned).
+    """
+    global _pending
+    if _pending is not None:
+        drawer, _pending = _pending, None
+        return drawer, False
+    if processes >= 2 and can_fork():
+        return Drawer(), True
+    return None, False
+
+
+def _draw_and_save(makers: dict, names: list, out, fig_formats) -> dict:
+    """Draw and save the figures ``names`` of ``makers``: {name: paths} (a process of its own)."""
+    from .reporting import save_figure
+
+    # not closed: the process exits when its share is saved
+    return {name: save_figure(makers[name](), out, name, fig_formats) for name in names}
+
+
+def save_compare_figures(responses: dict, plants, controllers, reference, band, lengths, out,
+                         fig_formats, processes: int) -> list:
+    """Draw and save Figs. 4–7 in ``processes`` processes (this one and forked children).
+
+    Parameters as :func:`flexctl.studies.plots.compare_figures`, plus the folder ``out``, the
+    figure formats and the number of processes (contiguous shares: with two plants and two
+    processes, one plant each). Returns the paths, in the order of ``compare_figures``.
+    """
+    from .plots import _compare_figure_makers
+
+    makers = _compare_figure_makers(responses, plants, controllers, reference, band, lengths)
+    names = list(makers)
+    shares = split(names, max(1, min(processes, len(names))))
+    tasks = [lambda part=part: _draw_and_save(makers, part, out, fig_formats) for part in shares]
+    results, _ = run_shares(tasks, what="drawing figures")
+    done = {name: paths for r in results for name, paths in r.items()}
+    return [p for name in names for p in done[name]]
