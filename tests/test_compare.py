@@ -248,3 +248,155 @@ def test_the_files_line_names_what_was_written():
     assert line == "Files: out/dir (tables .md/.csv/.json, Figs. 4–7 .png/svg); --verbose prints the tables."
     line = short_verdict([], "out/dir", verbose=True)[-1]
     assert line == "Files: out/dir (tables .md/.csv, Figs. 4–7 .png)."
+
+
+# ---------------------------------------------------------------- figures drawn in forked processes
+
+def _outputs(folder):
+    """Every file of a compare folder: tables as bytes, PNGs as pixel arrays."""
+    from PIL import Image
+
+    out = {}
+    for p in sorted(folder.iterdir()):
+        out[p.name] = np.asarray(Image.open(p)) if p.suffix == ".png" else p.read_bytes()
+    return out
+
+
+def _same_outputs(a, b):
+    assert list(a) == list(b)
+    for name, v in a.items():
+        if isinstance(v, np.ndarray):
+            assert v.shape == b[name].shape and np.array_equal(v, b[name]), name
+        else:
+            assert v == b[name], name
+
+
+@pytest.fixture(scope="module")
+def kept(tmp_path_factory):
+    """The reference: figures drawn and kept in this process (the API default), then saved."""
+    out = tmp_path_factory.mktemp("kept")
+    res = compare(out, plant="both", tf=TF)
+    import matplotlib.pyplot as plt
+
+    for fig in res.figures.values():
+        plt.close(fig)
+    return res, out
+
+
+def _spy_drawer(monkeypatch):
+    """Record the jobs sent to a drawer (the figures then drawn in forked processes)."""
+    from flexctl.studies import _forked
+
+    jobs = []
+    run = _forked.Drawer.run
+
+    def spy(self, func, args, side_task=None):
+        jobs.append(func.__name__)
+        return run(self, func, args, side_task)
+
+    monkeypatch.setattr(_forked.Drawer, "run", spy)
+    return jobs
+
+
+def test_figures_drawn_in_forked_processes_are_the_same_files(kept, tmp_path, monkeypatch):
+    """keep_figures=False (the CLI's way): Figs. 4-7 drawn and saved by the drawer and its child,
+    the tables here; the same files in the same order as drawing them here, pixel for pixel, and
+    no figure kept or left open."""
+    import multiprocessing as mp
+
+    import matplotlib.pyplot as plt
+
+    ref, ref_out = kept
+    jobs = _spy_drawer(monkeypatch)
+    open_before = plt.get_fignums()
+    res = compare(tmp_path, plant="both", tf=TF, keep_figures=False)
+    assert jobs == ["save_compare_figures"]                     # the forked path was taken
+    assert res.figures == {} and plt.get_fignums() == open_before
+    assert [p.name for p in res.files] == [p.name for p in ref.files]
+    assert len([p for p in res.files if p.suffix == ".png"]) == 8
+    _same_outputs(_outputs(tmp_path), _outputs(ref_out))
+    assert mp.active_children() == []                           # the drawer has ended
+
+
+def test_without_fork_the_figures_are_drawn_here_saved_and_closed(kept, tmp_path, monkeypatch):
+    """No fork start method (e.g. Windows): no drawer and no saving children; the same files."""
+    import multiprocessing as mp
+
+    import matplotlib.pyplot as plt
+
+    _, ref_out = kept
+    jobs = _spy_drawer(monkeypatch)
+    monkeypatch.setattr(mp, "get_all_start_methods", lambda: ["spawn"])
+    open_before = plt.get_fignums()
+    res = compare(tmp_path, plant="both", tf=TF, keep_figures=False)
+    assert jobs == [] and res.figures == {} and plt.get_fignums() == open_before
+    _same_outputs(_outputs(tmp_path), _outputs(ref_out))
+
+
+@pytest.mark.parametrize("plant", ["consistent", "paper"])     # the drawer's share, its child's
+def test_an_error_drawing_a_figure_in_a_child_is_raised_here(plant, tmp_path, monkeypatch):
+    import multiprocessing as mp
+    import os
+
+    from flexctl.studies import plots
+
+    torque = plots.torque
+
+    def fails(responses, *, title=None):
+        if f"plant: {plant}" in title:
+            raise ValueError(f"no torque figure today (pid {os.getpid()})")
+        return torque(responses, title=title)
+
+    monkeypatch.setattr(plots, "torque", fails)
+    jobs = _spy_drawer(monkeypatch)
+    with pytest.raises(ValueError, match=r"no torque figure today \(pid (\d+)\)") as info:
+        compare(tmp_path, plant="both", tf=0.2, keep_figures=False)
+    assert jobs == ["save_compare_figures"]
+    assert f"(pid {os.getpid()})" not in str(info.value)          # raised in another process
+    assert mp.active_children() == []
+
+
+def test_cli_error_in_the_drawer_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys):
+    """The CLI's drawer (forked before the imports) fails to write a figure: one line, status 2."""
+    import errno
+
+    from flexctl.studies import plots
+
+    def full(fig, out, name, formats=("png",), dpi=150):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(plots, "save", full)
+    assert main(["compare", "--out", str(tmp_path), "--tf", "0.2", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    assert err[0].startswith("flexctl compare: error: cannot write the figure 'fig4_tracking_")
+    assert err[0].endswith("No space left on device")
+
+
+def test_cli_draws_in_the_drawer_and_never_imports_matplotlib(tmp_path):
+    """`flexctl compare` itself imports no matplotlib (its drawer does): every file is written."""
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom flexctl.cli import main\n"
+            f"code = main(['compare', '--out', {str(tmp_path)!r}, '--tf', '0.2', '--quiet'])\n"
+            "print(code, 'matplotlib' in sys.modules)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert r.stdout.split()[-2:] == ["0", "False"], r.stderr
+    assert len(list(tmp_path.glob("fig*.png"))) == 8 and (tmp_path / "metrics.csv").exists()
+
+
+def test_bad_input_ends_the_cli_drawer(capsys):
+    """The drawer forked first thing ends when compare refuses its input (no job, no child left)."""
+    import multiprocessing as mp
+
+    assert_cli_fails_with_one_line(["compare", "--tf", "0"], capsys)
+    assert mp.active_children() == []
+
+
+def test_shares_are_contiguous_and_equal():
+    from flexctl.studies._forked import split
+
+    assert split(list(range(8)), 2) == [[0, 1, 2, 3], [4, 5, 6, 7]]     # one plant each
+    assert split(list(range(5)), 3) == [[0, 1], [2, 3], [4]]
+    assert split(list(range(2)), 4) == [[0], [1], [], []]
