@@ -121,9 +121,11 @@ def cmd_analyze(args) -> int:
 
 def cmd_compare(args) -> int:
     """Reproduce the paper's comparison: figures, metrics table, claims."""
+    import numpy  # noqa: F401 - before the fork: the drawer needs it too
+
     from .studies._forked import early_drawer
 
-    # First: the process that draws the figures imports matplotlib while this one imports the
+    # Then the process that draws the figures imports matplotlib while this one imports the
     # rest and simulates (no drawer: no fork, one core; the figures are drawn here, headless).
     with early_drawer() as drawer:
         return _compare(args, headless=drawer is None)
