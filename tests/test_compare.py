@@ -333,7 +333,7 @@ def test_without_fork_the_figures_are_drawn_here_saved_and_closed(kept, tmp_path
     _same_outputs(_outputs(tmp_path), _outputs(ref_out))
 
 
-@pytest.mark.parametrize("plant", ["consistent", "paper"])     # the drawer's share, its child's
+@pytest.mark.parametrize("plant", ["consistent", "paper"])     # drawn by the drawer or its child
 def test_an_error_drawing_a_figure_in_a_child_is_raised_here(plant, tmp_path, monkeypatch):
     import multiprocessing as mp
     import os
@@ -394,9 +394,24 @@ def test_bad_input_ends_the_cli_drawer(capsys):
     assert mp.active_children() == []
 
 
-def test_shares_are_contiguous_and_equal():
-    from flexctl.studies._forked import split
+def test_each_item_is_done_once_and_a_slow_process_takes_fewer(tmp_path):
+    """run_pulled: every item once (one line per run in a log), the side task here; this process,
+    slowed down, takes at most two of the twelve items while its two children take the rest."""
+    import os
+    import time
 
-    assert split(list(range(8)), 2) == [[0, 1, 2, 3], [4, 5, 6, 7]]     # one plant each
-    assert split(list(range(5)), 3) == [[0, 1], [2, 3], [4]]
-    assert split(list(range(2)), 4) == [[0], [1], [], []]
+    from flexctl.studies._forked import run_pulled
+
+    me, log = os.getpid(), tmp_path / "runs.log"
+
+    def work(i):
+        with open(log, "a") as fh:
+            fh.write(f"{i} {os.getpid()}\n")
+        time.sleep(0.5 if os.getpid() == me else 0.02)
+        return i * i
+
+    done, side = run_pulled(list(range(12)), work, 3, side_task=lambda: "tables")
+    assert side == "tables" and done == {i: i * i for i in range(12)}
+    runs = [line.split() for line in log.read_text().splitlines()]
+    assert sorted(int(i) for i, _ in runs) == list(range(12))
+    assert sum(int(pid) == me for _, pid in runs) <= 2

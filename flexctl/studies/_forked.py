@@ -1,13 +1,14 @@
-"""Work in forked processes: shares of a job side by side, and the process that draws the figures.
+"""Work in forked processes: figures saved or drawn side by side, and the drawer process.
 
-:func:`flexctl.compare` saves Figs. 4–7 in shares (:func:`run_shares`) and, when the caller does
-not keep the figures (``keep_figures=False``, the CLI), draws them too in a :class:`Drawer`: a
-process forked early that imports matplotlib and the plotting modules while the caller imports
-and simulates, then draws and saves its share of the figures while a child of it draws the rest
-(:func:`save_compare_figures`). A child's exception is raised in the caller.
+:func:`flexctl.compare` saves Figs. 4–7 in several processes (:func:`run_pulled`: each takes the
+next figure when free) and, when the caller does not keep the figures (``keep_figures=False``,
+the CLI), draws them there too, in a :class:`Drawer`: a process forked early that imports
+matplotlib and the plotting modules while the caller imports and simulates, then draws and saves
+the figures with a child of its own (:func:`save_compare_figures`). A child's exception is
+raised in the caller.
 
 This module imports nothing heavy at import time (``flexctl compare`` forks the drawer before it
-imports numpy).
+imports the simulation's modules).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import contextlib
 import os
 import sys
 
-__all__ = ["can_fork", "run_shares", "split", "Drawer", "early_drawer", "claim_drawer",
+__all__ = ["can_fork", "run_shares", "run_pulled", "Drawer", "early_drawer", "claim_drawer",
            "save_compare_figures", "import_plots"]
 
 #: The drawer started by :func:`early_drawer`, waiting for the next comparison of this process.
@@ -36,15 +37,6 @@ def can_fork() -> bool:
     mpl = sys.modules.get("matplotlib")
     return ("fork" in mp.get_all_start_methods() and threading.active_count() == 1
             and (mpl is None or mpl.get_backend().lower() == "agg"))
-
-
-def split(items: list, n: int) -> list[list]:
-    """``items`` in ``n`` contiguous shares of equal length (the first ones one longer)."""
-    k, extra = divmod(len(items), n)
-    bounds = [0]
-    for i in range(n):
-        bounds.append(bounds[-1] + k + (i < extra))
-    return [items[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
 
 
 def _send_outcome(conn, task) -> None:
@@ -104,6 +96,31 @@ def run_shares(tasks: list, side_task=None, what: str = "saving figures"):
             recv.close()
             proc.join()
     return results, side
+
+
+def run_pulled(items: list, work, processes: int, side_task=None, what: str = "saving figures"):
+    """``work(item)`` for every item, in ``processes`` processes that each take the next item when free.
+
+    This process and ``processes - 1`` forked children (:func:`run_shares`; this one runs
+    ``side_task`` first) share a counter: the items go in order to whichever process is free,
+    so a process slowed down (a busy machine) takes fewer. Returns ({item: result}, side).
+    """
+    import multiprocessing as mp
+
+    taken = mp.get_context("fork").Value("i", 0)
+
+    def take_and_work():
+        done = {}
+        while True:
+            with taken.get_lock():
+                i = taken.value
+                taken.value = i + 1
+            if i >= len(items):
+                return done
+            done[items[i]] = work(items[i])
+
+    results, side = run_shares([take_and_work] * processes, side_task, what)
+    return {item: r for part in results for item, r in part.items()}, side
 
 
 def import_plots() -> None:
@@ -242,28 +259,22 @@ def claim_drawer(processes: int):
     return None, False
 
 
-def _draw_and_save(makers: dict, names: list, out, fig_formats) -> dict:
-    """Draw and save the figures ``names`` of ``makers``: {name: paths} (a process of its own)."""
-    from .reporting import save_figure
-
-    # not closed: the process exits when its share is saved
-    return {name: save_figure(makers[name](), out, name, fig_formats) for name in names}
-
-
 def save_compare_figures(responses: dict, plants, controllers, reference, band, lengths, out,
                          fig_formats, processes: int) -> list:
     """Draw and save Figs. 4–7 in ``processes`` processes (this one and forked children).
 
     Parameters as :func:`flexctl.studies.plots.compare_figures`, plus the folder ``out``, the
-    figure formats and the number of processes (contiguous shares: with two plants and two
-    processes, one plant each). Returns the paths, in the order of ``compare_figures``.
+    figure formats and the number of processes, each drawing and saving the next figure when
+    free (:func:`run_pulled`). Returns the paths, in the order of ``compare_figures``.
     """
     from .plots import _compare_figure_makers
+    from .reporting import save_figure
 
     makers = _compare_figure_makers(responses, plants, controllers, reference, band, lengths)
     names = list(makers)
-    shares = split(names, max(1, min(processes, len(names))))
-    tasks = [lambda part=part: _draw_and_save(makers, part, out, fig_formats) for part in shares]
-    results, _ = run_shares(tasks, what="drawing figures")
-    done = {name: paths for r in results for name, paths in r.items()}
+
+    def draw_and_save(name):                 # not closed: the process exits when its figures are saved
+        return save_figure(makers[name](), out, name, fig_formats)
+
+    done, _ = run_pulled(names, draw_and_save, max(1, min(processes, len(names))), what="drawing figures")
     return [p for name in names for p in done[name]]

@@ -23,7 +23,7 @@ from ..plant.params import TABLE1
 from ..progress import bar
 from ..readout import DRIFT_RULE, drift, num, overshoot_text, plural
 from ..sim.metrics import step_metrics
-from ..studies._forked import can_fork, claim_drawer, import_plots, run_shares, save_compare_figures, split
+from ..studies._forked import can_fork, claim_drawer, import_plots, run_pulled, save_compare_figures
 from ..studies.reporting import prepare_out, save_figure
 from ..vocabulary import (
     CLAIM_HYBRIDS,
@@ -547,18 +547,16 @@ def _save_figures(figures, outdir, fig_formats, workers, side_task=None):
 
     Rendering Figs. 4–7 at 150 dpi is most of what the figures cost: with ``workers`` > 1
     (default: the number of cores) forked children, which inherit the drawn figures, save
-    equal shares of them while this process runs ``side_task`` (the tables) and saves its own
-    (:func:`flexctl.studies._forked.run_shares`).
+    them with this process, each the next figure when free, while this process first runs
+    ``side_task`` (the tables) (:func:`flexctl.studies._forked.run_pulled`).
     """
     names = list(figures)
     n = _processes(workers, len(names))
     if n < 2 or not can_fork():
         paths = [p for name in names for p in save_figure(figures[name], outdir, name, fig_formats)]
         return paths, (side_task() if side_task else [])
-    tasks = [lambda part=part: {name: save_figure(figures[name], outdir, name, fig_formats)
-                                for name in part} for part in split(names, n)]
-    results, side = run_shares(tasks, side_task)
-    done = {name: paths for r in results for name, paths in r.items()}
+    done, side = run_pulled(names, lambda name: save_figure(figures[name], outdir, name, fig_formats), n,
+                            side_task)
     return [p for name in names for p in done[name]], (side if side_task else [])
 
 
