@@ -573,8 +573,22 @@ def main(argv=None) -> int:
 
     Exit status: 0 success; 2 bad input (one line on stderr); 1 a simulation
     that failed or an internal error (one line, never a traceback); 130 Ctrl-C
-    (one line saying what was kept).
+    (one line saying what was kept). With ``argv`` None (the command line's arguments: the
+    console script, ``python -m flexctl.cli``) the process ends next: the garbage collector
+    is frozen first (``gc.freeze``), so that the interpreter's shutdown does not walk every
+    object numpy and scipy created (measured: 70 → 16 ms after importing scipy; every file is
+    closed by then).
     """
+    code = _main(argv)
+    if argv is None:
+        import gc
+
+        gc.freeze()
+    return code
+
+
+def _main(argv) -> int:
+    """:func:`main`'s work: parse ``argv``, run the command, map errors to exit statuses."""
     try:
         parser = build_parser()
         args = parser.parse_args(argv)

@@ -79,3 +79,17 @@ def test_a_simulation_error_still_exits_1_with_one_line(monkeypatch, capsys):
     assert cli.main(["model"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["flexctl model: error: the simulation failed: the closed loop diverged at t = 1.2 s"]
+
+
+def test_only_the_command_line_entry_freezes_the_collector(capsys):
+    """main(None) ends the process (gc.freeze: a shorter shutdown); main(argv) in a process that
+    goes on (the tests, a notebook) leaves its collector alone."""
+    import gc
+
+    before = gc.get_freeze_count()
+    assert main(["model", "--paper"]) == 0
+    assert gc.get_freeze_count() == before
+    code = ("import gc, sys\nsys.argv = ['flexctl', 'model', '--paper']\nfrom flexctl.cli import main\n"
+            "code = main()\nprint(code, gc.get_freeze_count() > 0, file=sys.stderr)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stderr.split()[-2:] == ["0", "True"], r.stderr
