@@ -415,3 +415,25 @@ def test_each_item_is_done_once_and_a_slow_process_takes_fewer(tmp_path):
     runs = [line.split() for line in log.read_text().splitlines()]
     assert sorted(int(i) for i, _ in runs) == list(range(12))
     assert sum(int(pid) == me for _, pid in runs) <= 2
+
+
+def test_a_failing_item_stops_the_other_processes(tmp_path):
+    """run_pulled: the error of one item is raised here and the other processes take no new item
+    (one line per item begun: far fewer than the forty)."""
+    import time
+
+    from flexctl.studies._forked import run_pulled
+
+    log = tmp_path / "runs.log"
+
+    def work(i):
+        with open(log, "a") as fh:
+            fh.write(f"{i}\n")
+        if i == 1:
+            raise ValueError("item 1 is bad")
+        time.sleep(0.05)
+        return i
+
+    with pytest.raises(ValueError, match="item 1 is bad"):
+        run_pulled(list(range(40)), work, 2)
+    assert len(log.read_text().splitlines()) <= 4

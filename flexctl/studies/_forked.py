@@ -103,7 +103,8 @@ def run_pulled(items: list, work, processes: int, side_task=None, what: str = "s
 
     This process and ``processes - 1`` forked children (:func:`run_shares`; this one runs
     ``side_task`` first) share a counter: the items go in order to whichever process is free,
-    so a process slowed down (a busy machine) takes fewer. Returns ({item: result}, side).
+    so a process slowed down (a busy machine) takes fewer. A process whose ``work`` raises takes
+    the rest away (the others stop after their current item). Returns ({item: result}, side).
     """
     import multiprocessing as mp
 
@@ -117,7 +118,12 @@ def run_pulled(items: list, work, processes: int, side_task=None, what: str = "s
                 taken.value = i + 1
             if i >= len(items):
                 return done
-            done[items[i]] = work(items[i])
+            try:
+                done[items[i]] = work(items[i])
+            except BaseException:
+                with taken.get_lock():
+                    taken.value = len(items)
+                raise
 
     results, side = run_shares([take_and_work] * processes, side_task, what)
     return {item: r for part in results for item, r in part.items()}, side
@@ -229,9 +235,9 @@ class Drawer:
 def early_drawer():
     """Start a :class:`Drawer` now, for the next ``compare(keep_figures=False)`` of this process.
 
-    The CLI enters this first thing (before numpy is imported): the drawer's imports run beside
-    this process's. Yields the drawer, or None (no fork, fewer than two cores: the figures are
-    drawn in this process). The drawer is closed on exit.
+    The CLI enters this first thing (numpy imported, not the simulation's modules): the drawer's
+    imports run beside this process's. Yields the drawer, or None (no fork, fewer than two
+    cores: the figures are drawn in this process). The drawer is closed on exit.
     """
     global _pending
     drawer = Drawer() if (os.cpu_count() or 1) >= 2 and can_fork() else None
@@ -245,10 +251,10 @@ def early_drawer():
 
 
 def claim_drawer(processes: int):
-    """The drawer for a comparison: :func:`early_drawer`'s (taken; not closed here), else None.
+    """The drawer for a comparison, and whether the caller owns it: ``(drawer or None, owned)``.
 
-    Without an early drawer, a new one when ``processes`` >= 2 and :func:`can_fork`; the caller
-    closes a new one (``owned`` True). Returns (drawer or None, owned).
+    :func:`early_drawer`'s if one waits (taken; ``early_drawer`` closes it), else a new one when
+    ``processes`` >= 2 and :func:`can_fork` (owned: the caller closes it), else ``(None, False)``.
     """
     global _pending
     if _pending is not None:
