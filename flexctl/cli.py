@@ -121,11 +121,24 @@ def cmd_analyze(args) -> int:
 
 def cmd_compare(args) -> int:
     """Reproduce the paper's comparison: figures, metrics table, claims."""
+    import numpy  # noqa: F401 - before the fork: the drawer needs it too
+
+    from .studies._forked import early_drawer
+
+    # Then the process that draws the figures imports matplotlib while this one imports the
+    # rest and simulates (no drawer: no fork, one core; the figures are drawn here, headless).
+    with early_drawer() as drawer:
+        return _compare(args, headless=drawer is None)
+
+
+def _compare(args, headless: bool) -> int:
+    """``flexctl compare`` once the drawer is started; ``headless``: select Agg first."""
     import time
 
-    import matplotlib
+    if headless:
+        import matplotlib
 
-    matplotlib.use("Agg")
+        matplotlib.use("Agg")
     from .plant.params import load_params
     from .readout import plural
     from .studies.comparison import compare, short_verdict
@@ -137,8 +150,7 @@ def cmd_compare(args) -> int:
     fig_formats = _fig_formats(args)
     res = compare(args.out, plant=args.plant, tf=args.tf, dt=args.dt, formats=formats,
                   fig_formats=fig_formats, progress=None if args.quiet else _progress,
-                  engine=args.engine, params=params, n_modes=args.modes)
-    _close(res.figures)
+                  engine=args.engine, params=params, n_modes=args.modes, keep_figures=False)
     for line in short_verdict(res.claims, args.out, fig_formats, formats, args.verbose):
         print(line)
     if not args.verbose:
@@ -561,8 +573,22 @@ def main(argv=None) -> int:
 
     Exit status: 0 success; 2 bad input (one line on stderr); 1 a simulation
     that failed or an internal error (one line, never a traceback); 130 Ctrl-C
-    (one line saying what was kept).
+    (one line saying what was kept). With ``argv`` None (the command line's arguments: the
+    console script, ``python -m flexctl.cli``) the process ends next: the garbage collector
+    is frozen first (``gc.freeze``), so that the interpreter's shutdown does not walk every
+    object numpy and scipy created (measured: 70 → 16 ms after importing scipy; every file is
+    closed by then).
     """
+    code = _main(argv)
+    if argv is None:
+        import gc
+
+        gc.freeze()
+    return code
+
+
+def _main(argv) -> int:
+    """:func:`main`'s work: parse ``argv``, run the command, map errors to exit statuses."""
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
