@@ -803,8 +803,12 @@ def _engine_threads(engine_used):
     if engine_used != "numba":
         return 1
     import numba
+    from numba.np.ufunc import parallel
 
-    return max(1, int(numba.get_num_threads()))
+    if getattr(parallel, "_is_initialized", False):   # set_num_threads was called: its value
+        return max(1, int(numba.get_num_threads()))
+    # numba.get_num_threads() would launch numba's own thread pool, which the engine does not use
+    return max(1, int(numba.config.NUMBA_NUM_THREADS))
 
 
 def _numba_available() -> bool:
