@@ -262,10 +262,9 @@ def test_numba_metrics_only_memory_stays_bounded(link1):
     B = 2000
     res, peak = _peak(lambda: simulate_batch("pd", {"kp": np.linspace(3, 7, B)}, link=link1, tf=10.0,
                                              outputs=(), engine="numba"))
-    # one kernel block (256 runs) shared by the threads' chunks: their buffers and recorders
-    assert res.info["engine"] == "numba"
-    assert res.info["chunk_size"] == max(64, 256 // res.info["threads"])
-    assert peak <= 40 * MB, peak / MB                   # 25 MB measured at B = 10 000
+    # one kernel block (128 runs) per chunk, a chunk per thread: their buffers and recorders
+    assert res.info["engine"] == "numba" and res.info["chunk_size"] == 128
+    assert peak <= 40 * MB, peak / MB                   # 27 MB measured at B = 10 000 (2 threads)
     ref = simulate_batch("pd", {"kp": np.linspace(3, 7, B)}, link=link1, tf=10.0, outputs=(),
                          engine="numpy")
     for k in ("settling_time", "overshoot", "peak_torque", "residual_vibration"):

@@ -43,8 +43,11 @@ from .switching import HYSTERESIS, REFINE
 _MAX_SPLITS = 8
 #: Runs advanced together through time (the SIMD lanes of a tile).
 _LANES = 64
-#: Runs per kernel call (the record buffer holds this many runs).
-_BLOCK = 256
+#: Runs per kernel call (the record buffer holds this many runs): a metrics-only batch's chunk.
+#: Measured on one thread (B = 10 000, zero-offset, 10 s): 0.212 ms per trajectory at 128 runs,
+#: 0.251 at 256 (θ of 128 runs, 2 MB, about the core's L2 cache, 2 MB here, during the metrics' passes),
+#: 0.247 at 64.
+_BLOCK = 128
 #: Rows of the per-run parameter table: reference, kp, kd, lam, phi, ks, ki, leak, eps, sat,
 #: then the n coupling signs.
 _PRM = 10

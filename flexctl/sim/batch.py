@@ -650,12 +650,11 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         chunk_size = max(1, min(B, MEMORY_BUDGET // (per_run * threads), cap))
         if metrics_only and engine_used == "numba" and loop != "fuzzy":
             # the continuous kernel runs blocks of NUMBA_BLOCK runs: one block per chunk hands
-            # the metrics recorder whole samples without a second copy of the series; the
-            # threads' chunks share one block's memory (tiles of _LANES runs at least)
+            # the metrics recorder whole samples without a second copy of the series (and the
+            # recorder's passes over θ stay in the core's cache)
             from ._numba_continuous import _BLOCK as NUMBA_BLOCK
-            from ._numba_continuous import _LANES
 
-            chunk_size = min(chunk_size, max(_LANES, NUMBA_BLOCK // threads))
+            chunk_size = min(chunk_size, NUMBA_BLOCK)
     chunk_size = check_int("chunk_size", chunk_size, lo=1)
     if engine_used == "scalar":          # the plain-float engine takes one run at a time
         chunk_size = 1
