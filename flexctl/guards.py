@@ -46,7 +46,7 @@ def warn_reference(reference, *, stacklevel: int = 3) -> None:
     big = float(np.max(r))
     warnings.warn(
         f"reference = {big:g} rad is more than one turn (2π = {TWO_PI:.4g} rad). flexctl's angles "
-        f"are radians, not degrees — did you mean radians? {big:g}° is {math.radians(big):.4g} rad "
+        f"are radians: is {big:g} in degrees? {big:g}° is {math.radians(big):.4g} rad "
         f"(numpy.deg2rad({big:g})).", UnitsWarning, stacklevel=stacklevel)
 
 

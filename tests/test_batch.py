@@ -283,6 +283,17 @@ def test_batch_of_links_and_response_objects(table1):
     assert rows[1]["iae"] == res.metrics["iae"][1] and rows[0]["diverged"] is False
 
 
+def test_batch_to_frame_one_row_per_run(table1):
+    pd = pytest.importorskip("pandas")
+    res = simulate_batch("pd", {"kp": [4.0, 6.0], "reference": [0.5, 3.0]}, link=table1, tf=2.0,
+                         max_state=2.0)
+    df = res.to_frame()
+    assert isinstance(df, pd.DataFrame) and len(df) == 2
+    assert list(df.columns[:2]) == ["reference", "kp"] and "settling_time" in df.columns
+    assert df["kp"].tolist() == [4.0, 6.0] and df["diverged"].tolist() == [False, True]
+    assert df["iae"][0] == res.metrics["iae"][0] and np.isnan(df["iae"][1])   # diverged: NaN
+
+
 def test_diverged_runs_are_marked_and_the_others_go_on(table1):
     res = simulate_batch("pd", {"reference": [0.5, 3.0]}, link=table1, tf=2.0, max_state=2.0)
     assert res.diverged.tolist() == [False, True]

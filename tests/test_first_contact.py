@@ -120,9 +120,9 @@ def test_reprs_are_short_and_informative():
 
 # ------------------------------------------------------------------ mistakes caught
 def test_reference_beyond_one_turn_warns_about_degrees():
-    with pytest.warns(UnitsWarning, match=r"did you mean radians\? 90° is 1\.571 rad"):
+    with pytest.warns(UnitsWarning, match=r"is 90 in degrees\? 90° is 1\.571 rad"):
         flexctl.simulate_batch("pd", {"reference": 90.0}, tf=0.2)
-    with pytest.warns(UnitsWarning, match="did you mean radians"):      # in the main process too
+    with pytest.warns(UnitsWarning, match=r"in degrees\?"):      # in the main process too
         flexctl.sweep({"reference": [45.0]}, "pd", tf=0.2, workers=0, progress=False, figure=False)
     with warnings.catch_warnings():
         warnings.simplefilter("error")             # 2 pi itself and below: no warning
@@ -180,7 +180,7 @@ _RUNAWAY = textwrap.dedent("""
 
 @pytest.mark.parametrize("case, expect", [
     # the guard names the signal, the time and the value (issue 14's solve_ivp guard)
-    ("degrees", r"(?s)UnitsWarning.*did you mean radians.*SimulationError: .*diverged at t = .* s: "
+    ("degrees", r"(?s)UnitsWarning.*in degrees\?.*SimulationError: .*diverged at t = .* s: "
                 r"\w+ = \S+ exceeds max_state = 1e\+06"),
     ("diverging-gain", r"SimulationError: .*diverged at t = .* s: \w+ = \S+ exceeds max_state = 1e\+06"),
     # K_s = 1e4: the step guard stops the chattering run with a message naming max_steps

@@ -119,7 +119,7 @@ def test_cli_quiet_prints_no_progress(tmp_path, capsys):
                  "0", "--out", str(tmp_path), "--quiet"]) == 0
     cap = capsys.readouterr()
     assert cap.err == "" and "2 runs (2 points x 1 controller) in 1 chunk" in cap.out
-    assert "wrote 2 files" in cap.out
+    assert "wrote 3 files" in cap.out
 
 
 # ------------------------------------------------------------------ Monte Carlo samplers

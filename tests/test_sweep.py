@@ -100,7 +100,8 @@ def test_files_only_metrics_unless_series_are_asked(tmp_path, capsys):
     res = sweep({"link_payload_mass": [0.0, 0.5]}, "pd", tf=TF, workers=0, out=tmp_path,
                 progress=True)
     names = sorted(p.name for p in res.files)
-    assert names == ["sweep.png", "sweep_metrics.csv"]
+    assert names == ["sweep.png", "sweep_manifest.json", "sweep_metrics.csv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == names      # every file written is listed
     assert "sweep [" in capsys.readouterr().err
     res = sweep({"link_payload_mass": [0.0, 0.5, 0.2]}, "pd", tf=TF, workers=0, chunk=2,
                 out=tmp_path / "s", save_series=True, progress=False, figure=False)
@@ -144,7 +145,7 @@ def test_cli_sweep_end_to_end(tmp_path, capsys):
                  "--tf", "1", "--out", str(out), "--workers", "2", "--chunk", "3", "--quiet"])
     assert code == 0
     text = capsys.readouterr().out
-    assert "12 runs (4 points x 3 controllers)" in text and "wrote 2 files" in text
+    assert "12 runs (4 points x 3 controllers)" in text and "wrote 3 files" in text
     with open(out / "sweep_metrics.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 12 and {r["controller"] for r in rows} == {"hybrid", "fuzzy", "pd"}

@@ -276,6 +276,13 @@ class BatchResult:
         return Trace(self.time, Y, names, U, ["theta_ref"], sysname=f"batch_{self.loop}[{i}]",
                      title=f"Batch response {i} ({self.loop})")
 
+    def to_frame(self):
+        """The runs as a ``pandas.DataFrame``: one row per run, the columns of :meth:`rows`
+        (the parameters in their units, ``diverged``, the metrics of :class:`flexctl.StepMetrics`)."""
+        from ..studies.frames import batch_frame
+
+        return batch_frame(self)
+
     def rows(self) -> list[dict]:
         """One dict per run: its parameters, ``diverged`` and the metrics (for CSV tables)."""
         keys = list(self.params)

@@ -98,7 +98,8 @@ class SweepResult:
         Swept key → ndarray (P,) of the design points.
     controllers : list of str
     files : list of Path
-        Written files (CSV, figure, NPZ series).
+        Written files (the CSV, the manifest ``sweep_manifest.json`` that
+        ``resume_sweep`` reads, the NPZ series, the figure).
     figure : matplotlib.figure.Figure or None
     wall_time : float
         Seconds.
@@ -850,7 +851,7 @@ def _execute(study, link, *, files, executor, workers, progress, figure, resumed
         files.finish(rows, columns)
         result.files.append(files.csv)
         result.files += [files.dir / n for n in files.manifest["series"]]
-        result.files = [result.files[0]] + sorted(result.files[1:])
+        result.files = [result.files[0], files.manifest_path] + sorted(result.files[1:])
         result.info["run_id"] = files.manifest["run_id"]
         result.info["manifest"] = files.manifest_path
     if figure:
