@@ -279,9 +279,10 @@ class BatchResult:
     def to_frame(self):
         """The runs as a ``pandas.DataFrame``: one row per run, the columns of :meth:`rows`
         (the parameters in their units, ``diverged``, the metrics of :class:`flexctl.StepMetrics`)."""
-        from ..studies.frames import batch_frame
+        import pandas as pd
 
-        return batch_frame(self)
+        rows = self.rows()
+        return pd.DataFrame(rows, columns=list(rows[0]) if rows else None)
 
     def rows(self) -> list[dict]:
         """One dict per run: its parameters, ``diverged`` and the metrics (for CSV tables)."""

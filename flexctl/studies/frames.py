@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["compare_frame", "batch_frame", "sweep_frame", "sweep_xarray", "write_frame",
+__all__ = ["compare_frame", "sweep_frame", "sweep_xarray", "write_frame",
            "write_compare_tables", "COMPARE_TABLES"]
 
 #: The tables of a comparison: ``to_frame(table)`` → the rows it is made of.
@@ -83,13 +83,6 @@ def write_compare_tables(result, out, formats=("md", "csv")) -> list[Path]:
     for table, name in COMPARE_FILES.items():
         paths += write_table(_missing_to_none(_compare_rows(result, table)), out, name, formats)
     return paths
-
-
-def batch_frame(result):
-    """A :class:`flexctl.BatchResult` as a ``pandas.DataFrame``: one row per run, the columns of
-    :meth:`~flexctl.BatchResult.rows` (parameters, ``diverged``, metrics) in that order."""
-    rows = result.rows()
-    return _pd().DataFrame(rows, columns=list(rows[0]) if rows else None)
 
 
 def sweep_frame(result):
