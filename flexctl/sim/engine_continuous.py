@@ -41,6 +41,7 @@ from .engines import (
     check_continuous_input,
     freeze_diverged,
     link_output_labels,
+    loop_signals,
 )
 from .switching import switching_rk4_step
 
@@ -230,12 +231,7 @@ def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder, solver: st
                 y = link_output(X[:N], pa)
                 for s in link_rec:
                     out.write(k, s, y[out_labels.index(s)])
-            extra = {"tau": tau, "u_r": u_r, "u_f": u_f, "theta_error": q.ref - X[0]}
-            for i, s in enumerate(sig):
-                extra[f"sigma_{i + 1}"] = s
-            if q.modal:
-                for i, fi in enumerate(forces):
-                    extra[f"f_delta_{i + 1}"] = fi
+            extra = loop_signals(q.ref - X[0], u_r, u_f, tau, sig, forces, q.modal)
             for s in record:
                 if s in extra:
                     out.write(k, s, extra[s])

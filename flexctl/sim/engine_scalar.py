@@ -59,7 +59,7 @@ from ..controllers.hybrid import (
     smc_branch,
     smc_surface,
 )
-from .engines import EngineInput, check_continuous_input, check_unit_rows, link_output_labels
+from .engines import EngineInput, check_continuous_input, check_unit_rows, link_output_labels, loop_signals
 from .switching import HYSTERESIS, hermite_crossing
 
 __all__ = ["run_continuous_scalar", "run_fuzzy_scalar"]
@@ -345,12 +345,7 @@ def run_continuous_scalar(ctx: EngineInput, m_sub: int, out, solver: str = "fixe
         dX, (u_r, u_f, tau, sig, forces) = q.evaluate(X, br)
         if link_rec:
             states.append(X[:N])
-        extra = {"tau": tau, "u_r": u_r, "u_f": u_f, "theta_error": q.ref - X[0]}
-        for i, s in enumerate(sig):
-            extra[f"sigma_{i + 1}"] = s
-        if q.modal:
-            for i, fi in enumerate(forces):
-                extra[f"f_delta_{i + 1}"] = fi
+        extra = loop_signals(q.ref - X[0], u_r, u_f, tau, sig, forces, q.modal)
         for s in record:
             if s in extra:
                 series[s].append(extra[s])

@@ -552,6 +552,18 @@ def link_output_labels(n):
             *d, *[f"{s}_dot" for s in d]]
 
 
+def loop_signals(theta_error, u_r, u_f, tau, sig, forces, modal: bool) -> dict:
+    """The continuous loop's recorded signals beside the link's outputs, name → value: ``tau``,
+    ``u_r``, ``u_f``, ``theta_error``, ``sigma_i`` and (modal actuation) ``f_delta_i``."""
+    out = {"tau": tau, "u_r": u_r, "u_f": u_f, "theta_error": theta_error}
+    for i, s in enumerate(sig):
+        out[f"sigma_{i + 1}"] = s
+    if modal:
+        for i, fi in enumerate(forces):
+            out[f"f_delta_{i + 1}"] = fi
+    return out
+
+
 def check_continuous_input(C, n: int, solver: str, has_int: bool, law) -> bool:
     """The checks every continuous engine makes of its input; returns whether ``solver`` is
     ``"switching"``.
