@@ -72,6 +72,17 @@ def _offsets(n, ny):
     return o_m00c, o_gc, o_al, o_u, o_u00, o_mi, o_g, o_c, o_c + ny * N
 
 
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _mac(dst, a, b, lo, hi, first):
+    """dst = a·b (first term of a sum) or dst += a·b, over lanes lo ≤ l < hi (inlined: one lane loop)."""
+    if first:
+        for l in range(lo, hi):
+            dst[l] = a[l] * b[l]
+    else:
+        for l in range(lo, hi):
+            dst[l] += a[l] * b[l]
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk, nz):
     """Ẋ of lanes lo ≤ l < hi at X (frozen branches br when flags[4] is on).
@@ -106,27 +117,11 @@ def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk, nz):
             for j in range(n):
                 gc = Q[o_gc + i * n + j]
                 d, dd = X[1 + j], X[nq + 1 + j]
-                if j == 0:
-                    for l in range(lo, hi):
-                        t3[l] = gc[l] * d[l]
-                    for l in range(lo, hi):
-                        t4[l] = gc[l] * dd[l]
-                else:
-                    for l in range(lo, hi):
-                        t3[l] += gc[l] * d[l]
-                    for l in range(lo, hi):
-                        t4[l] += gc[l] * dd[l]
+                _mac(t3, gc, d, lo, hi, j == 0)
+                _mac(t4, gc, dd, lo, hi, j == 0)
             di = X[1 + i]
-            if i == 0:
-                for l in range(lo, hi):
-                    t1[l] = di[l] * t3[l]
-                for l in range(lo, hi):
-                    t2[l] = di[l] * t4[l]
-            else:
-                for l in range(lo, hi):
-                    t1[l] += di[l] * t3[l]
-                for l in range(lo, hi):
-                    t2[l] += di[l] * t4[l]
+            _mac(t1, di, t3, lo, hi, i == 0)
+            _mac(t2, di, t4, lo, hi, i == 0)
         for l in range(lo, hi):
             u_r[l] = (m00c[l] + t1[l]) * v[l] + 2.0 * thd[l] * t2[l]
     else:
@@ -194,14 +189,8 @@ def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk, nz):
         for c in range(N):
             if nz[r * N + c] == 0:                       # zero on every lane of the tile
                 continue
-            a, x = Q[o_al + r * N + c], X[c]
-            if first:
-                for l in range(lo, hi):
-                    acc[l] = a[l] * x[l]
-                first = False
-            else:
-                for l in range(lo, hi):
-                    acc[l] += a[l] * x[l]
+            _mac(acc, Q[o_al + r * N + c], X[c], lo, hi, first)
+            first = False
         u = Q[o_u + r]
         if first:
             for l in range(lo, hi):
@@ -213,13 +202,7 @@ def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk, nz):
         for r in range(nq):
             acc = dX[nq + r]
             for i in range(n):
-                mi, fi = Q[o_mi + r * nq + 1 + i], force[i]
-                if i == 0:
-                    for l in range(lo, hi):
-                        t2[l] = mi[l] * fi[l]
-                else:
-                    for l in range(lo, hi):
-                        t2[l] += mi[l] * fi[l]
+                _mac(t2, Q[o_mi + r * nq + 1 + i], force[i], lo, hi, i == 0)
             for l in range(lo, hi):
                 acc[l] += t2[l]
     if nonlinear:
@@ -228,24 +211,9 @@ def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk, nz):
         for i in range(n):
             gd = wk[o_gd + i]
             for j in range(n):
-                gij, d = Q[o_g + i * n + j], X[1 + j]
-                if j == 0:
-                    for l in range(lo, hi):
-                        gd[l] = gij[l] * d[l]
-                else:
-                    for l in range(lo, hi):
-                        gd[l] += gij[l] * d[l]
-            d, dd = X[1 + i], X[nq + 1 + i]
-            if i == 0:
-                for l in range(lo, hi):
-                    g[l] = gd[l] * d[l]
-                for l in range(lo, hi):
-                    gdd[l] = gd[l] * dd[l]
-            else:
-                for l in range(lo, hi):
-                    g[l] += gd[l] * d[l]
-                for l in range(lo, hi):
-                    gdd[l] += gd[l] * dd[l]
+                _mac(gd, Q[o_g + i * n + j], X[1 + j], lo, hi, j == 0)
+            _mac(g, gd, X[1 + i], lo, hi, i == 0)
+            _mac(gdd, gd, X[nq + 1 + i], lo, hi, i == 0)
         o_cc = o_gd + n                                    # c = (-2 thd gdd, thd^2 G delta)
         c0 = wk[o_cc]
         for l in range(lo, hi):
@@ -258,13 +226,7 @@ def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk, nz):
         for r in range(nq):
             a0 = wk[o_a0 + r]
             for j in range(nq):
-                mi, cj = Q[o_mi + r * nq + j], wk[o_cc + j]
-                if j == 0:
-                    for l in range(lo, hi):
-                        a0[l] = mi[l] * cj[l]
-                else:
-                    for l in range(lo, hi):
-                        a0[l] += mi[l] * cj[l]
+                _mac(a0, Q[o_mi + r * nq + j], wk[o_cc + j], lo, hi, j == 0)
             acc = dX[nq + r]
             for l in range(lo, hi):
                 a0[l] = acc[l] + a0[l]
