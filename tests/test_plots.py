@@ -70,9 +70,12 @@ def test_compare_figures_label_units_and_take_colours_from_the_palette(compared,
             if ax.get_legend() is not None:
                 texts = [t.get_text() for t in ax.get_legend().get_texts()]
                 assert texts, fig
-        # every controller is drawn, with its palette colour, under its label
+        # every controller is drawn, with its palette colour, under its label (Fig. 6: a
+        # chattering law as its moving mean, labelled so)
         for ctrl in COMPARE_CONTROLLERS:
-            assert named.get(label(ctrl)) == to_hex(style(ctrl)["color"]), (fig, ctrl, named)
+            shown = label(ctrl) + (f": {1e3 * plots.CHATTER_WINDOW:g} ms mean"
+                                   if fig == "fig6_torque" and ctrl == "hybrid (sign law)" else "")
+            assert named.get(shown) == to_hex(style(ctrl)["color"]), (fig, ctrl, named)
         legends = " ".join(t.get_text() for ax in f.axes if ax.get_legend()
                            for t in ax.get_legend().get_texts())
         for ctrl in COMPARE_CONTROLLERS:
@@ -117,24 +120,111 @@ def test_fig5_keeps_the_pd_baseline_off_the_controllers_panels(compared):
     assert f.axes[0].get_ylim()[0] > -pd_peak
 
 
-def test_fig6_shows_the_total_torque_and_shades_the_initial_window(compared):
-    f = compared.figures["fig6_torque_consistent"]
-    assert "τ" in f.axes[0].get_ylabel() and "u_r" in f.axes[1].get_ylabel()
-    r = compared.responses[("consistent", "hybrid (no-integral)")]
-    line = next(ln for ln in f.axes[0].get_lines() if ln.get_label() == "hybrid (no-integral)")
-    np.testing.assert_allclose(line.get_ydata(), r.outputs[r.output_labels.index("u_r")]
-                               + r.outputs[r.output_labels.index("u_f")], atol=1e-12)
-    spans = [p for p in f.axes[0].patches if abs(p.get_width() - plots.INITIAL_WINDOW) < 1e-12]
-    assert spans, "first 0.5 s shaded"
+def _line(ax, text):
+    return next(ln for ln in ax.get_lines() if ln.get_label() == text)
 
 
-def test_fig7b_is_the_tip_position_error_not_a_repeat_of_fig5(compared):
-    f = compared.figures["fig7_errors_paper"]
-    assert f.axes[1].get_ylabel() == "y_tip − L θ_d (mm)"
-    r = compared.responses[("paper", "hybrid (no-integral)")]
-    y = r.outputs[r.output_labels.index("y_tip")]
-    line = next(ln for ln in f.axes[1].get_lines() if ln.get_label() == "hybrid (no-integral)")
-    np.testing.assert_allclose(line.get_ydata(), 1e3 * (y - 1.22 * 1.0), atol=1e-9)   # paper_link L
+def _sig(r, name):
+    return np.asarray(r.outputs[r.output_labels.index(name)], dtype=float)
+
+
+def test_fig4_pd_only_stays_visible_over_the_curve_it_coincides_with(compared):
+    f = compared.figures["fig4_tracking_consistent"]
+    pd_r = compared.responses[("consistent", "PD only")]
+    modal_r = compared.responses[("consistent", "hybrid (paper law, modal force)")]
+    # why it matters: the modal reading leaves the PD's rigid response, θ within 1 % of PD only's
+    assert np.max(np.abs(_sig(pd_r, "theta") - _sig(modal_r, "theta"))) < 0.01
+    for ax in f.axes[:3]:
+        pd = _line(ax, "PD only")
+        others = [ln for ln in ax.get_lines() if ln.get_label() in
+                  {label(c) for c in COMPARE_CONTROLLERS if c != "PD only"}]
+        assert others and pd.get_zorder() > max(ln.get_zorder() for ln in others)
+        assert pd.get_marker() not in ("None", "", None)           # and markers along it
+        assert all(ln.get_marker() in ("None", "", None) for ln in others)
+
+
+def _window_mean(y, half):
+    """Centred mean over 2*half+1 samples, shortened at the ends (a plain loop)."""
+    return np.array([y[max(0, i - half):i + half + 1].mean() for i in range(y.size)])
+
+
+def test_fig6a_draws_each_controllers_hub_torque(compared):
+    for plant in ("consistent", "paper"):
+        f = compared.figures[f"fig6_torque_{plant}"]
+        ax = f.axes[0]
+        assert "τ" in ax.get_ylabel() and "u_r" in f.axes[1].get_ylabel()
+        title = ax.get_title(loc="left")
+        assert "τ = u_r + u_f" not in title and "u_r alone for the modal-force reading" in title
+        for ctrl, (_, law, act) in COMPARE_CONTROLLERS.items():
+            r = compared.responses[(plant, ctrl)]
+            # the hub torque: u_r + u_f with the hub motor; u_r alone when u_f is a modal force
+            hub = _sig(r, "u_r") + (0.0 if act == "modal" else _sig(r, "u_f"))
+            if law == "sign":
+                half = int(round(0.5 * plots.CHATTER_WINDOW / (r.time[1] - r.time[0])))
+                line = _line(ax, f"{label(ctrl)}: {1e3 * plots.CHATTER_WINDOW:g} ms mean")
+                np.testing.assert_allclose(line.get_ydata(), _window_mean(hub, half), atol=1e-12)
+            else:
+                np.testing.assert_allclose(_line(ax, label(ctrl)).get_ydata(), hub, atol=1e-12)
+        if plant == "consistent":
+            # the modal reading's u_f is not in its hub torque (it is not zero: it acts on δ)
+            r = compared.responses[(plant, "hybrid (paper law, modal force)")]
+            assert np.max(np.abs(_sig(r, "u_f"))) > 0.5
+        # the sign law's raw chatter: one light band (its min-max over the window), not a line
+        bands = [c for c in ax.collections if "raw range" in c.get_label()]
+        assert len(bands) == 1 and bands[0].get_alpha() < 0.5
+        r = compared.responses[(plant, "hybrid (sign law)")]
+        raw = _sig(r, "u_r") + _sig(r, "u_f")
+        verts = np.concatenate([p.vertices for p in bands[0].get_paths()])
+        assert verts[:, 1].max() == pytest.approx(raw.max()) and verts[:, 1].min() == pytest.approx(raw.min())
+        spans = [p for p in ax.patches if abs(p.get_width() - plots.INITIAL_WINDOW) < 1e-12]
+        assert spans, "first 0.5 s shaded"
+
+
+def test_fig7_is_linear_with_zooms_and_b_is_the_flexible_deflection(compared):
+    band = 0.02
+    for plant in ("consistent", "paper"):
+        f = compared.figures[f"fig7_errors_{plant}"]
+        ax_a, ax_az, ax_b, ax_bz = f.axes[:4]
+        assert all(ax.get_yscale() == "linear" for ax in f.axes)       # no symlog corner at the band
+        # (a') zooms about zero: its window lies within 1.5 bands and shows settled data
+        lo, hi = ax_az.get_ylim()
+        assert -1.5 * band - 1e-12 <= lo < -band and band < hi <= 1.5 * band + 1e-12
+        r = compared.responses[(plant, "hybrid (no-integral)")]
+        line = _line(ax_az, label("hybrid (no-integral)"))
+        np.testing.assert_allclose(line.get_ydata(), 1.0 - _sig(r, "theta"), atol=1e-12)
+        # the full view holds the literal law's offset
+        drift = 1.0 - _sig(compared.responses[(plant, "hybrid (paper law)")], "theta")
+        assert ax_a.get_ylim()[0] <= drift.min()
+        # (b): the flexible part y_tip - L θ is the link's own w_tip output, in mm
+        assert "y_tip − L θ" in ax_b.get_ylabel() and "(mm)" in ax_b.get_ylabel()
+        assert "deflection" in ax_b.get_title(loc="left") and "hub error" not in ax_b.get_title(loc="left")
+        for ctrl in COMPARE_CONTROLLERS:
+            rr = compared.responses[(plant, ctrl)]
+            np.testing.assert_allclose(_line(ax_b, label(ctrl)).get_ydata(), 1e3 * _sig(rr, "w_tip"),
+                                       atol=1e-9)
+        blo, bhi = ax_bz.get_ylim()
+        assert 0 < bhi < 0.5 * np.max(np.abs(ax_b.get_ylim()))          # a zoom, not the full range
+
+
+def test_fig7_zoom_window_follows_the_settled_errors():
+    t = np.linspace(0.0, 10.0, 2001)
+    L = 1.22
+    e = np.exp(-t) * np.cos(3.0 * t)                       # enters +-3 % for good after ~3.4 s
+    w = 0.02 * np.exp(-0.8 * t) * np.sin(14.0 * t)         # m
+    th = 1.0 - e
+    r = ct.TimeResponseData(t, np.vstack([th, e, L * th + w]),
+                            output_labels=["theta", "theta_error", "y_tip"], issiso=False)
+    f = plots.errors({"hybrid (no-integral)": r}, 1.0, 0.02, length=L)
+    ax_a, ax_az, ax_b, ax_bz = f.axes[:4]
+    t_in = t[np.nonzero(np.abs(e) < 0.03)[0][0]]           # first entry into the zoom
+    assert ax_az.get_xlim()[0] == pytest.approx(max(0.0, t_in - 0.3))
+    x, y = _line(ax_az, label("hybrid (no-integral)")).get_data()
+    shown = (x >= ax_az.get_xlim()[0]) & (np.abs(y) <= 0.03)
+    assert np.count_nonzero(shown) > 0.5 * np.count_nonzero(x >= ax_az.get_xlim()[0])
+    # (b): y_tip - L θ is w, in mm; its zoom is 10 % of the peak
+    np.testing.assert_allclose(_line(ax_b, label("hybrid (no-integral)")).get_ydata(), 1e3 * w,
+                               atol=1e-9)
+    assert ax_bz.get_ylim()[1] == pytest.approx(0.1 * 1e3 * np.max(np.abs(w)))
 
 
 # ------------------------------------------------------------------ analyze figures
@@ -179,6 +269,56 @@ def test_root_locus_has_a_zoom_on_the_first_flexible_mode(analysed):
     lo, hi = zoom.get_ylim()
     assert lo < w1 < hi and hi - lo < 0.2 * w1                      # the first mode's arc, close up
     assert cplt.axes[0, 0].get_ylim()[1] > 5 * w1                   # the whole locus beside it
+
+
+@pytest.mark.parametrize("out", ["theta", "y_tip"])
+def test_root_locus_zoom_shows_the_branch_and_the_design_pole(analysed, out):
+    from flexctl.analysis.pole_zero import channel_tf
+
+    res, _ = analysed
+    zoom = res.plots[f"rlocus_{out}"].axes[0, 1]
+    (x0, x1), (y0, y1) = zoom.get_xlim(), zoom.get_ylim()
+    inside = 0
+    for ln in zoom.get_lines():
+        x, y = np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float)
+        if x.size > 2:                                              # a branch, not a marker
+            inside += np.count_nonzero((x0 <= x) & (x <= x1) & (y0 <= y) & (y <= y1))
+    assert inside >= 20, (out, inside)                              # not an empty window
+    # the design closed-loop pole of the first mode, from the characteristic polynomial
+    link = res.links[3]
+    L = link.params.length
+    g = ct.tf([1.0, 1.0], [1.0]) * channel_tf(link, out, 1.0 if out == "theta" else 1.0 / L)
+    k = link.rigid_inertia() * 5.0
+    num, den = np.ravel(g.num[0][0]), np.ravel(g.den[0][0])
+    num = np.concatenate([np.zeros(den.size - num.size), num])
+    cl = np.roots(den + k * num)
+    w1 = link.frequencies()[0]
+    p = cl[np.argmin(np.abs(cl - 1j * w1))]
+    assert x0 < p.real < x1 and y0 < p.imag < y1, (out, p, zoom.get_xlim(), zoom.get_ylim())
+
+
+def test_pzmap_theta_is_readable_full_view_and_zoom_on_the_slow_poles(analysed):
+    res, _ = analysed
+    cplt = res.plots["pzmap_theta"]
+    assert cplt.axes.shape == (1, 2)
+    full, zoom = cplt.axes[0]
+    g = flexctl.siso(res.links[3], "theta")
+    poles, zeros = np.asarray(g.poles()), np.asarray(g.zeros())
+    w1 = res.links[3].frequencies()[0]
+    # full view: the real axis is not stretched over a 0.2 rad/s spread against ~260 rad/s
+    xs, ys = np.ptp(full.get_xlim()), np.ptp(full.get_ylim())
+    assert xs > 0.1 * ys and ys >= 2 * np.max(np.abs(poles.imag))
+    # zoom: every pole and zero with |s| <= w1 * 1.4, resolved (a window under 1 rad/s wide)
+    (x0, x1), (y0, y1) = zoom.get_xlim(), zoom.get_ylim()
+    slow = np.concatenate([poles, zeros])
+    slow = slow[np.abs(slow) <= 1.4 * w1]
+    assert slow.size >= 5                                           # 0 (x2), first mode, its zeros
+    assert np.all((x0 < slow.real) & (slow.real < x1) & (y0 < slow.imag) & (slow.imag < y1))
+    assert x1 - x0 < 1.0 and y1 - y0 > 2 * w1
+    for ax in (full, zoom):
+        assert ax.get_xlabel() == "Re s (rad/s)" and ax.get_ylabel() == "Im s (rad/s)"
+    notes = " ".join(t.get_text() for t in zoom.texts)
+    assert f"{w1:.4g}j" in notes and "(×2)" in notes                # each slow pole marked
 
 
 def test_saved_figures_are_150_dpi_and_pdf_on_request(analysed):

@@ -39,12 +39,14 @@ class AnalysisResult:
     plots: dict = field(default_factory=dict)
 
 
-def _mark_rhp(ax, zeros, n, first):
-    """Circle the right-half-plane zeros; annotate the slowest one with n."""
+def _mark_rhp(ax, zeros, n, first, note=True):
+    """Circle the right-half-plane zeros; annotate the slowest one with n (if ``note``)."""
     rhp = [z for z in zeros if z.real > 1e-9 * max(1.0, abs(z))]
     if rhp:
         ax.plot([z.real for z in rhp], [z.imag for z in rhp], "o", ms=20, mfc="none",
                 mec="red", mew=1.2, label="non-minimum-phase zero" if first else None)
+        if not note:
+            return True
         z0 = min(rhp, key=abs)
         ax.annotate(f"n={n}: {z0.real:.3g}", (z0.real, z0.imag), xytext=(-10, 16 + 11 * (n - 1)),
                     textcoords="offset points", color="red", fontsize="small")
@@ -82,10 +84,12 @@ def analyze(out=None, modes=3, payload: str = "consistent", params: LinkParams =
     Notes
     -----
     Figures: ``pzmap_theta``, ``pzmap_y_tip`` (all n overlaid, one marker size per n so
-    that shared poles and zeros show as rings; NMP zeros circled), ``bode``
+    that shared poles and zeros show as rings; NMP zeros circled; beside the full view a zoom
+    on |s| ≤ 1.5 ω_1 (θ) or 1.2 × the slowest NMP zero (tip), its poles and zeros annotated),
+    ``bode``
     (τ → θ and τ → y_tip/L at the largest n, magnitude in dB),
     ``rlocus_theta``, ``rlocus_y_tip`` (PD loop closed on θ and on y_tip/L at
-    the largest n, with a zoom panel on the first flexible mode), drawn by
+    the largest n, with a zoom panel on the branch of the first flexible mode), drawn by
     :mod:`flexctl.studies.plots`.
     """
     from . import plots
@@ -114,17 +118,25 @@ def analyze(out=None, modes=3, payload: str = "consistent", params: LinkParams =
     L = params.length
     res = AnalysisResult(table=table, links=links)
 
+    w1 = links[nmax].frequencies()[0]
     for out_name in OUTPUTS:
         say(f"pole-zero map tau -> {out_name}")
         systems = [siso(links[n], out_name) for n in mode_list]
-        cplt = plots.pzmap(systems, [f"n = {n}" for n in mode_list],
-                           title=f"Poles (x) and zeros (o) of tau -> {out_name} ({payload} payload)")
-        ax = cplt.axes[0, 0]
+        # the zoom: the first flexible mode and, for the tip, each n's slowest right-half-plane zero
+        slow_nmp = [min(abs(z) for z in rhp) for rhp in
+                    ([z for z in transmission_zeros(links[n], out_name)
+                      if z.real > 1e-9 * max(1.0, abs(z))] for n in mode_list) if rhp]
+        zoom = 1.2 * max([w1, *slow_nmp]) if slow_nmp else 1.5 * w1
+        cplt = plots.pzmap(systems, [f"n = {n}" for n in mode_list], zoom=zoom,
+                           title=f"Poles (x) and zeros (o) of tau -> {out_name}, n = "
+                                 f"{mode_list[0]}..{nmax} ({payload} payload)")
         first = True
-        for n in mode_list:
-            if _mark_rhp(ax, transmission_zeros(links[n], out_name), n, first):
-                first = False
-        ax.legend(loc="upper left", fontsize="small")
+        for ax in cplt.axes.flat:
+            for n in mode_list:
+                if _mark_rhp(ax, transmission_zeros(links[n], out_name), n, first,
+                             note=ax is not cplt.axes[0, 0]):
+                    first = False
+        cplt.axes[0, 0].legend(loc="upper left", fontsize="small")
         res.plots[f"pzmap_{out_name}"] = cplt
         res.figures[f"pzmap_{out_name}"] = cplt.figure
 

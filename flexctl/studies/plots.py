@@ -20,14 +20,17 @@ function               figure
                        5 % bands and each controller's settling times marked), hub rate
 :func:`vibration`      Fig. 5: tip deflection and its rate; the PD-only baseline on its own
                        panel and scale
-:func:`torque`         Fig. 6: total τ, u_r and u_f; the first 0.5 s (the initial-torque
-                       claim) shaded
-:func:`errors`         Fig. 7: hub error θ_d − θ and tip position error y_tip − Lθ_d (the
-                       rigid and flexible parts; symmetric-log scale, linear within the band)
+:func:`torque`         Fig. 6: hub torque τ (u_r + u_f; u_r alone for the modal-force
+                       reading), u_r and u_f; the first 0.5 s (the initial-torque claim)
+                       shaded; the sign law as a 50 ms moving mean over its raw range
+:func:`errors`         Fig. 7: hub error θ_d − θ (the rigid part) and tip deflection
+                       w(L) = y_tip − L θ (the flexible part), linear axes, each with a zoom
+                       about zero beside it
 :func:`compare_figures` Figs. 4–7 for each plant of a comparison
-:func:`pzmap`          poles and zeros for several mode counts, one marker size per n
+:func:`pzmap`          poles and zeros for several mode counts, one marker size per n;
+                       optionally a zoom panel on the slow ones, each annotated
 :func:`bode`           Bode magnitude (dB) and phase
-:func:`rlocus`         root locus with a zoom panel on the first flexible mode
+:func:`rlocus`         root locus with a zoom panel on the first flexible mode's branch
 :func:`sweep_map`      sweep metrics: maps (2-D grids) or curves, labelled axes, one colour
                        scale per metric
 =====================  ======================================================================
@@ -40,9 +43,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ..vocabulary import COMPARE_CONTROLLERS, FIG_FORMATS, PARAMETER_LABELS, SWEEP_CONTROLLERS
+from ..vocabulary import (
+    COMPARE_CONTROLLERS,
+    FIG_FORMATS,
+    PARAMETER_LABELS,
+    PI_LAWS,
+    SMC_LAWS,
+    SWEEP_CONTROLLERS,
+)
 
 __all__ = ["PALETTE", "style", "label", "controller_key", "DPI", "INITIAL_WINDOW",
+           "CHATTERING_LAWS", "CHATTER_WINDOW", "moving_window", "RLOCUS_ZOOM_REACH",
            "tracking", "vibration", "torque", "errors", "compare_figures", "pzmap", "bode",
            "rlocus", "sweep_map", "parameter_label", "save", "SWEEP_METRICS"]
 
@@ -56,7 +67,8 @@ _TAB = {"blue": "#1f77b4", "orange": "#ff7f0e", "green": "#2ca02c", "red": "#d62
         "purple": "#9467bd", "brown": "#8c564b", "pink": "#e377c2", "grey": "#7f7f7f",
         "olive": "#bcbd22", "cyan": "#17becf"}
 
-#: (family, law, actuation) → line style. The one palette of flexctl's figures.
+#: (family, law, actuation) → line style (color, ls, lw; zorder where a curve must stay on top).
+#: The one palette of flexctl's figures.
 PALETTE = {
     ("hybrid", "paper", "modal"): {"color": _TAB["blue"], "ls": "-", "lw": 2.0},
     ("hybrid", "paper", "hub"): {"color": _TAB["green"], "ls": "--", "lw": 1.4},
@@ -65,7 +77,11 @@ PALETTE = {
     ("hybrid", "zero-offset", "hub"): {"color": _TAB["cyan"], "ls": "-.", "lw": 1.3},
     ("hybrid", "sign", "hub"): {"color": _TAB["purple"], "ls": ":", "lw": 0.9},
     ("fuzzy", None, "hub"): {"color": _TAB["red"], "ls": "-", "lw": 1.6},
-    ("pd", None, "hub"): {"color": _TAB["grey"], "ls": "-.", "lw": 1.0},
+    # PD only draws on top (zorder 3 > matplotlib's 2 for lines), with hollow markers spaced along
+    # the curve (markevery: a fraction of the axes diagonal): its hub angle coincides with the
+    # modal reading's (the same rigid poles), whose thick line hid it.
+    ("pd", None, "hub"): {"color": _TAB["grey"], "ls": (0, (6, 2, 1.5, 2)), "lw": 1.4, "zorder": 3,
+                          "marker": "o", "ms": 3.5, "mfc": "white", "markevery": 0.045},
     ("lqr", None, "hub"): {"color": _TAB["brown"], "ls": "-", "lw": 1.4},
 }
 # The modal-force reading of the other laws (not in compare; e.g. a user's own study).
@@ -116,7 +132,8 @@ def controller_key(name) -> tuple:
 
 
 def style(name) -> dict:
-    """Line style of a controller (a copy of its :data:`PALETTE` entry: color, ls, lw)."""
+    """Line style of a controller (a copy of its :data:`PALETTE` entry: color, ls, lw, and for
+    PD only zorder and markers, drawn on top of the curve it coincides with)."""
     return dict(PALETTE[controller_key(name)])
 
 
@@ -313,8 +330,67 @@ def vibration(responses: dict, *, title=None, baseline="PD only"):
     return _finish(fig, list(axes), title or "Fig. 5 — first-mode suppression")
 
 
-def torque(responses: dict, *, title=None, window: float = INITIAL_WINDOW):
-    """Fig. 6: total torque τ, rigid part u_r and flexible part u_f; the first ``window`` s shaded.
+#: Laws whose u_f is discontinuous (the sign law, eq. 28): their torque chatters from sample to
+#: sample, so :func:`torque` draws a moving mean with the raw range shaded.
+CHATTERING_LAWS = tuple(law for law in SMC_LAWS if law not in PI_LAWS)
+#: Window of the moving mean and range of a chattering torque in :func:`torque`, s.
+CHATTER_WINDOW = 0.05
+
+
+def _chatters(ctrl) -> bool:
+    try:
+        return controller_key(ctrl)[1] in CHATTERING_LAWS
+    except KeyError:
+        return False
+
+
+def moving_window(t, y, window: float):
+    """Centred moving mean, minimum and maximum of ``y`` over ``window`` seconds.
+
+    Parameters
+    ----------
+    t, y : array_like
+        Uniformly sampled time (s) and signal.
+    window : float
+        Width of the window, s (at least one sample; shortened at both ends of the record).
+
+    Returns
+    -------
+    (mean, lo, hi) : tuple of ndarray
+        Same length as ``y``.
+    """
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    dt = float(t[1] - t[0]) if t.size > 1 else 1.0
+    half = max(int(round(0.5 * window / dt)), 0)
+    n = y.size
+    idx = np.arange(n)
+    lo_i, hi_i = np.maximum(idx - half, 0), np.minimum(idx + half, n - 1)
+    c = np.concatenate([[0.0], np.cumsum(y)])
+    mean = (c[hi_i + 1] - c[lo_i]) / (hi_i - lo_i + 1)
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    pad = np.pad(y, half, mode="edge")
+    win = sliding_window_view(pad, 2 * half + 1)
+    # edge padding repeats the end samples, which lie in the shortened window: min/max exact
+    return mean, win.min(axis=1), win.max(axis=1)
+
+
+def _plot_torque(ax, resp, ctrl, signal, window):
+    """One controller's torque signal on ``ax``; a chattering law as a moving mean over its
+    raw range (shaded), so that its chatter does not cover the other curves."""
+    if not _chatters(ctrl):
+        return _plot(ax, resp, ctrl, signal)
+    st = style(ctrl)
+    mean, lo, hi = moving_window(resp.time, _sig(resp, signal), window)
+    ax.fill_between(resp.time, lo, hi, color=st["color"], alpha=0.22, lw=0, zorder=1,
+                    label=f"{label(ctrl)}: raw range over {1e3 * window:g} ms")
+    return ax.plot(resp.time, mean, label=f"{label(ctrl)}: {1e3 * window:g} ms mean",
+                   **{**st, "ls": "-", "lw": max(st["lw"], 1.1)})
+
+
+def torque(responses: dict, *, title=None, window: float = INITIAL_WINDOW,
+           chatter_window: float = CHATTER_WINDOW):
+    """Fig. 6: hub torque τ, rigid part u_r and flexible part u_f; the first ``window`` s shaded.
 
     Parameters
     ----------
@@ -323,76 +399,143 @@ def torque(responses: dict, *, title=None, window: float = INITIAL_WINDOW):
     title : str, optional
     window : float, optional
         Initial window of the paper's "higher initial torque" claim, s (default 0.5).
+    chatter_window : float, optional
+        Window of the moving mean and range of a chattering law's torque, s (default 50 ms).
 
     Returns
     -------
     matplotlib.figure.Figure
-        Axes (a) τ = u_r + u_f (the hub torque; for the modal reading τ = u_r and u_f is the
-        modal force), (b) u_r, (c) u_f, all in N m.
+        Axes, all in N m: (a) the hub torque τ each controller applies — u_r + u_f with the hub
+        motor, u_r alone for the modal-force reading (whose u_f acts on δ, not on the hub),
+        (b) u_r, (c) u_f (a hub torque, or for the modal reading the generalized force on the
+        modal equation). The sign law's (:data:`CHATTERING_LAWS`) τ and u_f switch from sample
+        to sample: drawn as their ``chatter_window`` moving mean, the raw min–max range shaded.
     """
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, 1, figsize=(10.5, 8.2), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(10.5, 8.6), sharex=True)
+    modal = []
     for ctrl, resp in responses.items():
-        for ax, sig in zip(axes, ("tau", "u_r", "u_f"), strict=True):
-            _plot(ax, resp, ctrl, sig)
+        _plot_torque(axes[0], resp, ctrl, "tau", chatter_window)
+        _plot(axes[1], resp, ctrl, "u_r")               # the PD part: smooth for every law
+        _plot_torque(axes[2], resp, ctrl, "u_f", chatter_window)
+        try:
+            if controller_key(ctrl)[2] == "modal":
+                modal.append(label(ctrl))
+        except KeyError:
+            pass
     for k, ax in enumerate(axes):
         ax.axvspan(0.0, window, color="0.9", zorder=0,
                    label=f"first {window:g} s (initial-torque claim)" if k == 0 else None)
     axes[0].set_ylabel("hub torque τ (N m)")
     axes[1].set_ylabel("u_r (N m)")
     axes[2].set_ylabel("u_f (N m)")
-    axes[0].set_title("(a) total torque τ = u_r + u_f", fontsize="medium", loc="left")
-    axes[1].set_title("(b) rigid part u_r", fontsize="medium", loc="left")
-    axes[2].set_title("(c) flexible part u_f", fontsize="medium", loc="left")
+    axes[0].set_title("(a) hub torque τ: u_r + u_f with the hub motor"
+                      + ("; u_r alone for the modal-force reading" if modal else ""),
+                      fontsize="medium", loc="left")
+    axes[1].set_title("(b) rigid part u_r (PD, eq. 22–23)", fontsize="medium", loc="left")
+    axes[2].set_title("(c) flexible part u_f: a hub torque"
+                      + ("; for the modal-force reading a generalized force on δ_1, not a hub torque"
+                         if modal else ""), fontsize="medium", loc="left")
     return _finish(fig, list(axes), title or "Fig. 6 — control torque")
 
 
+def _zoom_window(ax, lo, hi, t0, t1):
+    """Outline on the full view ``ax`` the window of its zoom panel."""
+    from matplotlib.patches import Rectangle
+
+    ax.add_patch(Rectangle((t0, lo), t1 - t0, hi - lo, fill=False, ec="0.35", lw=0.8, ls="--",
+                           zorder=6))
+
+
 def errors(responses: dict, reference: float = 1.0, band: float = 0.02, *, length: float,
-           title=None):
-    """Fig. 7: the rigid part's error θ_d − θ and the flexible part's tip position error.
+           title=None, zoom: float = 1.5, w_zoom: float = 0.1, baseline="PD only"):
+    """Fig. 7: the rigid part's error θ_d − θ and the flexible part's tip deflection w(L).
 
     Parameters
     ----------
     responses : dict
-        Controller name → step response (``theta`` [rad], ``y_tip`` [m] outputs).
+        Controller name → step response (``theta``, ``theta_error`` [rad], ``y_tip`` [m]
+        outputs).
     reference : float, optional
         θ_d, rad.
     band : float, optional
-        Settling band, fraction of |θ_d| (shaded in (a); the linear range of its scale).
+        Settling band, fraction of |θ_d| (shaded in (a) and its zoom).
     length : float
-        Link length L, m (the tip's reference position is L θ_d).
+        Link length L, m: the flexible part of the tip position is y_tip − L θ.
     title : str, optional
+    zoom : float, optional
+        Half-height of the zoom on the hub error, in bands (default 1.5: ±3 % of |θ_d|).
+    w_zoom : float, optional
+        Half-height of the zoom on the deflection, a fraction of the largest |w(L)| of the
+        controllers other than ``baseline`` (default 10 %).
+    baseline : str, optional
+        The controller whose undamped first mode would fill the deflection panels (default the
+        PD-only loop): drawn there beneath the others, half transparent, and left out of the
+        zoom's scale.
 
     Returns
     -------
     matplotlib.figure.Figure
-        Axes (a) θ_d − θ [rad] and (b) y_tip − L θ_d [mm] — the tip's distance from where a
-        rigid link at θ_d would put it: hub error and deflection together (Fig. 5 shows w(L)
-        alone). Both on a symmetric-log scale, linear within ±band (a), ±band·L (b), so that the
-        literal law's offset and the settled responses share one axis.
+        Axes, all linear: (a) θ_d − θ [rad] over the run, (a′) the same about zero (±``zoom``
+        bands, the band shaded), (b) y_tip − L θ = w(L) [mm], the tip's elastic deflection (the
+        tip position error y_tip − L θ_d is L(θ − θ_d) + w(L): (a) times L plus (b)), (b′) the
+        same about zero. The zoom windows are outlined on the full views; they start 0.3 s
+        before the first hub error enters the zoom of (a′).
     """
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(2, 1, figsize=(10.5, 6.8), sharex=True)
+    fig = plt.figure(figsize=(12.5, 7.2))
+    gs = fig.add_gridspec(2, 2, width_ratios=[1.0, 1.0])
+    ax_a = fig.add_subplot(gs[0, 0])
+    ax_az = fig.add_subplot(gs[0, 1])
+    ax_b = fig.add_subplot(gs[1, 0], sharex=ax_a)
+    ax_bz = fig.add_subplot(gs[1, 1], sharex=ax_az)
     r = float(reference)
-    y0 = float(length) * r
+    L = float(length)
+    e_half = zoom * band * abs(r)
+    defl = {c: 1e3 * (_sig(rs, "y_tip") - L * _sig(rs, "theta")) for c, rs in responses.items()}
+    w_peak = max((float(np.max(np.abs(w))) for c, w in defl.items() if c != baseline),
+                 default=0.0) or max((float(np.max(np.abs(w))) for w in defl.values()), default=1.0)
+    w_half = w_zoom * (w_peak or 1.0)
     for ctrl, resp in responses.items():
-        _plot(axes[0], resp, ctrl, "theta_error")
-        axes[1].plot(resp.time, 1e3 * (_sig(resp, "y_tip") - y0), label=label(ctrl), **style(ctrl))
-    axes[0].axhspan(-band * abs(r), band * abs(r), color="0.85", label=f"±{100 * band:g} % band")
-    axes[1].axhspan(-1e3 * band * abs(y0), 1e3 * band * abs(y0), color="0.85",
-                    label=f"±{100 * band:g} % of L θ_d")
-    axes[0].set_yscale("symlog", linthresh=band * abs(r))
-    axes[1].set_yscale("symlog", linthresh=1e3 * band * abs(y0))
-    axes[0].set_ylabel("θ_d − θ (rad)")
-    axes[1].set_ylabel("y_tip − L θ_d (mm)")
-    axes[0].set_title("(a) rigid part: hub error", fontsize="medium", loc="left")
-    axes[1].set_title(f"(b) flexible part: tip position error (L = {length:g} m)",
-                      fontsize="medium", loc="left")
-    for ax in axes:
+        for ax in (ax_a, ax_az):
+            _plot(ax, resp, ctrl, "theta_error")
+        st = style(ctrl) if ctrl != baseline else {**style(ctrl), "zorder": 1.5, "alpha": 0.55}
+        for ax in (ax_b, ax_bz):
+            ax.plot(resp.time, defl[ctrl], label=label(ctrl), **st)
+    for ax in (ax_a, ax_az):
+        ax.axhspan(-band * abs(r), band * abs(r), color="0.85", zorder=0,
+                   label=f"±{100 * band:g} % band" if ax is ax_az else None)
+    enter = []
+    for rs in responses.values():
+        inside = np.abs(_sig(rs, "theta_error")) < e_half
+        if inside.any():
+            enter.append(float(np.asarray(rs.time)[np.argmax(inside)]))
+    t_end = max(float(np.asarray(rs.time)[-1]) for rs in responses.values())
+    t0 = max(0.0, min(enter) - 0.3) if enter else 0.0
+    ax_az.set_xlim(t0, t_end)
+    ax_az.set_ylim(-e_half, e_half)
+    ax_bz.set_ylim(-w_half, w_half)
+    _zoom_window(ax_a, -e_half, e_half, t0, t_end)
+    _zoom_window(ax_b, -w_half, w_half, t0, t_end)
+    for ax in (ax_a, ax_az, ax_b, ax_bz):
         ax.axhline(0.0, color="k", lw=0.6)
-    return _finish(fig, list(axes), title or "Fig. 7 — tracking errors")
+    ax_a.set_ylabel("θ_d − θ (rad)")
+    ax_az.set_ylabel("θ_d − θ (rad)")
+    ax_b.set_ylabel("w(L) = y_tip − L θ (mm)")
+    ax_bz.set_ylabel("w(L) (mm)")
+    ax_a.set_title("(a) rigid part: hub error θ_d − θ", fontsize="medium", loc="left")
+    ax_az.set_title(f"(a′) hub error about 0 (±{100 * zoom * band:g} % of θ_d)",
+                    fontsize="medium", loc="left")
+    ax_b.set_title(f"(b) flexible part: tip deflection w(L) = y_tip − L θ (L = {L:g} m)",
+                   fontsize="medium", loc="left")
+    ax_bz.set_title(f"(b′) w(L) about 0 (±{w_half:.3g} mm: {100 * w_zoom:g} % of the peak"
+                    + (f" without {label(baseline)}" if baseline in responses else "") + ")",
+                    fontsize="medium", loc="left")
+    ax_b.set_xlabel("time t (s)")
+    return _finish(fig, [ax_a, ax_az, ax_b, ax_bz], title or "Fig. 7 — tracking errors",
+                   legend_ax=ax_az, rows=2, cols=2, hgap=0.9, wgap=0.95)
 
 
 def compare_figures(responses: dict, plants, controllers, reference: float = 1.0,
@@ -447,7 +590,30 @@ def _compare_figure_makers(responses: dict, plants, controllers, reference: floa
 _PZ_SIZES = (15, 11, 7.5, 5, 3.5)
 
 
-def pzmap(systems, labels, *, ax=None, title=None):
+def _style_pz(cplt, k):
+    for i in range(k):
+        size = _PZ_SIZES[min(i, len(_PZ_SIZES) - 1)]
+        for j, group in enumerate(cplt.lines[i]):
+            for line in group:
+                line.set_markersize(size)
+                line.set_zorder(2 + i)
+                if j == 1:                  # zeros: hollow rings
+                    line.set_markerfacecolor("none")
+                    line.set_markeredgewidth(1.4)
+
+
+def _pz_points(systems):
+    """Every pole and zero of ``systems``: (complex array, is_zero bool array, system index)."""
+    pts, kind, who = [], [], []
+    for i, g in enumerate(systems):
+        for arr, z in ((np.asarray(g.poles()), False), (np.asarray(g.zeros()), True)):
+            pts += list(arr)
+            kind += [z] * arr.size
+            who += [i] * arr.size
+    return np.asarray(pts, dtype=complex), np.asarray(kind, dtype=bool), np.asarray(who)
+
+
+def pzmap(systems, labels, *, ax=None, title=None, zoom=None):
     """Poles (x) and zeros (o) of several systems, e.g. τ → y_tip for n = 1, 2, 3 modes.
 
     Parameters
@@ -458,36 +624,95 @@ def pzmap(systems, labels, *, ax=None, title=None):
     labels : sequence of str
         Legend label of each system.
     ax : matplotlib axes, optional
+        Draw the full view there (no zoom panel).
     title : str, optional
+    zoom : float, optional
+        Radius R of a zoom panel beside the full view, rad/s: the poles and zeros with
+        |s| ≤ R, each of the last system's (upper half-plane) annotated with its value. Without
+        it, one panel.
 
     Returns
     -------
     control.ControlPlot
-        From ``control.pole_zero_plot``; axes labelled Re s, Im s (rad/s).
+        From ``control.pole_zero_plot``; axes (one, or the full view and the zoom) labelled
+        Re s, Im s (rad/s); ``lines`` are the full view's. When every pole and zero lies within
+        5 % of the largest |Im s| from the imaginary axis (lightly damped modes, e.g. the
+        collocated τ → θ), the full view's real axis is widened to ±15 % of it — so that the
+        map shows them on the jω axis instead of stretching a real-part spread of 0.2 rad/s over
+        the width — and each upper pole (right) and zero (left) of the last system is labelled
+        with its imaginary part.
     """
     import control as ct
     import matplotlib.pyplot as plt
 
-    if ax is None:                      # a new figure (python-control would draw on plt.gca())
-        _, ax = plt.subplots(figsize=(7.5, 5.5))
-    cplt = ct.pole_zero_plot(list(systems), ax=ax, label=list(labels), title=title or "")
+    systems = list(systems)
     k = len(systems)
-    for i in range(k):
-        size = _PZ_SIZES[min(i, len(_PZ_SIZES) - 1)]
-        for j, group in enumerate(cplt.lines[i]):
-            for line in group:
-                line.set_markersize(size)
-                line.set_zorder(2 + i)
-                if j == 1:                  # zeros: hollow rings
-                    line.set_markerfacecolor("none")
-                    line.set_markeredgewidth(1.4)
-    ax0 = cplt.axes[0, 0]
-    ax0.set_xlabel("Re s (rad/s)")
-    ax0.set_ylabel("Im s (rad/s)")
+    if ax is None:                      # a new figure (python-control would draw on plt.gca())
+        if zoom is None:
+            _, ax = plt.subplots(figsize=(7.5, 5.5))
+        else:
+            fig, (ax, axz) = plt.subplots(1, 2, figsize=(13.5, 5.8),
+                                          gridspec_kw={"width_ratios": [1.15, 1.0]})
+    if zoom is None:
+        axz = None
+    cplt = ct.pole_zero_plot(systems, ax=ax, label=list(labels), title="")
+    _style_pz(cplt, k)
+    pts, is_zero, who = _pz_points(systems)
+    finite = np.isfinite(pts)
+    pts, is_zero, who = pts[finite], is_zero[finite], who[finite]
+    ymax = float(np.max(np.abs(pts.imag))) if pts.size else 1.0
+    re_lo, re_hi = (float(pts.real.min()), float(pts.real.max())) if pts.size else (-1.0, 1.0)
+    on_axis = pts.size and ymax > 0 and max(abs(re_lo), abs(re_hi)) < 0.05 * ymax
+    last = who == k - 1
+    if on_axis:
+        ax.set_xlim(-0.15 * ymax, 0.15 * ymax)
+        for p, z in zip(pts[last], is_zero[last], strict=True):
+            if p.imag > 1e-9 * ymax:
+                ax.annotate(f"{p.imag:.4g}", (p.real, p.imag), xytext=(-9 if z else 9, 0),
+                            textcoords="offset points", ha="right" if z else "left",
+                            va="center", fontsize="x-small")
+        ax.text(0.99, 0.01, f"labels: Im s (rad/s) of {labels[-1]}; poles right, zeros left; "
+                            f"all |Re s| ≤ {max(abs(re_lo), abs(re_hi)):.2g} rad/s",
+                transform=ax.transAxes, ha="right", va="bottom", fontsize="x-small")
+    axes = [ax]
+    if axz is not None:
+        c2 = ct.pole_zero_plot(systems, ax=axz, label=list(labels), title="")
+        _style_pz(c2, k)
+        near = np.abs(pts) <= zoom
+        sel = pts[near] if near.any() else np.array([0j])
+        lo, hi = float(sel.real.min()), float(sel.real.max())
+        pad = 0.12 * max(hi - lo, 1e-3 * zoom)
+        axz.set_xlim(lo - pad, hi + pad)
+        axz.set_ylim(-1.05 * zoom, 1.05 * zoom)
+        count = {}
+        for p, z in zip(pts[near & last], is_zero[near & last], strict=True):
+            key = (bool(z), f"{p.real:.3g}", f"{p.imag:.4g}")
+            count.setdefault(key, [p, 0])[1] += 1
+        for (z, _, _), (p, m) in count.items():
+            if p.imag >= 0:
+                txt = (f"{p.real:.3g}" + (f" ± {p.imag:.4g}j" if p.imag > 0 else "")
+                       + (f" (×{m})" if m > 1 else ""))
+                axz.annotate(("zero " if z else "pole ") + txt, (p.real, p.imag),
+                             xytext=(8, -12 if z else 6), textcoords="offset points",
+                             fontsize="x-small")
+        axz.set_title(f"(b) zoom: |s| ≤ {zoom:.3g} rad/s (Re and Im scales differ)",
+                      fontsize="medium", loc="left")
+        ax.set_title("(a) all poles and zeros", fontsize="medium", loc="left")
+        axes.append(axz)
+        if axz.get_legend() is not None:
+            axz.get_legend().remove()
+    for a in axes:
+        a.set_xlabel("Re s (rad/s)")
+        a.set_ylabel("Im s (rad/s)")
+        a.axvline(0.0, color="0.6", lw=0.6, zorder=0)
+    fig = ax.figure
     if title:
-        ax0.set_title(title)
-    ax0.legend(loc="upper left", fontsize="small")
-    return cplt
+        (fig.suptitle if axz is not None else ax.set_title)(title)
+    ax.legend(loc="upper left", fontsize="small")
+    if axz is None:
+        return cplt
+    fig.tight_layout()
+    return ct.ControlPlot(cplt.lines, np.array([[ax, axz]], dtype=object), fig)
 
 
 def bode(systems, labels, *, omega_limits=None, omega_num=2000, title=None):
@@ -520,9 +745,43 @@ def bode(systems, labels, *, omega_limits=None, omega_num=2000, title=None):
     return cplt
 
 
-def rlocus(loop, gains, *, design_gain=None, zoom_center=None, zoom_size=(2.0, 2.0),
+#: How far the zoom of :func:`rlocus` follows the first mode's branch: up to this many times the
+#: design gain, unless the branch ends at a zero next to the mode (then to that zero).
+RLOCUS_ZOOM_REACH = 1.5
+
+
+def _branch_window(loop, gains, center, design_gain):
+    """The box (re_lo, re_hi, im_lo, im_hi) of the root-locus branch that starts at ``center``.
+
+    The branch is followed to a zero of ``loop`` within 10 % of |center| when it ends there
+    (the collocated arc), else up to :data:`RLOCUS_ZOOM_REACH` × ``design_gain`` (or, without
+    one, until it has moved 20 % of |center| away).
+    """
+    import control as ct
+
+    g = np.asarray(gains, dtype=float)
+    loci = np.asarray(ct.root_locus_map(loop, g).loci)
+    col = int(np.argmin(np.abs(loci[0] - center)))
+    branch = loci[:, col]
+    zeros = np.asarray(loop.zeros())
+    scale = max(abs(center), 1e-9)
+    near = zeros[np.abs(zeros - center) < 0.1 * scale] if zeros.size else zeros
+    if near.size and np.abs(branch[-1] - near).min() < 0.1 * scale:
+        seg = np.concatenate([branch, near])
+    elif design_gain is not None:
+        seg = branch[g <= RLOCUS_ZOOM_REACH * design_gain]
+    else:
+        seg = branch[: max(int(np.argmax(np.abs(branch - center) > 0.2 * scale)), 2)]
+    seg = np.concatenate([seg, [center]])
+    lo, hi = float(seg.real.min()), float(seg.real.max())
+    blo, bhi = float(seg.imag.min()), float(seg.imag.max())
+    pad = 0.15 * max(hi - lo, bhi - blo, 1e-3 * scale)
+    return lo - pad, hi + pad, blo - pad, bhi + pad, bool(near.size)
+
+
+def rlocus(loop, gains, *, design_gain=None, zoom_center=None, zoom_size=None,
            view=None, title=None):
-    """Root locus with a zoom panel on the first flexible mode (as lab 03 draws it).
+    """Root locus with a zoom panel on the branch of the first flexible mode (as lab 03 draws it).
 
     Parameters
     ----------
@@ -533,10 +792,14 @@ def rlocus(loop, gains, *, design_gain=None, zoom_center=None, zoom_size=(2.0, 2
     design_gain : float, optional
         The design k (its closed-loop poles are marked).
     zoom_center : complex, optional
-        Centre of the zoom panel, rad/s (default: the open-loop pole with the smallest
+        Open-loop pole whose branch the zoom follows, rad/s (default: the pole with the smallest
         positive imaginary part — the first flexible mode).
     zoom_size : (float, float), optional
-        Width (Re) and height (Im) of the zoom panel, rad/s.
+        Width (Re) and height (Im) of the zoom panel about ``zoom_center``, rad/s. Default: the
+        box of the branch from that pole — to a zero next to it where the branch ends there
+        (the collocated θ loop's arc), else up to :data:`RLOCUS_ZOOM_REACH` × ``design_gain``
+        (the tip loop's branch, which leaves into the right half-plane towards its
+        non-minimum-phase zero) — padded by 15 %.
     view : float, optional
         Half-width of the main panel, rad/s (default 1.3 × the second flexible frequency, or
         3 × the first).
@@ -545,8 +808,8 @@ def rlocus(loop, gains, *, design_gain=None, zoom_center=None, zoom_size=(2.0, 2
     Returns
     -------
     control.ControlPlot
-        Two axes: the whole locus and the zoom, where the first mode's arc (hidden at the scale
-        of the whole locus) shows.
+        Two axes: the whole locus and the zoom, where the first mode's branch (hidden at the
+        scale of the whole locus) shows.
     """
     import control as ct
     import matplotlib.pyplot as plt
@@ -559,15 +822,26 @@ def rlocus(loop, gains, *, design_gain=None, zoom_center=None, zoom_size=(2.0, 2
     if zoom_center is None:
         zoom_center = poles[poles.imag > 1e-6][np.argmin(poles[poles.imag > 1e-6].imag)] if flex.size \
             else complex(0.0, 0.0)
+    zoom_center = complex(zoom_center)
     if view is None:
         view = 1.3 * flex[1] if flex.size > 1 else (3.0 * flex[0] if flex.size else 10.0)
     ax.set_xlim(-view, view)
     ax.set_ylim(-view, view)
-    w, h = zoom_size
-    axz.set_xlim(zoom_center.real - 0.75 * w, zoom_center.real + 0.25 * w)
-    axz.set_ylim(zoom_center.imag - 0.5 * h, zoom_center.imag + 0.5 * h)
+    if zoom_size is None:
+        x0, x1, y0, y1, to_zero = _branch_window(loop, gains, zoom_center, design_gain)
+        what = ("to its zero" if to_zero else
+                f"to k = {RLOCUS_ZOOM_REACH:g} × design" if design_gain is not None else "")
+    else:
+        w, h = zoom_size
+        x0, x1 = zoom_center.real - 0.5 * w, zoom_center.real + 0.5 * w
+        y0, y1 = zoom_center.imag - 0.5 * h, zoom_center.imag + 0.5 * h
+        what = ""
+    axz.set_xlim(x0, x1)
+    axz.set_ylim(y0, y1)
     ax.indicate_inset_zoom(axz, edgecolor="0.3")
-    for a, t in ((ax, "whole locus"), (axz, f"zoom: first flexible mode ({abs(zoom_center):.4g} rad/s)")):
+    ztitle = (f"zoom: branch from the first flexible mode ({abs(zoom_center):.4g} rad/s)"
+              + (f" {what}" if what else ""))
+    for a, t in ((ax, "whole locus"), (axz, ztitle)):
         a.axvline(0.0, color="k", lw=0.8)
         a.set_xlabel("Re s (rad/s)")
         a.set_ylabel("Im s (rad/s)")
@@ -680,9 +954,10 @@ def sweep_map(result, axes: dict | None = None, random: bool | None = None, *, c
                 order = np.argsort(x)
                 st = style(c)
                 if random:
-                    ax.plot(x, values[c], ".", color=st["color"], label=label(c), ms=4)
+                    ax.plot(x, values[c], ".", color=st["color"], label=label(c), ms=4)  # points only
                 else:
-                    ax.plot(x[order], values[c][order], marker="o", ms=3.5, label=label(c), **st)
+                    ax.plot(x[order], values[c][order], label=label(c),
+                            **{**st, "marker": "o", "ms": 3.5, "markevery": None})
             ax.set_xlabel(parameter_label(keys[0]))
             ax.set_ylabel(mlabel)
             if log:
