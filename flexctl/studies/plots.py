@@ -692,8 +692,10 @@ def pzmap(systems, labels, *, ax=None, title=None, zoom=None):
             if p.imag >= 0:
                 txt = (f"{p.real:.3g}" + (f" ± {p.imag:.4g}j" if p.imag > 0 else "")
                        + (f" (×{m})" if m > 1 else ""))
+                right = p.real > 0.5 * (lo + hi)        # in the right half: text to the left
                 axz.annotate(("zero " if z else "pole ") + txt, (p.real, p.imag),
-                             xytext=(8, -12 if z else 6), textcoords="offset points",
+                             xytext=(-8 if right else 8, -12 if z else 6),
+                             textcoords="offset points", ha="right" if right else "left",
                              fontsize="x-small")
         axz.set_title(f"(b) zoom: |s| ≤ {zoom:.3g} rad/s (Re and Im scales differ)",
                       fontsize="medium", loc="left")
