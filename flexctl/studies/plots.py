@@ -551,7 +551,7 @@ def compare_figures(responses: dict, plants, controllers, reference: float = 1.0
     reference, band : float, optional
         θ_d [rad] and settling band.
     lengths : dict, optional
-        Plant → link length L [m] (for Fig. 7's tip error; default 1.22 m, Table 1).
+        Plant → link length L [m] (for Fig. 7's w(L) = y_tip − L θ; default 1.22 m, Table 1).
     """
     return {name: draw() for name, draw in
             _compare_figure_makers(responses, plants, controllers, reference, band, lengths).items()}
