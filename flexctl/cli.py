@@ -151,15 +151,18 @@ def _compare(args, headless: bool) -> int:
     res = compare(args.out, plant=args.plant, tf=args.tf, dt=args.dt, formats=formats,
                   fig_formats=fig_formats, progress=None if args.quiet else _progress,
                   engine=args.engine, params=params, n_modes=args.modes, keep_figures=False)
-    for line in short_verdict(res.claims, args.out, fig_formats, formats, args.verbose):
+    for line in short_verdict(res.claims, args.out, fig_formats, formats, args.verbose,
+                              rows=res.rows, tf=args.tf, n_modes=args.modes, params=args.params):
         print(line)
     if not args.verbose:
         return 0
     src = f"{args.params}" if args.params else ("Table 1 read with J_p = m_p L^2 "
                                                 "(payload_inertia = 0)")
     print(f"\nThe paper's 1 rad step, t_f = {args.tf:g} s; consistent plant: {src}, "
-          f"{plural(args.modes, 'mode')}. Verdict by reading:")
-    for line in res.verdict:
+          f"{plural(args.modes, 'mode')}. Detail by reading (a reading = how u_f is applied, "
+          "hub motor or modal force, and the sliding-mode law; a plant = a model of the link; "
+          "the hybrid's own claims = the four about it alone):")
+    for line in res.verdict_by_reading:
         print(f"  - {line}")
     print()
     cols = ["plant", "controller", "settling_2pct_s", "settling_5pct_s", "paper_settling_time_s",
@@ -453,10 +456,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_analyze)
 
     p = sub.add_parser("compare", help="reproduce the paper: hybrid vs fuzzy (PI+D)^2 on a 1 rad step",
-                       description="Reproduce the paper's comparison. Prints a three-line verdict "
-                                   "(claims held, under which reading, where the files are); the "
-                                   "tables are always written to the files, and printed with "
-                                   "--verbose.", epilog=_EPILOG_COMPARE, formatter_class=raw)
+                       description="Reproduce the paper's comparison. Prints a verdict in plain words "
+                                   "(what was compared; what held with the link's one hub motor; "
+                                   "then, marked, the paper's own figures, which need an actuator "
+                                   "the link does not have) and where the files are; the tables "
+                                   "are always written to the files, and printed with --verbose.", epilog=_EPILOG_COMPARE, formatter_class=raw)
     p.add_argument("--out", default="flexctl_out/compare", metavar="DIR",
                    help="output folder (default flexctl_out/compare)")
     p.add_argument("--plant", choices=PLANT_CHOICES, default="both",

@@ -25,6 +25,7 @@ from ..readout import DRIFT_RULE, drift, num, overshoot_text, plural
 from ..sim.metrics import step_metrics
 from ..studies._forked import can_fork, claim_drawer, import_plots, run_pulled, save_compare_figures
 from ..studies.reporting import prepare_out, save_figure
+from ..studies.verdict import OWN_HYBRID_CLAIMS, claims_by_reading, short_verdict, verdict, verdict_by_reading
 from ..vocabulary import (
     CLAIM_HYBRIDS,
     COMPARE_CONTROLLERS,
@@ -37,7 +38,7 @@ from ..vocabulary import (
 
 __all__ = ["compare", "CompareResult", "CONTROLLERS", "CLAIM_HYBRIDS", "PLANT_CHOICES",
            "PAPER_CLAIMS", "OWN_HYBRID_CLAIMS", "plant_links", "check_claims", "claims_by_reading",
-           "verdict", "short_verdict", "reading", "metrics_rows", "ENGINES"]
+           "verdict", "short_verdict", "verdict_by_reading", "reading", "metrics_rows", "ENGINES"]
 
 #: Controllers compared (:data:`flexctl.vocabulary.COMPARE_CONTROLLERS`): key → (family,
 #: SMC law or None, actuation).
@@ -117,10 +118,14 @@ class CompareResult:
     timings : dict
         Wall time (s) of each simulation and of the whole call.
     verdict : list of str
-        One line per plant: which of the paper's claims hold under which
-        reading (:func:`verdict`).
+        The verdict in plain words, one paragraph each (:func:`verdict`): what was compared,
+        the physically realizable result (one hub motor), then, marked "Paper's own figures",
+        the modal-force reading and why it is not physically realizable.
     by_reading : list of dict
         Claims held per plant and controller (:func:`claims_by_reading`).
+    verdict_by_reading : list of str
+        The counts of every reading, one line each (:func:`verdict_by_reading`; what
+        ``flexctl compare --verbose`` prints after the verdict).
     """
 
     responses: dict
@@ -132,6 +137,7 @@ class CompareResult:
     timings: dict = field(default_factory=dict)
     verdict: list = field(default_factory=list)
     by_reading: list = field(default_factory=list)
+    verdict_by_reading: list = field(default_factory=list)
 
     def __repr__(self) -> str:     # short: counts, no responses
         from ..readout import repr_compare
@@ -223,11 +229,6 @@ def _drift(resp, reference, band=0.02):
     return drift(resp.time, _sig(resp, "theta"), reference, band)
 
 
-#: The hybrid claims that concern the hybrid alone (the rest compare it with the fuzzy loop).
-OWN_HYBRID_CLAIMS = ("settles in 2.5 s", "almost no overshoot or undershoot",
-                     "zero steady-state error after about 3 s", "virtually no ripple")
-
-
 def check_claims(responses: dict, metrics: dict, reference: float = 1.0) -> list[dict]:
     """Each claim of the paper's section 5 / conclusions, held or not by the numbers.
 
@@ -294,133 +295,6 @@ def check_claims(responses: dict, metrics: dict, reference: float = 1.0) -> list
                 "abs(theta_d - theta) at t_f in [0.05, 0.15] rad",
                 f"{num(fz.steady_state_error)} rad", 0.05 <= abs(fz.steady_state_error) <= 0.15)
     return claims
-
-
-def claims_by_reading(claims: list[dict]) -> list[dict]:
-    """One row per (plant, controller): how many of its claims hold, and which.
-
-    Columns: ``plant``, ``controller``, ``reading``, ``held`` (count),
-    ``checked`` (count), ``own_held`` (of the hybrid's own four claims,
-    :data:`OWN_HYBRID_CLAIMS`), ``holds`` and ``fails`` (claim names, ``; ``-joined).
-    """
-    rows = {}
-    for c in claims:
-        key = (c["plant"], c["controller"])
-        r = rows.setdefault(key, {"plant": c["plant"], "controller": c["controller"],
-                                  "reading": c["reading"], "held": 0, "checked": 0,
-                                  "own_held": 0, "own_checked": 0, "holds": [], "fails": []})
-        r["checked"] += 1
-        r["held"] += c["held"]
-        if c["claim"] in OWN_HYBRID_CLAIMS:
-            r["own_checked"] += 1
-            r["own_held"] += c["held"]
-        (r["holds"] if c["held"] else r["fails"]).append(c["claim"])
-    for r in rows.values():
-        r["holds"], r["fails"] = "; ".join(r["holds"]), "; ".join(r["fails"])
-    return list(rows.values())
-
-
-def _per_plant(values: dict) -> str:
-    """'3 on both plants' or '3 (consistent) / 2 (paper)' from {plant: text}."""
-    vals = list(values.values())
-    if len(set(vals)) == 1:
-        return f"{vals[0]} on {'both plants' if len(vals) > 1 else f'the {next(iter(values))} plant'}"
-    return " / ".join(f"{v} ({p})" for p, v in values.items())
-
-
-def verdict(claims: list[dict]) -> list[str]:
-    """The short verdict :func:`compare` and ``flexctl compare`` print first.
-
-    Four lines: the hybrid under the modal-force reading, under the hub motor
-    (per law), the comparisons with the fuzzy loop, and the fuzzy stand-in's
-    own claims; each with the counts per plant.
-    """
-    summary = claims_by_reading(claims)
-    plants = list(dict.fromkeys(r["plant"] for r in summary))
-    by = {(r["plant"], r["controller"]): r for r in summary}
-    lines = []
-    modal = "hybrid (paper law, modal force)"
-    if all((p, modal) in by for p in plants) and plants:
-        n = by[(plants[0], modal)]["own_checked"]
-        lines.append("Hybrid as the paper simulated it (u_f as a generalized force on the modal "
-                     "equation; NOT physically realizable with one hub motor): its own claims "
-                     "(2.5 s at the 5 % band, no overshoot, zero error by ~3 s, no ripple) hold "
-                     + _per_plant({p: f"{by[(p, modal)]['own_held']} of {n}" for p in plants}) + ".")
-    hub = [c for c in CLAIM_HYBRIDS if plants and CONTROLLERS[c][2] == "hub"
-           and all((p, c) in by for p in plants)]
-    if hub:
-        each = ", ".join(f"{CONTROLLERS[c][1]} " + "/".join(str(by[(p, c)]["own_held"]) for p in plants)
-                         for c in hub)
-        lines.append("Hybrid with the physical hub motor (tau = u_r + u_f), own claims held of 4 "
-                     f"({'/'.join(plants)}): {each}.")
-    comp = [c for c in claims if c["controller"] in CLAIM_HYBRIDS
-            and c["claim"] not in OWN_HYBRID_CLAIMS]
-    if comp:
-        names = list(dict.fromkeys(c["claim"] for c in comp))
-        parts = []
-        for name in names:
-            rows = [c for c in comp if c["claim"] == name]
-            k = sum(c["held"] for c in rows)
-            parts.append(f"{name}: {'all' if k == len(rows) else ('none' if k == 0 else k)} of "
-                         f"{len(rows)}")
-        lines.append("Against the fuzzy stand-in (every hybrid reading and plant): " + "; ".join(parts)
-                     + ".")
-    fz = "fuzzy (PI+D)^2"
-    if all((p, fz) in by for p in plants) and plants:
-        n = by[(plants[0], fz)]["checked"]
-        lines.append("Fuzzy (PI+D)^2 stand-in (T, L, K_i, K_uPI, K_uD chosen by flexctl at the "
-                     "hybrid's peak torque): its claims (small oscillations, 4.7 s, 0.1 rad error) "
-                     "hold " + _per_plant({p: f"{by[(p, fz)]['held']} of {n}" for p in plants})
-                     + ".")
-    return lines
-
-
-def short_verdict(claims: list[dict], out=None, fig_formats=("png",), formats=("md", "csv"),
-                  verbose: bool = False) -> list[str]:
-    """The three lines ``flexctl compare`` prints first: claims held, under which reading, files.
-
-    1. the hybrid's own claims (of :data:`OWN_HYBRID_CLAIMS`) as the paper simulated it (modal
-       force, not physically realizable) and under the best hub-motor law, per plant;
-    2. the fuzzy stand-in's own claims, and how often the hybrid beats it on tracking;
-    3. where the files are (``out``; tables in ``formats``, figures in ``fig_formats``) and,
-       unless ``verbose`` (the tables follow), that ``--verbose`` prints the tables.
-    """
-    summary = claims_by_reading(claims)
-    plants = list(dict.fromkeys(r["plant"] for r in summary))
-    by = {(r["plant"], r["controller"]): r for r in summary}
-    modal = "hybrid (paper law, modal force)"
-    parts = []
-    if plants and all((p, modal) in by for p in plants):
-        n = by[(plants[0], modal)]["own_checked"]
-        parts.append("Hybrid: "
-                     + _per_plant({p: f"{by[(p, modal)]['own_held']} of its {n} own claims"
-                                   for p in plants})
-                     + " hold with u_f as a modal force (NOT physically realizable)")
-    hub = [c for c in CLAIM_HYBRIDS if plants and CONTROLLERS[c][2] == "hub"
-           and all((p, c) in by for p in plants)]
-    if hub:
-        best = max(hub, key=lambda c: sum(by[(p, c)]["own_held"] for p in plants))
-        n = by[(plants[0], best)]["own_checked"]
-        parts.append(f"with the hub motor, best law {CONTROLLERS[best][1]}: "
-                     + _per_plant({p: f"{by[(p, best)]['own_held']} of {n}" for p in plants}))
-    line1 = "; ".join(parts) + "." if parts else "No hybrid claim was checked."
-    fz = "fuzzy (PI+D)^2"
-    line2 = ""
-    if plants and all((p, fz) in by for p in plants):
-        n = by[(plants[0], fz)]["checked"]
-        line2 = ("Fuzzy (PI+D)² stand-in: "
-                 + _per_plant({p: f"{by[(p, fz)]['held']} of {n} claims" for p in plants}) + " hold")
-        track = [c for c in claims if c["claim"] == "better tracking than fuzzy (PI+D)^2"]
-        if track:
-            line2 += (f"; the hybrid tracks better in {sum(c['held'] for c in track)} of "
-                      f"{plural(len(track), 'reading')}")
-        line2 += "."
-    where = f"Files: {out}" if out is not None else "No files written (out=None)"
-    figs = "/".join(dict.fromkeys(fig_formats))
-    tables = "/".join(f".{f}" for f in dict.fromkeys(formats))
-    line3 = where + f" (tables {tables}, Figs. 4–7 .{figs})" + ("." if verbose else
-                                                               "; --verbose prints the tables.")
-    return [line1, line2, line3] if line2 else [line1, line3]
 
 
 def _sig(resp, name, scale=1.0):
@@ -706,8 +580,9 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     Returns
     -------
     CompareResult
-        ``verdict`` holds the short verdict (which claims hold under which
-        reading); ``claims`` one row per claim, reading and plant.
+        ``verdict`` holds the verdict in plain words (what was compared, what held with the
+        hub motor, then the paper's modal-force reading), ``verdict_by_reading`` the counts
+        per reading; ``claims`` one row per claim, reading and plant.
     """
     from .._guards import grid_points
     from ..sim.simulation import OUTPUT_STEP
@@ -764,8 +639,12 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
             while_waiting=import_plots if draw_here else None)
         rows = metrics_rows(metrics, responses, reference)
         claims = check_claims(responses, metrics, reference)
+        told = None if params is None or params == TABLE1 else "the given parameters"
         result = CompareResult(ResponseMap(responses), metrics, rows, claims, timings=timings,
-                               verdict=verdict(claims), by_reading=claims_by_reading(claims))
+                               verdict=verdict(claims, rows, reference=reference, tf=tf,
+                                               n_modes=n_modes, params=told),
+                               by_reading=claims_by_reading(claims),
+                               verdict_by_reading=verdict_by_reading(claims))
         _figures_and_files(result, responses, links, ctrls, reference, band, outdir, formats,
                            fig_formats, workers, say, figures, keep_figures, drawer)
     finally:
