@@ -460,7 +460,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "(what was compared; what held with the link's one hub motor; "
                                    "then, marked, the paper's own figures, which need an actuator "
                                    "the link does not have) and where the files are; the tables "
-                                   "are always written to the files, and printed with --verbose.", epilog=_EPILOG_COMPARE, formatter_class=raw)
+                                   "are always written to the files, and printed with --verbose.",
+                       epilog=_EPILOG_COMPARE, formatter_class=raw)
     p.add_argument("--out", default="flexctl_out/compare", metavar="DIR",
                    help="output folder (default flexctl_out/compare)")
     p.add_argument("--plant", choices=PLANT_CHOICES, default="both",

@@ -232,15 +232,16 @@ def test_cli_tables_print_no_negative_zero(tmp_path, capsys):
         assert not _NEG_ZERO.findall(f.read_text()), f
 
 
-def test_compare_prints_three_lines_then_stops_unless_verbose(tmp_path, capsys):
+def test_compare_prints_the_verdict_then_stops_unless_verbose(tmp_path, capsys):
     assert main(["compare", "--plant", "paper", "--tf", "1", "--out", str(tmp_path), "--quiet"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    assert len(lines) == 3, lines
-    assert re.match(r"Hybrid: \d of its 4 own claims on the paper plant hold with u_f as a modal "
-                    r"force", lines[0])
-    assert "with the hub motor, best law" in lines[0]
-    assert lines[1].startswith("Fuzzy (PI+D)² stand-in: ")
-    assert lines[2].startswith(f"Files: {tmp_path} ") and "--verbose" in lines[2]
+    assert len(lines) <= 20 and all(len(ln) <= 100 for ln in lines[:-1]), lines
+    heads = [ln for ln in lines if not ln.startswith("  ")]     # paragraphs start unindented
+    assert heads[0].startswith("Compared: the paper's hybrid")
+    assert heads[1].startswith("Physically realizable (one hub motor")
+    assert heads[-2].startswith("Paper's own figures (NOT physically realizable)")
+    assert "Claims of the paper" not in "\n".join(lines)        # the tables need --verbose
+    assert lines[-1].startswith(f"Files: {tmp_path} ") and "--verbose" in lines[-1]
 
 
 def test_drift_is_reported_as_drift_not_overshoot():

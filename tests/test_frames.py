@@ -13,6 +13,7 @@ import flexctl
 from flexctl.sampling import zoh_matrices
 from flexctl.sim.metrics import _trapz
 from flexctl.studies.frames import COMPARE_TABLES
+from flexctl.studies.verdict import TABLE_LEGENDS
 from flexctl.studies.sweeps import _design
 
 
@@ -33,8 +34,11 @@ def test_compare_csv_round_trips_to_the_frame(compared, table, name):
     read = pd.read_csv(out / f"{name}.csv")
     pd.testing.assert_frame_equal(read, frame, check_dtype=False)        # floats: exact (repr)
     md = (out / f"{name}.md").read_text()
-    assert md.splitlines()[0] == "| " + " | ".join(frame.columns) + " |"
-    assert len(md.splitlines()) == len(frame) + 2
+    legend = TABLE_LEGENDS[name]                   # the glossary, then a blank line, then the table
+    assert md.startswith(legend.rstrip("\n") + "\n\n|")
+    table = md[len(legend.rstrip("\n")) + 2:].splitlines()
+    assert table[0] == "| " + " | ".join(frame.columns) + " |"
+    assert len(table) == len(frame) + 2
 
 
 def test_compare_files_are_the_frames_written_out(compared, tmp_path):
@@ -43,7 +47,8 @@ def test_compare_files_are_the_frames_written_out(compared, tmp_path):
 
     res, out = compared
     for table, name in COMPARE_FILES.items():
-        for p in write_frame(res.to_frame(table), tmp_path, name, ("md", "csv", "json")):
+        for p in write_frame(res.to_frame(table), tmp_path, name, ("md", "csv", "json"),
+                             legend=TABLE_LEGENDS[name]):
             assert (out / p.name).read_bytes() == p.read_bytes(), p.name
 
 

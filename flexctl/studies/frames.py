@@ -70,6 +70,8 @@ def _compare_rows(result, table):
 def write_compare_tables(result, out, formats=("md", "csv")) -> list[Path]:
     """Write the tables of a :class:`flexctl.CompareResult` (``metrics``, ``claims``,
     ``claims_by_reading`` in each format) from its rows, without pandas; return the paths.
+    Each Markdown table starts with its legend
+    (:data:`flexctl.studies.verdict.TABLE_LEGENDS`: what the columns and words mean).
 
     The files are byte for byte those :func:`write_frame` writes from
     :func:`compare_frame` (tests/test_frames.py): ``pandas.read_csv`` reads them back equal to
@@ -78,10 +80,12 @@ def write_compare_tables(result, out, formats=("md", "csv")) -> list[Path]:
     (``repr`` floats, missing values empty) and skips pandas' import (~0.3 s).
     """
     from ..studies.reporting import write_table
+    from ..studies.verdict import TABLE_LEGENDS
 
     paths = []
     for table, name in COMPARE_FILES.items():
-        paths += write_table(_missing_to_none(_compare_rows(result, table)), out, name, formats)
+        paths += write_table(_missing_to_none(_compare_rows(result, table)), out, name, formats,
+                             legend=TABLE_LEGENDS.get(name))
     return paths
 
 
@@ -127,15 +131,16 @@ def sweep_xarray(result):
     return df.set_index(index).to_xarray()
 
 
-def write_frame(df, out, name: str, formats=("md", "csv"), columns=None) -> list[Path]:
+def write_frame(df, out, name: str, formats=("md", "csv"), columns=None,
+                legend: str | None = None) -> list[Path]:
     """Write a DataFrame to ``out/name.<fmt>`` (md, csv, json); return the paths.
 
     CSV: ``DataFrame.to_csv`` with full float precision (``repr``), missing values empty, no
     index (``pandas.read_csv`` reads it back equal). Markdown and JSON: as
     :func:`flexctl.studies.reporting.table_text` writes rows (4 significant digits, em dash for a
-    missing value; JSON null).
+    missing value; JSON null). ``legend``: a short glossary written above the Markdown table.
     """
-    from ..studies.reporting import table_text
+    from ..studies.reporting import md_legend, table_text
     from ..vocabulary import FORMATS
 
     if columns is not None:
@@ -149,7 +154,8 @@ def write_frame(df, out, name: str, formats=("md", "csv"), columns=None) -> list
             df.to_csv(p, index=False, lineterminator="\n")
         else:
             rows = [{k: _clean(v) for k, v in r.items()} for r in df.to_dict("records")]
-            p.write_text(table_text(rows, fmt, list(df.columns)), encoding="utf-8")
+            p.write_text((md_legend(legend) if fmt == "md" else "") + table_text(rows, fmt, list(df.columns)),
+                         encoding="utf-8")
         paths.append(p)
     return paths
 

@@ -17,7 +17,7 @@ from .._validate import check_path
 from ..readout import num
 from ..vocabulary import FIG_FORMATS, FORMATS
 
-__all__ = ["prepare_out", "save_figure", "table_text", "write_table", "FORMATS", "FIG_FORMATS"]
+__all__ = ["prepare_out", "save_figure", "table_text", "write_table", "md_legend", "FORMATS", "FIG_FORMATS"]
 
 
 
@@ -91,13 +91,23 @@ def table_text(rows: list[dict], fmt: str = "md", columns=None, digits: int = 4)
     return "\n".join(lines) + "\n"
 
 
-def write_table(rows, out: Path, name: str, formats=("md", "csv"), columns=None) -> list[Path]:
-    """Write ``rows`` to ``out/name.<fmt>`` for each format; return the paths."""
+def md_legend(legend: str | None) -> str:
+    """The text written above a Markdown table: ``legend`` and a blank line ("" without one)."""
+    return "" if not legend else legend.rstrip("\n") + "\n\n"
+
+
+def write_table(rows, out: Path, name: str, formats=("md", "csv"), columns=None,
+                legend: str | None = None) -> list[Path]:
+    """Write ``rows`` to ``out/name.<fmt>`` for each format; return the paths.
+
+    ``legend`` (a short glossary of the columns) is written above the Markdown table only.
+    """
     paths = []
     for fmt in formats:
         p = Path(out) / f"{name}.{fmt}"
         try:
-            p.write_text(table_text(rows, fmt, columns), encoding="utf-8")
+            p.write_text((md_legend(legend) if fmt == "md" else "") + table_text(rows, fmt, columns),
+                         encoding="utf-8")
         except OSError as exc:
             raise OSError(f"cannot write the table {str(p)!r}: {exc.strerror or exc}") from exc
         paths.append(p)

@@ -62,7 +62,9 @@ TABLE_LEGENDS = {
         "±2 % / ±5 % of θ_d (the settling band; — = never); settling_final_2pct_s: the same about\n"
         "θ(t_f). overshoot_pct: peak beyond θ_d, % of θ_d. steady_state_error_rad: θ_d − θ at t_f.\n"
         "iae, itae: ∫|e| dt, ∫t|e| dt of e = θ_d − θ. Torques are those of the hub motor.\n"
-        "residual_vibration_mm: RMS tip deflection after residual_after_s. paper_*: the paper's value.\n"),
+        "residual_vibration_mm: RMS tip deflection after residual_after_s. paper_*: the paper's value.\n"
+        "band, settling_time_s: the band asked for and the settling time in it. final_angle_rad:\n"
+        "θ(t_f); drifting: θ still moving at t_f (then overshoot_or_drift names the drift).\n"),
     "claims": (
         "Legend. claim: a result the paper states for its simulations (section 5, conclusions),\n"
         "checked against the simulation by the rule beside it (held: True/False). plant: the model\n"
@@ -327,7 +329,8 @@ def verdict(claims: list[dict], rows: list[dict] | None = None, *, reference: fl
                 elif not any(got):
                     none.append(words)
                 else:
-                    some.append(f"{sum(got)} of {len(got)} runs have {words}")
+                    some.append(f"{sum(got)} of {len(got)} runs {'has' if sum(got) == 1 else 'have'} "
+                                f"{words}")
             bits = ([f"every hub-motor hybrid run has {' and '.join(every)}"] if every else []) \
                 + some + ([f"none has {' or '.join(none)}"] if none else [])
             real.append("Versus fuzzy: " + ", ".join(bits) + ".")
