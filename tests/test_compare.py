@@ -127,7 +127,8 @@ def test_verdict_counts_the_claims_table():
     k = modal["own_held"]
     last = res.verdict[-1]            # the modal reading comes last, marked, with its count
     assert last.startswith("Paper's own figures (NOT physically realizable)")
-    assert f"{k} of the 4 claims about the hybrid itself hold{'s' if k == 1 else ''} on the paper model" in last
+    verb = "holds" if k == 1 else "hold"
+    assert f"{k} of the 4 claims about the hybrid itself {verb} on the paper model" in last
     lit = by["hybrid (paper law)"]["own_held"]
     assert f"{lit} of the hybrid's 4 claims about itself hold" in res.verdict[1]
     assert any(f"paper law {lit} of 4 on the paper plant" in line for line in res.verdict_by_reading)

@@ -13,8 +13,8 @@ import flexctl
 from flexctl.sampling import zoh_matrices
 from flexctl.sim.metrics import _trapz
 from flexctl.studies.frames import COMPARE_TABLES
-from flexctl.studies.verdict import TABLE_LEGENDS
 from flexctl.studies.sweeps import _design
+from flexctl.studies.verdict import TABLE_LEGENDS
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,7 @@ import math
 import textwrap
 
 from ..readout import num
-from ..vocabulary import CLAIM_HYBRIDS, COMPARE_CONTROLLERS
+from ..vocabulary import CLAIM_HYBRIDS, COMPARE_CONTROLLERS, PLANT_CHOICES
 
 __all__ = ["verdict", "short_verdict", "verdict_by_reading", "claims_by_reading",
            "OWN_HYBRID_CLAIMS", "TABLE_LEGENDS", "VERDICT_WIDTH"]
@@ -31,7 +31,7 @@ VERDICT_WIDTH = 100
 _MODAL = "hybrid (paper law, modal force)"
 _FUZZY = "fuzzy (PI+D)^2"
 _PD = "PD only"
-_PLANT_ORDER = ("consistent", "paper")
+_PLANT_ORDER = tuple(p for p in PLANT_CHOICES if p != "both")     # consistent, paper
 #: How each model of the link is named in the verdict (its plant name in the tables).
 _MODEL = {"consistent": "the consistent model", "paper": "the printed model"}
 #: The sliding-mode laws in plain words.
