@@ -258,3 +258,14 @@ def test_verdict_by_reading_keeps_the_detail_in_words(res):
                                "NOT physically realizable")
     for law in ("paper", "paper-saturated", "no-integral", "zero-offset"):
         assert f"{law} law " in lines[1]
+
+
+@pytest.mark.parametrize("call, err, words", [
+    (lambda: verdict("claims"), TypeError, "claims must be a list of dicts"),
+    (lambda: verdict([{"plant": "paper"}]), ValueError, "a row lacks controller, reading, claim, held"),
+    (lambda: verdict([], [{"plant": "paper", "controller": "PD only"}]), ValueError, "rows need the columns"),
+    (lambda: verdict_by_reading(None), TypeError, "claims must be a list of dicts"),
+])
+def test_bad_tables_are_named(call, err, words):
+    with pytest.raises(err, match=re.escape(words)):
+        call()

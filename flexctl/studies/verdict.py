@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import textwrap
 
+from .._validate import show
 from ..readout import num
 from ..vocabulary import CLAIM_HYBRIDS, COMPARE_CONTROLLERS, PLANT_CHOICES
 
@@ -112,6 +113,22 @@ def claims_by_reading(claims: list[dict]) -> list[dict]:
 
 
 # --------------------------------------------------------------------------- helpers
+
+_CLAIM_KEYS = ("plant", "controller", "reading", "claim", "held")
+_ROW_KEYS = ("plant", "controller", "settling_5pct_s", "settling_2pct_s", "overshoot_pct",
+             "steady_state_error_rad")
+
+
+def _check_table(name: str, table, keys, what: str):
+    """``table`` must be a list of dicts with ``keys``: TypeError / ValueError naming ``name``."""
+    if not isinstance(table, (list, tuple)) or not all(isinstance(r, dict) for r in table):
+        raise TypeError(f"{name} must be a list of dicts ({what}), got {show(table)}.")
+    for r in table:
+        missing = [k for k in keys if k not in r]
+        if missing:
+            raise ValueError(f"{name} rows need the columns {', '.join(keys)} ({what}); a row "
+                             f"lacks {', '.join(missing)}: {show(r)}.")
+
 
 #: Short names of the claims in the verdict (the files keep the full ones).
 _SHORT = {
@@ -280,6 +297,9 @@ def verdict(claims: list[dict], rows: list[dict] | None = None, *, reference: fl
     list of str
         Paragraphs, unwrapped (:func:`short_verdict` wraps them).
     """
+    _check_table("claims", claims, _CLAIM_KEYS, "the claims table, CompareResult.claims")
+    if rows is not None:
+        _check_table("rows", rows, _ROW_KEYS, "the metrics table, CompareResult.rows")
     summary = claims_by_reading(claims)
     by = {(r["plant"], r["controller"]): r for r in summary}
     plants = _ordered([r["plant"] for r in summary] + [r["plant"] for r in rows or ()])
@@ -389,6 +409,7 @@ def verdict_by_reading(claims: list[dict]) -> list[str]:
     with the fuzzy loop, and the fuzzy controller's own claims; each with its counts per plant
     ("3 of 4 (consistent) / 2 of 4 (paper)").
     """
+    _check_table("claims", claims, _CLAIM_KEYS, "the claims table, CompareResult.claims")
     summary = claims_by_reading(claims)
     plants = _ordered(r["plant"] for r in summary)
     by = {(r["plant"], r["controller"]): r for r in summary}
