@@ -130,7 +130,8 @@ def test_verdict_counts_the_claims_table():
     verb = "holds" if k == 1 else "hold"
     assert f"{k} of the 4 claims about the hybrid itself {verb} on the paper model" in last
     lit = by["hybrid (paper law)"]["own_held"]
-    assert f"{lit} of the hybrid's 4 claims about itself hold" in res.verdict[1]
+    assert f"{lit} of the hybrid's 4 claims about itself (2.5 s settling, no overshoot, zero error " \
+           "by 3 s, no ripple) hold" in res.verdict[1]
     assert any(f"paper law {lit} of 4 on the paper plant" in line for line in res.verdict_by_reading)
 
 

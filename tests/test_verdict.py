@@ -19,6 +19,7 @@ VERSUS = ("better tracking than fuzzy (PI+D)^2", "higher initial torque than fuz
           "lower mean torque than fuzzy")
 FUZZY_CLAIMS = ("small oscillations in the transient", "settles in 4.7 s (also quoted 3.5 s)",
                 "0.1 steady-state error")
+OWN = "(2.5 s settling, no overshoot, zero error by 3 s, no ripple)"   # the four, named once
 CRYPTIC = re.compile(r"\b\d+/\d+\b")            # "paper 0/0", "3/2": counts without words
 
 
@@ -77,8 +78,8 @@ def test_hand_made_tables_give_the_expected_sentences():
     v = verdict(claims, rows, tf=10.0)
     assert v[1].startswith("Physically realizable (one hub motor: τ = u_r + u_f, PD + sliding-mode "
                            "torque), best law no-integral (the paper's, without its integral term): "
-                           "3 of the hybrid's 4 claims about itself hold (consistent; fails: no "
-                           "overshoot), 2 of 4 (paper; fails: no overshoot, zero error by 3 s); "
+                           f"3 of the hybrid's 4 claims about itself {OWN} hold (consistent; fails: "
+                           "no overshoot), 2 of 4 (paper; fails: no overshoot, zero error by 3 s); "
                            "settles in 2.4 s at ±5 % (3.4 s at ±2 %), overshoot 0.5 / 1.5 %, final "
                            "error 1e-05 rad.")
     assert "The paper's literal law: 0 of 4 hold on both models" in v[1]
@@ -99,14 +100,14 @@ def test_a_flipped_claim_changes_the_verdict():
     claims, _ = _tables(base - {("consistent", "hybrid (no-integral)", OWN_HYBRID_CLAIMS[1])})
     after = verdict(claims, rows)
     assert after != before
-    assert "4 of the hybrid's 4 claims about itself hold (consistent), 2 of 4 (paper; fails: no " \
-           "overshoot, zero error by 3 s)" in after[1]
+    assert f"4 of the hybrid's 4 claims about itself {OWN} hold (consistent), 2 of 4 (paper; " \
+           "fails: no overshoot, zero error by 3 s)" in after[1]
     # a law that meets all four everywhere becomes the best one
     claims, _ = _tables(base - _all_fail("consistent", "hybrid (zero-offset)")
                         - _all_fail("paper", "hybrid (zero-offset)"))
     v = verdict(claims, rows)
     assert "best law zero-offset (flexctl's own leaky-integral law, not in the paper): 4 of the " \
-           "hybrid's 4 claims about itself hold on both models" in v[1]
+           f"hybrid's 4 claims about itself {OWN} hold on both models" in v[1]
     # the modal reading loses its ripple claim; one run tracks better than the fuzzy loop
     claims, _ = _tables((base | {(p, MODAL, OWN_HYBRID_CLAIMS[3]) for p in ("consistent", "paper")})
                         - {("paper", "hybrid (zero-offset)", VERSUS[0])})
@@ -118,7 +119,7 @@ def test_a_flipped_claim_changes_the_verdict():
 def test_without_rows_the_verdict_gives_the_counts_only():
     claims, _ = _tables(_paper_like())
     v = verdict(claims)
-    assert "3 of the hybrid's 4 claims about itself hold (consistent" in v[1]
+    assert f"3 of the hybrid's 4 claims about itself {OWN} hold (consistent" in v[1]
     assert not any("settles in" in p or "overshoot" in p.replace("no overshoot", "") for p in v)
 
 
@@ -240,7 +241,7 @@ def test_the_counts_are_those_of_the_claims_table(res):
                          and c["claim"] in OWN_HYBRID_CLAIMS)
                      for h in CLAIM_HYBRIDS if h != MODAL)
     assert sum(own.values()) == best_other                  # it is the best hub-motor law
-    assert f"{own['consistent']} of the hybrid's 4 claims about itself hold" in res.verdict[1]
+    assert f"{own['consistent']} of the hybrid's 4 claims about itself {OWN} hold" in res.verdict[1]
 
 
 def test_the_printed_verdict_is_short_and_wrapped(res):

@@ -323,7 +323,8 @@ def verdict(claims: list[dict], rows: list[dict] | None = None, *, reference: fl
         n = by[(where(best)[0], best)]["own_checked"]
         real.append("Physically realizable (one hub motor: τ = u_r + u_f, PD + sliding-mode "
                     f"torque), best law {law} ({_LAW_WORDS.get(law, law)}): "
-                    + _outcome(by, where(best), best, True, f"the hybrid's {n} claims about itself")
+                    + _outcome(by, where(best), best, True, f"the hybrid's {n} claims about itself ("
+                               + ", ".join(_short(c) for c in OWN_HYBRID_CLAIMS) + ")")
                     + f"{_with_numbers(rows, where(best), best)}.")
         literal = "hybrid (paper law)"
         if literal in hub and literal != best:
