@@ -14,6 +14,8 @@ docstring says which one it takes:
   *link model in the loop*, :data:`PLANTS` (``"nonlinear"``/``"linear"``); in
   :func:`flexctl.compare` and ``flexctl compare --plant`` it is *which parameter reading*,
   :data:`PLANT_CHOICES` (``"consistent"`` Table 1 model, ``"paper"`` printed matrices, ``"both"``).
+  Neither is the *kind of plant model* (flexible link, lumped spring, ...): that word is
+  :data:`PLANT_KINDS`.
 - ``dt``: in :func:`flexctl.simulate` the *output grid* of a continuous loop (the sample period
   of a discrete one); in :func:`flexctl.simulate_batch`, :func:`flexctl.fuzzy_loop` and
   :func:`flexctl.sampled_hybrid_loop` the *sample period* of a sampled controller (the batch's
@@ -23,11 +25,11 @@ docstring says which one it takes:
 from __future__ import annotations
 
 __all__ = [
-    "SHAPES", "PAYLOADS", "ACTUATIONS", "PLANTS", "MAX_MODES",
+    "SHAPES", "PAYLOADS", "ACTUATIONS", "PLANTS", "LINK_OUTPUTS", "MAX_MODES",
     "SMC_LAWS", "PI_LAWS", "LAW_DESCRIPTIONS", "LAW_STATES", "LAW_LEAKS", "LAW_SATURATES", "LAW_NO_INTEGRAL",
     "LOOPS", "BATCH_ENGINES", "CONTINUOUS_SOLVERS", "CONTROLLER_MODELS", "SWEEP_CONTROLLERS", "SWEEP_ALL",
     "COMPARE_CONTROLLERS", "CLAIM_HYBRIDS", "PLANT_CHOICES", "ENGINES", "FORMATS", "FIG_FORMATS",
-    "SAMPLERS", "PARAMETER_LABELS", "residual_window",
+    "SAMPLERS", "PARAMETER_LABELS", "residual_window", "PLANT_KINDS",
 ]
 
 #: Shape-function families of :class:`flexctl.FlexibleLink`.
@@ -41,6 +43,10 @@ PAYLOADS = ("consistent", "paper")
 ACTUATIONS = ("hub", "modal")
 #: Link model in a closed loop.
 PLANTS = ("nonlinear", "linear")
+#: Outputs of the link's IO systems (:meth:`flexctl.FlexibleLink.linear`, ``.nonlinear``):
+#: ``"signals"`` — θ, θ̇, tip and root signals, δ_i, δ̇_i (``output_labels``); ``"states"`` — the
+#: state itself (C = I, the state names), for python-control's state-feedback tools.
+LINK_OUTPUTS = ("signals", "states")
 #: Largest number of assumed modes.
 MAX_MODES = 30
 
@@ -105,6 +111,11 @@ CLAIM_HYBRIDS = ("hybrid (paper law, modal force)", "hybrid (paper law)",
                  "hybrid (paper-saturated)", "hybrid (no-integral)", "hybrid (zero-offset)")
 #: Plants of :func:`flexctl.compare`.
 PLANT_CHOICES = ("consistent", "paper", "both")
+#: Kinds of plant model (:data:`flexctl.plant.registry.PLANT_TYPES`, :func:`flexctl.plant_class`):
+#: ``"flexible-link"`` — the assumed-modes :class:`flexctl.FlexibleLink` (hub + Euler–Bernoulli
+#: beam + payload); ``"lumped"`` — :class:`flexctl.LumpedFlexLink`, the rigid hub + torsional
+#: spring + rigid link model of the teaching rigs' workbooks (hub angle θ, deflection angle α).
+PLANT_KINDS = ("flexible-link", "lumped")
 #: Simulation engines of :func:`flexctl.compare`.
 ENGINES = ("batch", "python-control")
 #: Table formats written by the studies.

@@ -45,7 +45,7 @@ __all__ = ["FlexibleLink", "paper_link", "check_link", "cached_link", "default_l
            "ACTUATIONS", "PARAM_PREFIX",
            "LinkArrays", "modal_force_labels",
            "link_state_derivative", "link_plan", "link_output", "rigid_inertia", "hub_coriolis",
-           "stack_link_arrays"]
+           "stack_link_arrays", "FlexibleLinkStack", "InputLabels"]
 
 
 #: Prefix of the link's keys in a python-control ``params`` dict (the
@@ -245,6 +245,87 @@ def hub_coriolis(G, delta, delta_dot, theta_dot, cols=None):
     return 2.0 * theta_dot * dot(delta, mv(G, delta_dot, cols=cols))
 
 
+class InputLabels(list):
+    """:attr:`FlexibleLink.input_labels`: the list ``["tau"]``, callable for an actuation reading.
+
+    ``link.input_labels`` is the hub input, as the :class:`~flexctl.plant.base.Plant` protocol
+    and python-control's systems have it; ``link.input_labels(actuation)`` (the method of
+    before) gives the inputs of :meth:`FlexibleLink.linear` for ``actuation``: ``["tau"]``
+    (``"hub"``) or ``["tau", "f_delta_1", …]`` (``"modal"``).
+    """
+
+    def __init__(self, n_modes: int):
+        super().__init__(["tau"])
+        self.n_modes = n_modes
+
+    def __call__(self, actuation: str = "hub") -> list[str]:
+        actuation = check_choice("actuation", actuation, ACTUATIONS)
+        return ["tau"] + (modal_force_labels(self.n_modes) if actuation == "modal" else [])
+
+
+class FlexibleLinkStack:
+    """A batch of :class:`FlexibleLink` plants (:class:`flexctl.plant.base.PlantStack`).
+
+    Made by :meth:`FlexibleLink.stack` (or :func:`flexctl.stack_plants`): the distinct models'
+    arrays stacked once (:func:`stack_link_arrays`), so that :meth:`rhs` is one call of
+    :func:`link_state_derivative` (nonlinear) for the whole batch.
+
+    Attributes
+    ----------
+    plants : tuple of FlexibleLink
+        The plant of each run.
+    size : int
+        Number of runs B.
+    arrays : LinkArrays
+        The stacked arrays (state-first batch axes) the engines use.
+    """
+
+    def __init__(self, plants):
+        self.plants = tuple(plants)
+        self.size = len(self.plants)
+        first = self.plants[0]
+        self.state_labels = first.state_labels
+        self.input_labels = list(first.input_labels)
+        self.output_labels = first.output_labels
+        self.n_states = first.n_states
+        distinct, seen, index = [], {}, []
+        for p in self.plants:                  # runs sharing a model share its arrays
+            j = seen.setdefault(id(p), len(distinct))
+            if j == len(distinct):
+                distinct.append(p)
+            index.append(j)
+        self.arrays = stack_link_arrays([p.arrays for p in distinct],
+                                        index if len(distinct) > 1 else None)
+        self._plan = link_plan(self.arrays)
+
+    def _check(self, name, a, last):
+        if not (type(a) is np.ndarray and a.shape == (self.size, last)):
+            a = _signal_array(name, a, last)
+            if a.shape != (self.size, last):
+                raise ValueError(f"{name} must have shape ({self.size}, {last}) (one row per run), got "
+                                 f"shape {a.shape}.")
+        return a
+
+    def rhs(self, x, u, out=None):
+        """ẋ of every run (nonlinear model): ``x`` (B, 2(n+1)), ``u`` (B, 1) hub torques → (B, 2(n+1)).
+
+        ``out`` (B, 2(n+1)): where ẋ goes. Non-finite values are not checked here (the
+        engines check divergence).
+        """
+        x = self._check("x", x, self.n_states)
+        u = self._check("u", u, 1)
+        xdot = link_state_derivative(x.T, u[:, 0], self.arrays, True, plan=self._plan)
+        if out is None:
+            return xdot.T
+        out[...] = xdot.T
+        return out
+
+    def output(self, x, u=None):
+        """Outputs of every run: ``x`` (B, 2(n+1)) → (B, p)."""
+        x = self._check("x", x, self.n_states)
+        return link_output(x.T, self.arrays).T
+
+
 class FlexibleLink:
     """Single flexible link modelled with Lagrange and assumed modes.
 
@@ -286,6 +367,9 @@ class FlexibleLink:
     >>> sys.input_labels
     ['tau']
     """
+
+    #: Registry name (:data:`flexctl.vocabulary.PLANT_KINDS`).
+    kind = "flexible-link"
 
     def __init__(self, params: LinkParams = TABLE1, n_modes: int = 1, shapes: str = "clamped-mass",
                  payload: str = "consistent", name: str = "link"):
@@ -586,13 +670,76 @@ class FlexibleLink:
         V = 0.5 * np.einsum("...i,ij,...j->...", q, self._K, q)
         return check_finite_result(T + V, "The energy", "x")
 
-    def output(self, x) -> np.ndarray:
-        """Outputs (see :attr:`output_labels`) at states x (..., 2(n+1))."""
+    def output(self, x, u=None) -> np.ndarray:
+        """Outputs (see :attr:`output_labels`) at states x (..., 2(n+1)); ``u`` unused (no feedthrough)."""
         x = self._check_state(x)
         if x.ndim == 1:
             return check_finite_result(link_output(x, self._arrays), "The outputs", "x")
         y = np.moveaxis(link_output(np.moveaxis(x, -1, 0), self._arrays), 0, -1)
         return check_finite_result(y, "The outputs", "x")
+
+    # ------------------------------------------- the Plant protocol (flexctl.plant.base)
+    @property
+    def n_states(self) -> int:
+        """Number of states 2(n+1)."""
+        return 2 * (self.n_modes + 1)
+
+    def rhs(self, x, u, out=None) -> np.ndarray:
+        """ẋ of the nonlinear model for x (2(n+1),) or (B, 2(n+1)) and u = (τ,) (1,) or (B, 1).
+
+        The :class:`~flexctl.plant.base.Plant` form of :meth:`state_derivative` (hub torque τ in
+        N·m as the one input of :attr:`input_labels`); ``out``: where ẋ goes (the result's shape).
+        """
+        if not (type(u) is np.ndarray and u.dtype == np.float64 and u.ndim in (1, 2)
+                and u.shape[-1] == 1):
+            u = _signal_array("u", u, 1)
+            if u.ndim > 2:
+                raise ValueError(f"u must have shape (1,) or (B, 1) (the input tau), got shape {u.shape}.")
+        xdot = self.state_derivative(x, u[..., 0])
+        if out is None:
+            return xdot
+        out[...] = xdot
+        return out
+
+    def with_params(self, params) -> FlexibleLink:
+        """This link with the ``link_<field>`` values of ``params`` changed (:meth:`system_params`).
+
+        The model python-control builds for these params in :meth:`nonlinear` (cached).
+
+        Raises
+        ------
+        TypeError
+            If ``params`` is not a dict.
+        ValueError
+            For a key that is not ``link_<field>`` of :class:`LinkParams` (the accepted keys are
+            listed), a value :class:`LinkParams` rejects, or any key for :func:`paper_link`
+            (its printed matrices are fixed).
+        """
+        if not hasattr(params, "keys"):
+            raise TypeError(f"params must be a dict of parameter name to value, got "
+                            f"{type(params).__name__}.")
+        if self._printed and len(params):
+            raise ValueError(f"params {sorted(params)}: paper_link()'s printed matrices are fixed; use "
+                             "FlexibleLink(LinkParams(...), payload='paper') for a model whose "
+                             "parameters change.")
+        unknown = [k for k in params if k not in _PARAM_KEYS]
+        if unknown:
+            raise ValueError(f"params {unknown} are not parameters of the link; accepted keys are "
+                             f"{list(_PARAM_KEYS)}.")
+        try:
+            return self._model_for(dict(params))
+        except (TypeError, ValueError) as exc:
+            raise type(exc)(f"params {sorted(params)}: {exc}") from None
+
+    @classmethod
+    def stack(cls, plants) -> FlexibleLinkStack:
+        """A :class:`FlexibleLinkStack`: run b of a batch uses ``plants[b]`` (:func:`flexctl.stack_plants`).
+
+        The links must have the same number of modes.
+        """
+        from .base import check_plants
+
+        return FlexibleLinkStack(check_plants(plants, cls))
 
     def _check_delta(self, delta):
         d = check_finite_array("delta", delta).reshape(-1)
@@ -625,10 +772,10 @@ class FlexibleLink:
         return model
 
 
-    def input_labels(self, actuation: str = "hub") -> list[str]:
-        """Input names: ``["tau"]`` (hub) or ``["tau", "f_delta_1", …]`` (modal)."""
-        actuation = check_choice("actuation", actuation, ACTUATIONS)
-        return ["tau"] + (modal_force_labels(self.n_modes) if actuation == "modal" else [])
+    @property
+    def input_labels(self) -> InputLabels:
+        """Input names ``["tau"]``; ``input_labels(actuation)``: ``["tau", "f_delta_1", …]`` (modal)."""
+        return InputLabels(self.n_modes)
 
     def linear(self, name: str | None = None, actuation: str = "hub") -> ct.StateSpace:
         """Linearized model about rest (q = q̇ = 0) as a named ``control.StateSpace``.
