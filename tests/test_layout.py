@@ -152,7 +152,7 @@ def test_law_and_choice_words_are_defined_once_in_the_vocabulary():
     """No module but vocabulary.py assigns a tuple of law or choice words."""
     from flexctl import vocabulary
 
-    words = {w for name in ("SMC_LAWS", "LOOPS", "PLANTS", "ACTUATIONS", "SHAPES", "PAYLOADS")
+    words = {w for name in ("SMC_LAWS", "LOOPS", "PLANTS", "ACTUATIONS", "SHAPES", "PAYLOADS", "PLANT_KINDS")
              for w in getattr(vocabulary, name)}
     literal = re.compile(r"^[A-Z_]+ = \((\"[a-z-]+\",? ?)+\)", re.M)
     offenders = []

@@ -248,8 +248,9 @@ def stack_plants(plants) -> PlantStack:
     >>> from flexctl import LumpedFlexLink, LumpedParams, stack_plants
     >>> p = LumpedFlexLink(LumpedParams(J_hub=2e-3, J_link=4e-3, K_s=1.3))
     >>> batch = stack_plants([p, p.with_params({"link_K_s": 2.6})])
-    >>> batch.rhs(np.array([[0, 0.1, 0, 0], [0, 0.1, 0, 0]]), np.zeros((2, 1)))[:, 3].round(2)
-    array([-97.5, -195. ])
+    >>> x = np.array([[0.0, 0.1, 0.0, 0.0], [0.0, 0.1, 0.0, 0.0]])     # α = 0.1 rad, at rest
+    >>> batch.rhs(x, np.zeros((2, 1)))[:, 3].round(2).tolist()      # α̈ = −K_s α (1/J_l + 1/J_h)
+    [-97.5, -195.0]
     """
     plants = check_plants(plants)
     return type(plants[0]).stack(plants)
