@@ -135,6 +135,12 @@ def test_with_params_and_system_params(link):
     np.testing.assert_allclose(stiff.frequencies(), ref.frequencies(), rtol=1e-12)
     assert stiff.system_params()["link_EI"] == 2 * TABLE1.EI
     assert link.with_params({}) is link
+    assert link.with_params({"link_EI": TABLE1.EI}) is link
+    other = FlexibleLink(TABLE1, 2, "clamped-free", "paper", name="arm").with_params({"link_rho": 1.5})
+    assert (other.shapes, other.payload, other.name, other.params) == (
+        "clamped-free", "paper", "arm", TABLE1.replace(rho=1.5))
+    np.testing.assert_allclose(other.frequencies(), FlexibleLink(TABLE1.replace(rho=1.5), 2, "clamped-free",
+                                                                 "paper").frequencies(), rtol=1e-12)
     lp = LumpedFlexLink(LUMPED)
     assert lp.with_params({"link_K_s": 2.6}).params == LUMPED.replace(K_s=2.6)
     assert set(lp.system_params()) == {"link_J_hub", "link_J_link", "link_K_s", "link_B_hub",

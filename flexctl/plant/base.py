@@ -47,22 +47,31 @@ beyond this protocol (the inventory for the generic engines of issue 22):
   (the PD's gains in the step bound), ``linear(name=, actuation=)`` / ``nonlinear(name=,
   actuation=)`` (``actuation="modal"`` adds ``f_delta_i`` inputs); the wiring names the signals
   ``link.tau``, ``link.theta``, ``link.theta_dot``, ``link.delta_i``, ``link.delta_i_dot`` and
-  (fuzzy) ``link.w_tip``.
+  (fuzzy) ``link.w_tip``; the IO system must be named ``"link"``.
 - Controllers: ``augmented_pd`` — ``rigid_inertia(delta)``, ``hub_coriolis(delta, delta_dot,
-  theta_dot)``, ``n_modes``; ``coupling_signs`` / ``pi_smc`` — ``mass_matrix()``, ``n_modes``;
-  ``vibration_sign`` (fuzzy) — ``rigid_inertia``, ``phi_tip``; ``lqr_weights`` / ``lqr_gain`` —
-  ``linear()`` with the outputs ``theta``, ``w_tip``, ``theta_dot``, ``w_tip_dot`` and the
-  state order (θ, δ, θ̇, δ̇) (``Q[1 + i, 1 + i]``), ``n_modes``, ``state_labels``.
-- ``simulate_batch`` (:mod:`flexctl.sim.batch`): ``isinstance(link, FlexibleLink)``;
-  ``n_modes``, ``arrays`` (:class:`~flexctl.plant.model.LinkArrays`: ``Al``, ``u``, ``u00``,
-  ``M0invT``, ``G``, ``m00``, ``C``) stacked by ``stack_link_arrays`` and transcribed by every
-  engine (numpy, numba, scalar); ``params`` (a ``LinkParams``: ``.replace``), ``shapes``,
-  ``payload``, ``is_printed`` and ``cached_link`` to build the per-run plants; ``state_derivative``
-  (fuzzy RK4 substeps), ``_A``, ``_Bv`` (exact ZOH of the linear fuzzy plant), ``frequencies()``
-  and the ``arrays`` again in ``stable_step``; ``coupling_signs`` and ``vibration_sign``; outputs
-  ``theta``, ``tau``, ``w_tip`` for the metrics. ``sweep`` and ``export_c`` add ``name``,
-  ``shapes``, ``payload``, ``is_printed``, ``centrifugal_matrix()``.
-- ``simulate`` itself needs nothing of the plant: it integrates any python-control loop.
+  theta_dot)``, ``n_modes``; ``coupling_signs`` / ``pi_smc`` — ``mass_matrix()`` (the sign of
+  (M⁻¹)_{i0}), ``n_modes``; ``vibration_sign`` (fuzzy) — ``coupling_signs``, ``phi_tip``;
+  ``lqr_weights`` / ``lqr_gain`` — ``linear()`` with the outputs ``theta``, ``w_tip``,
+  ``theta_dot``, ``w_tip_dot``, the state order (θ, δ, θ̇, δ̇) (``Q[1 + i, 1 + i]``, ``Q[0, 0]``),
+  ``n_modes``, ``state_labels``.
+- ``simulate_batch`` (:mod:`flexctl.sim.batch`): ``isinstance(link, FlexibleLink)`` (a sequence
+  goes through ``check_link``); ``n_modes``; ``arrays`` (:class:`~flexctl.plant.model.LinkArrays`:
+  ``Al``, ``u``, ``u00``, ``M0invT``, ``G``, ``m00``, ``C``), stacked by ``stack_link_arrays``
+  into the ``EngineInput``'s ``plant`` and ``ctrl`` and read by every engine (numpy, numba,
+  scalar: ``link_state_derivative``/``link_output`` transcribed, ``m00`` and ``G`` for the PD's
+  M_r(δ) and Coriolis term); to build the per-run plants ``params`` (a ``LinkParams``:
+  ``.replace``), ``shapes``, ``payload``, ``is_printed`` and ``cached_link``; ``state_derivative``
+  (the fuzzy loop's RK4 substeps), ``_A``, ``_Bv`` (exact ZOH of the linear fuzzy plant);
+  ``frequencies()`` and ``arrays`` (``Al``, ``u``, ``M0invT``, ``m00``) again in the step rule
+  ``stable_step``; ``coupling_signs`` and ``vibration_sign``; the outputs ``theta``, ``tau``,
+  ``w_tip`` for the metrics. ``simulate(solver="switching")`` hands a hybrid loop's link to it.
+- Elsewhere: ``sweep`` — ``isinstance(link, FlexibleLink)``, ``params``, ``name``,
+  ``is_printed``, ``shapes``, ``payload``, ``n_modes``, ``output_labels``; ``export_c`` — also
+  ``centrifugal_matrix()``, ``rigid_inertia``, ``hub_coriolis``; ``analysis`` —
+  ``isinstance(link, FlexibleLink)``, ``mass_matrix()``, ``stiffness_matrix()``,
+  ``damping_matrix()``.
+- ``simulate`` itself needs nothing of the plant: it integrates any python-control system, so a
+  :class:`Plant`'s ``nonlinear()`` or ``linear()`` wired with ``control.interconnect`` runs as is.
 """
 
 from __future__ import annotations

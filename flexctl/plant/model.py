@@ -704,7 +704,8 @@ class FlexibleLink:
     def with_params(self, params) -> FlexibleLink:
         """This link with the ``link_<field>`` values of ``params`` changed (:meth:`system_params`).
 
-        The model python-control builds for these params in :meth:`nonlinear` (cached).
+        Same modes, shapes, payload model and name; built once per parameter set (the package's
+        bounded model cache, :func:`cached_link`, for the default name ``"link"``).
 
         Raises
         ------
@@ -727,7 +728,12 @@ class FlexibleLink:
             raise ValueError(f"params {unknown} are not parameters of the link; accepted keys are "
                              f"{list(_PARAM_KEYS)}.")
         try:
-            return self._model_for(dict(params))
+            p = self.params.replace(**{k[len(PARAM_PREFIX):]: v for k, v in params.items()})
+            if p == self.params:
+                return self
+            if self.name == "link":
+                return cached_link(p, self.n_modes, self.shapes, self.payload)
+            return FlexibleLink(p, self.n_modes, self.shapes, self.payload, self.name)
         except (TypeError, ValueError) as exc:
             raise type(exc)(f"params {sorted(params)}: {exc}") from None
 
