@@ -81,6 +81,7 @@ def test_signals_and_the_tip_outputs():
     assert plant.input_labels == ["tau"]
     assert plant.output_labels == ["theta", "alpha", "theta_dot", "alpha_dot", "tip_angle", "y_tip"]
     assert "y_tip" not in LumpedFlexLink(UNDAMPED).output_labels
+    assert repr(LumpedFlexLink(UNDAMPED, name="rig")) == f"LumpedFlexLink({UNDAMPED!r}, name='rig')"
     x = np.array([0.3, -0.05, 1.2, 4.0])
     y = dict(zip(plant.output_labels, plant.output(x), strict=True))
     assert y["tip_angle"] == pytest.approx(0.25, abs=1e-15)
@@ -351,3 +352,32 @@ def test_compare_style_pd_against_lqr():
 def test_lumped_is_a_registered_plant():
     assert flexctl.plant_class("lumped") is LumpedFlexLink
     assert LumpedFlexLink.kind == "lumped"
+
+
+def test_a_numpy_batch_through_the_stacked_form():
+    """What a generic batch engine does: RK4 (flexctl.sampling.rk4_step, in place) on a PlantStack of
+    three stiffnesses under the PD, against python-control's exact LTI response of each run."""
+    from flexctl.sampling import rk4_step
+
+    base = LumpedFlexLink(P)
+    runs = [base, base.with_params({"link_K_s": 2 * KS}), base.with_params({"link_K_s": 0.5 * KS})]
+    stacked = flexctl.stack_plants(runs)
+    r, h, n = 0.5, 1e-3, 4000
+    tau = np.empty((3, 1))
+
+    def f(t, x, out):
+        tau[:, 0] = KP * (r - x[:, 0]) - KD * x[:, 2]
+        return stacked.rhs(x, tau, out=out)
+
+    x = np.zeros((3, 4))
+    work = tuple(np.empty((3, 4)) for _ in range(5))
+    theta = np.empty((n + 1, 3))
+    theta[0] = x[:, 0]
+    for k in range(n):
+        rk4_step(f, k * h, x, h, work=work)
+        theta[k + 1] = x[:, 0]
+    T = np.arange(n + 1) * h
+    for b, p in enumerate(runs):
+        exact = ct.forced_response(pd_loop(p, KP, KD, linear=True), T, np.full(T.size, r))
+        np.testing.assert_allclose(theta[:, b], exact.outputs[0], rtol=0, atol=1e-8)
+    assert not np.allclose(theta[:, 1], theta[:, 2], atol=1e-3)      # the runs differ

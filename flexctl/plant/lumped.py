@@ -406,7 +406,8 @@ class LumpedFlexLink:
         return state
 
     def __repr__(self):
-        return f"LumpedFlexLink({self.params!r})" + ("" if self.name == "link" else f", name={self.name!r}")
+        name = "" if self.name == "link" else f", name={self.name!r}"
+        return f"LumpedFlexLink({self.params!r}{name})"
 
 
 class LumpedStack:
