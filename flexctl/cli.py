@@ -100,13 +100,12 @@ def cmd_analyze(args) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
-    from .plant.params import TABLE1, load_params
     from .readout import plural
     from .studies.analyze import analyze
     from .studies.reporting import table_text
 
     t0 = time.perf_counter()
-    params = load_params(args.params) if args.params else TABLE1
+    params = _params_from_args(args)
     res = analyze(args.out, modes=args.modes, payload=args.payload, params=params,
                   shapes=args.shapes, formats=_fig_formats(args),
                   progress=None if args.quiet else _progress)
@@ -139,14 +138,13 @@ def _compare(args, headless: bool) -> int:
         import matplotlib
 
         matplotlib.use("Agg")
-    from .plant.params import load_params
     from .readout import plural
     from .studies.comparison import compare, short_verdict
     from .studies.reporting import table_text
 
     t0 = time.perf_counter()
     formats = ("md", "csv") + (("json",) if args.format == "json" else ())
-    params = load_params(args.params) if args.params else None
+    params = _params_from_args(args)
     fig_formats = _fig_formats(args)
     res = compare(args.out, plant=args.plant, tf=args.tf, dt=args.dt, formats=formats,
                   fig_formats=fig_formats, progress=None if args.quiet else _progress,
@@ -155,8 +153,8 @@ def _compare(args, headless: bool) -> int:
         print(line)
     if not args.verbose:
         return 0
-    src = f"{args.params}" if args.params else ("Table 1 read with J_p = m_p L^2 "
-                                                "(payload_inertia = 0)")
+    src = f"{args.params} (missing fields: Table 1)" if args.params else (
+        "Table 1 read with J_p = m_p L^2 (payload_inertia = 0)")
     print(f"\nThe paper's 1 rad step, t_f = {args.tf:g} s; consistent plant: {src}, "
           f"{plural(args.modes, 'mode')}. Verdict by reading:")
     for line in res.verdict:
@@ -188,7 +186,6 @@ def cmd_sweep(args) -> int:
 
     matplotlib.use("Agg")
     from .plant.model import FlexibleLink
-    from .plant.params import TABLE1, load_params
     from .studies.sweeps import parse_range, sweep
 
     t0 = time.perf_counter()
@@ -213,7 +210,7 @@ def cmd_sweep(args) -> int:
         grid[name] = parse_range(rng, f"--param {name}")
     if not grid:
         raise CLIError("give at least one swept parameter (--payload, --ei-scale or --param)")
-    params = load_params(args.params) if args.params else TABLE1
+    params = _params_from_args(args)
     res = sweep(grid, args.controller, monte_carlo=args.monte_carlo, seed=args.seed,
                 sampler=args.sampler, link=FlexibleLink(params, args.modes), tf=args.tf,
                 dt=args.dt, out=args.out, chunk=args.chunk, workers=args.workers,
@@ -395,6 +392,11 @@ def _epilog_sweep() -> str:
             "link_EI_scale):\n" + "\n".join(lines))
 
 
+#: What --params says of its file (every command that takes it: one loader, flexctl.load_params).
+_PARAMS_NOTE = (": a TOML file of LinkParams fields (SI units) at top level or under [link]; a "
+                "field the file does not give takes its Table 1 value (default: Table 1)")
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit status 2
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -414,12 +416,33 @@ def _add_link_options(p, params_help, paper_help):
 def _link_from_args(args):
     """The link the --paper / --params / --modes / --shapes / --payload options name, and its params."""
     from .plant.model import FlexibleLink, paper_link
-    from .plant.params import TABLE1, load_params
+    from .plant.params import TABLE1
 
     if args.paper:
+        if args.params:
+            raise CLIError("--paper uses the paper's printed matrices; do not give --params with it")
         return paper_link(), TABLE1
-    params = load_params(args.params) if args.params else TABLE1
+    params = _params_from_args(args)
     return FlexibleLink(params, args.modes, args.shapes, args.payload), params
+
+
+def _params_from_args(args):
+    """The LinkParams of --params (missing fields: Table 1's), Table 1 without it.
+
+    One loader for every command (:func:`flexctl.load_params`). A file that leaves fields out
+    gets a one-line note on stderr naming the Table 1 values used (not with --quiet).
+    """
+    from .plant.params import TABLE1, _read_params
+    from .readout import num
+
+    if not args.params:
+        return TABLE1
+    params, given = _read_params(args.params)
+    rest = [k for k in params.as_dict() if k not in given]
+    if rest and not getattr(args, "quiet", False):
+        print(f"flexctl {args.command}: {args.params} gives {', '.join(given)}; Table 1 gives "
+              + ", ".join(f"{k} = {num(getattr(params, k), 'g')}" for k in rest), file=sys.stderr)
+    return params
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -433,7 +456,7 @@ def build_parser() -> argparse.ArgumentParser:
     raw = argparse.RawDescriptionHelpFormatter
     p = sub.add_parser("model", help="print M, D, K, frequencies (model vs exact) and zeros",
                        epilog=_EPILOG_MODEL, formatter_class=raw)
-    _add_link_options(p, "link parameters (default Table 1)",
+    _add_link_options(p, "link parameters" + _PARAMS_NOTE,
                       "use the paper's printed 1-mode matrices (paper_link())")
     p.set_defaults(func=cmd_model)
 
@@ -447,7 +470,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="payload model (default consistent)")
     p.add_argument("--shapes", choices=SHAPES, default="clamped-mass",
                    help="shape-function family (default clamped-mass)")
-    p.add_argument("--params", metavar="FILE.toml", help="link parameters (default Table 1)")
+    p.add_argument("--params", metavar="FILE.toml", help="link parameters" + _PARAMS_NOTE)
     _figure_options(p)
     p.add_argument("--quiet", action="store_true", help="no progress messages")
     p.set_defaults(func=cmd_analyze)
@@ -462,7 +485,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plant", choices=PLANT_CHOICES, default="both",
                    help="consistent model of --params, the paper's printed matrices, or both (default)")
     p.add_argument("--params", metavar="FILE.toml",
-                   help="link parameters of the consistent plant (default Table 1)")
+                   help="link parameters of the consistent plant" + _PARAMS_NOTE)
     p.add_argument("--modes", type=_positive_int, default=1,
                    help="assumed modes of the consistent plant (default 1; the printed model has 1)")
     p.add_argument("--tf", type=_positive_float, default=10.0, help="final time, s (default 10)")
@@ -493,7 +516,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "hypercube (lhs) or a scrambled Sobol' sequence (sobol; scipy.stats.qmc)")
     p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed (default 0)")
     p.add_argument("--modes", type=_positive_int, default=1, help="number of assumed modes")
-    p.add_argument("--params", metavar="FILE.toml", help="nominal link parameters (default Table 1)")
+    p.add_argument("--params", metavar="FILE.toml", help="nominal link parameters" + _PARAMS_NOTE)
     p.add_argument("--tf", type=_positive_float, default=10.0, help="final time, s (default 10)")
     p.add_argument("--dt", type=_positive_float, default=1e-3,
                    help="sample period of the fuzzy loop, s (default 0.001)")
@@ -543,8 +566,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output folder (default flexctl_out/export)")
     p.add_argument("--float", action="store_true",
                    help="float arithmetic by default (small boards); double otherwise")
-    _add_link_options(p, "link parameters the controller is designed on (default Table 1), e.g. "
-                      "those identified by flexctl.fit_link", "design on the paper's printed matrices")
+    _add_link_options(p, "link parameters the controller is designed on, e.g. those identified "
+                      "by flexctl.fit_link (fit.to_toml(path))" + _PARAMS_NOTE,
+                      "design on the paper's printed matrices")
     for name, unit in (("kp", "1/s^2"), ("kd", "1/s"), ("lam", "1/s"), ("phi", "-"), ("ki", "1/s"),
                        ("ks", "N m"), ("washout", "s")):
         p.add_argument(f"--{name}", type=_positive_float, default=None,

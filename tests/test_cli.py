@@ -32,11 +32,57 @@ def test_model_paper_prints_the_printed_matrices(capsys):
 
 def test_model_reads_a_parameter_file(tmp_path, capsys):
     f = tmp_path / "arm.toml"
-    f.write_text("[link]\nlength = 1.0\nrho = 1.0\nEI = 1.0\nhub_inertia = 1e12\n")
+    # every field given: the fields a file leaves out would be Table 1's (its 45 g payload)
+    f.write_text("[link]\nlength = 1.0\nrho = 1.0\nEI = 1.0\nhub_inertia = 1e12\nhub_mass = 0.0\n"
+                 "payload_mass = 0.0\npayload_inertia = 0.0\ndamping = 0.0\n")
     assert main(["model", "--params", str(f), "--modes", "3"]) == 0
     out = capsys.readouterr().out
     # clamped-free beam (J_h huge, no payload): omega_1 = 1.875104^2 sqrt(EI/(rho L^4))
     assert f"{1.8751040687**2:.6f}" in out
+
+
+def test_model_reads_a_partial_parameter_file(tmp_path, capsys):
+    f = tmp_path / "stiff.toml"
+    f.write_text("[link]\nEI = 47.28\n")          # 4 x Table 1's EI, the rest Table 1's
+    assert main(["model", "--params", str(f)]) == 0
+    cap = capsys.readouterr()
+    # the mass matrix does not depend on EI and every boundary condition of the continuum scales
+    # with EI: the frequencies of 4 EI are twice Table 1's exact 13.973869 rad/s (test_beam)
+    row = [ln for ln in cap.out.splitlines() if ln.strip().startswith("1 ")][0]
+    assert float(row.split()[2]) == pytest.approx(2 * 13.973869, abs=2e-6)
+    note = cap.err.strip().splitlines()
+    assert len(note) == 1 and f"{f} gives EI; Table 1 gives length = 1.22, rho = 0.24" in note[0]
+    assert "payload_mass = 0.045" in note[0] and "damping = 0.1" in note[0]
+
+
+@pytest.mark.parametrize("command", [["model"], ["export"], ["analyze", "--modes", "1"],
+                                     ["compare", "--plant", "consistent"], ["sweep", "--payload", "0:0.1:2"]])
+def test_every_params_option_reads_files_through_one_loader(tmp_path, capsys, command):
+    out = [] if command[0] == "model" else ["--out", str(tmp_path / "o")]
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[link]\nEI = 9.5\nstifness = 2\n")
+    empty = tmp_path / "empty.toml"
+    empty.write_text("# nothing\n")
+    for f, msg in ((bad, "unknown field(s) ['stifness']; accepted fields are ['length', 'rho', 'EI',"),
+                   (empty, "gives no field; accepted fields are")):
+        assert main([*command, "--params", str(f), *out]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"flexctl {command[0]}: error: Parameter file {str(f)!r}" in err[0]
+        assert msg in err[0]
+    assert not (tmp_path / "o").exists()         # refused before anything ran
+
+
+def test_export_reads_a_partial_parameter_file(tmp_path, capsys):
+    f = tmp_path / "rig.toml"
+    f.write_text("payload_mass = 0.1\n")
+    assert main(["export", "--params", str(f), "--out", str(tmp_path / "c")]) == 0
+    assert "gives payload_mass; Table 1 gives length = 1.22" in capsys.readouterr().err
+
+
+def test_paper_and_params_together_are_refused(tmp_path, capsys):
+    f = tmp_path / "p.toml"
+    f.write_text("EI = 9.5\n")
+    assert_cli_fails_with_one_line(["model", "--paper", "--params", str(f)], capsys)
 
 
 @pytest.mark.parametrize("argv", [

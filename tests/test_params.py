@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from test_beam import clamped_tip_mass_roots, fe_frequencies
 
+import flexctl
 from flexctl import TABLE1, FlexibleLink, LinkParams, exact_frequencies, load_params
 from flexctl.plant.params import (
     DE_LUCA_SICILIANO_1989,
@@ -254,8 +255,9 @@ def test_toml_integers_and_optional_fields(tmp_path):
     path = tmp_path / "ints.toml"
     path.write_text("length = 1\nrho = 2\nEI = 3\nhub_inertia = 4\n", encoding="utf-8")
     p = load_params(path)
-    assert p == LinkParams(length=1.0, rho=2.0, EI=3.0, hub_inertia=4.0)
-    assert p.payload_mass == 0.0 and p.damping == 0.0
+    # the fields the file leaves out are Table 1's (issue 21), as typed in from the paper
+    assert p.as_dict() == TABLE1_FIELDS | {"length": 1.0, "rho": 2.0, "EI": 3.0, "hub_inertia": 4.0}
+    assert all(type(v) is float for v in p.as_dict().values())
 
 
 def _file(path):
@@ -289,14 +291,76 @@ def test_toml_unknown_field(tmp_path):
         load_params(path)
 
 
+PARTIAL = [{"EI": 9.5}, {"payload_mass": 0.2, "damping": 0.0}, {"length": 0.8, "rho": 0.3},
+           {"hub_inertia": 2.0, "payload_inertia": 1e-3, "hub_mass": 0.0},
+           {k: v for k, v in TABLE1_FIELDS.items() if k != "damping"} | {"length": 1.5}]
+
+
+@pytest.mark.parametrize("table", [True, False])
+@pytest.mark.parametrize("given", PARTIAL)
+def test_toml_partial_file_takes_the_rest_from_table1(tmp_path, given, table):
+    path = tmp_path / "partial.toml"
+    path.write_text("# a few fields\n" + _toml(given, table), encoding="utf-8")
+    p = load_params(path)
+    assert p == dataclasses.replace(TABLE1, **given)
+    assert p.as_dict() == TABLE1_FIELDS | given      # the paper's printed values for the others
+    assert LinkParams.from_toml(path) == p
+    assert flexctl.parse_params(path.read_text(encoding="utf-8")) == p
+
+
 @pytest.mark.parametrize("field", POSITIVE)
-def test_toml_missing_field(tmp_path, field):
+def test_toml_missing_field_is_table1s(tmp_path, field):
     path = tmp_path / "missing.toml"
-    d = {k: v for k, v in TABLE1.as_dict().items() if k != field}
+    d = {k: v for k, v in TABLE1_FIELDS.items() if k != field} | {"hub_mass": 0.5}
     path.write_text(_toml(d), encoding="utf-8")
-    with pytest.raises(ValueError, match=rf"{_file(path)}: missing required field\(s\) "
-                                         rf"\['{field}'\]"):
+    assert getattr(load_params(path), field) == TABLE1_FIELDS[field]
+
+
+@pytest.mark.parametrize("text", ["", "# only a comment\n", "[link]\n"])
+def test_toml_file_without_fields_is_an_error(tmp_path, text):
+    # a file that gives nothing is a mistake (a truncated or wrong file): for Table 1 give no file
+    path = tmp_path / "empty.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(ValueError, match=rf"{_file(path)} gives no field; accepted fields are "
+                                         r"\['length', 'rho', 'EI', 'hub_inertia', 'hub_mass', "
+                                         r"'payload_mass', 'payload_inertia', 'damping'\]"):
         load_params(path)
+
+
+def test_toml_unknown_field_in_a_partial_file_lists_the_accepted_ones(tmp_path):
+    path = tmp_path / "unknown.toml"
+    path.write_text("[link]\nEI = 9.5\nstiffness = 3.0\n", encoding="utf-8")
+    accepted = ", ".join(repr(f.name) for f in dataclasses.fields(LinkParams))
+    with pytest.raises(ValueError, match=rf"{_file(path)}: unknown field\(s\) \['stiffness'\]; "
+                                         rf"accepted fields are \[{re.escape(accepted)}\]"):
+        load_params(path)
+
+
+def test_toml_fields_both_outside_and_under_link_are_an_error(tmp_path):
+    path = tmp_path / "both.toml"
+    path.write_text("EI = 9.5\n[link]\nlength = 1.0\n", encoding="utf-8")
+    with pytest.raises(ValueError, match=rf"{_file(path)}: key\(s\) \['EI'\] outside the \[link\] "
+                                         r"table"):
+        load_params(path)
+
+
+def test_toml_partial_file_range_error_names_the_field_and_table1(tmp_path):
+    path = tmp_path / "range.toml"
+    path.write_text("[link]\nEI = -2.0\n", encoding="utf-8")
+    with pytest.raises(ValueError, match=rf"{_file(path)}: EI must be .*the fields not given are "
+                                         r"Table 1's: length, rho, hub_inertia"):
+        load_params(path)
+    path.write_text("[link]\nEI = true\n", encoding="utf-8")
+    with pytest.raises(ValueError, match=rf"{_file(path)}: field 'EI' must be a number, got True"):
+        load_params(path)
+
+
+def test_parse_params_text():
+    assert flexctl.parse_params("[link]\nEI = 20.0\n") == TABLE1.replace(EI=20.0)
+    with pytest.raises(ValueError, match=r"TOML text: unknown field\(s\) \['x'\]"):
+        flexctl.parse_params("x = 1")
+    with pytest.raises(TypeError, match="text must be TOML text"):
+        flexctl.parse_params(b"EI = 1")
 
 
 @pytest.mark.parametrize("field", POSITIVE + NONNEGATIVE)

@@ -10,8 +10,8 @@ from .._validate import check_nonnegative, check_path, check_positive, show
 from ..guards import check_plausible
 
 __all__ = ["LinkParams", "TABLE1", "TABLE1_CENTROIDAL_JP", "DE_LUCA_SICILIANO_1989",
-           "DE_LUCA_SICILIANO_1989_IMPERIAL", "from_imperial", "load_params", "SCALE_RANGE",
-           "MAX_PAYLOAD_RATIO", "check_payload"]
+           "DE_LUCA_SICILIANO_1989_IMPERIAL", "from_imperial", "load_params", "parse_params",
+           "SCALE_RANGE", "MAX_PAYLOAD_RATIO", "check_payload"]
 
 #: Accepted range (SI units) of length, rho, EI and hub_inertia, and the upper
 #: bound of hub_mass, payload_mass, payload_inertia and damping: within it every
@@ -149,10 +149,12 @@ class LinkParams:
 
     @classmethod
     def from_toml(cls, path) -> LinkParams:
-        """Load parameters from a TOML file.
+        """Load parameters from a TOML file (:func:`load_params`).
 
-        The file holds the field names of :class:`LinkParams` either at top
-        level or under a ``[link]`` table, e.g.::
+        The file holds some or all of the field names of :class:`LinkParams`
+        (SI units) either at top level or under a ``[link]`` table; **a field
+        the file does not give takes its Table 1 value** (:data:`TABLE1`), so a
+        file with only ``EI = 9.5`` is ``TABLE1.replace(EI=9.5)``, e.g.::
 
             [link]
             length = 1.22
@@ -161,22 +163,81 @@ class LinkParams:
             hub_inertia = 1.35
             payload_mass = 0.045
 
+        is Table 1 (``hub_mass``, ``payload_inertia`` and ``damping`` from it).
+
         Raises
         ------
         ValueError
             Naming the file (and the field) when the file is missing, is not
-            valid TOML, has an unknown or missing field, or a field value is
+            valid TOML, gives no field, has an unknown field (the message
+            lists the accepted ones), a field that is not a number, or a value
             out of range.
         """
         return load_params(path)
 
 
-def load_params(path) -> LinkParams:
-    """Load :class:`LinkParams` from a TOML file; see :meth:`LinkParams.from_toml`.
+#: Names of the fields a parameter file may give.
+_FIELD_NAMES = tuple(f.name for f in fields(LinkParams))
 
-    ``path`` is a str or os.PathLike (``TypeError`` otherwise); every other
-    error is a ``ValueError`` naming the file.
+
+def load_params(path) -> LinkParams:
+    """Load :class:`LinkParams` from a TOML file; missing fields take Table 1's values.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A UTF-8 TOML file giving some or all :class:`LinkParams` fields (SI
+        units), at top level or under ``[link]``; see
+        :meth:`LinkParams.from_toml`.
+
+    Returns
+    -------
+    LinkParams
+        ``TABLE1.replace(**fields_of_the_file)``.
+
+    Raises
+    ------
+    TypeError
+        ``path`` is not a str or os.PathLike.
+    ValueError
+        Naming the file: it cannot be read, is not valid TOML, gives no field,
+        an unknown field (the accepted ones are listed), a value that is not a
+        number or out of range.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from flexctl import TABLE1, load_params
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "stiff.toml"
+    >>> _ = f.write_text("[link]\nEI = 20.0\n")
+    >>> load_params(f) == TABLE1.replace(EI=20.0)
+    True
     """
+    return _read_params(path)[0]
+
+
+def parse_params(text) -> LinkParams:
+    """:class:`LinkParams` from TOML text, as :func:`load_params` reads a file.
+
+    ``text`` (str) gives some or all fields at top level or under ``[link]``;
+    the fields it does not give take Table 1's values. The text of
+    ``fit.to_toml()`` (:meth:`flexctl.rig.identify.LinkFit.to_toml`) reads back
+    to ``fit.params``.
+
+    Examples
+    --------
+    >>> from flexctl import TABLE1, parse_params
+    >>> parse_params("payload_mass = 0.2") == TABLE1.replace(payload_mass=0.2)
+    True
+    """
+    if not isinstance(text, str):
+        raise TypeError(f"text must be TOML text (str), got {show(text)} of type "
+                        f"{type(text).__name__}; use load_params for a file.")
+    return _params_from_text(text, "TOML text")[0]
+
+
+def _read_params(path) -> tuple[LinkParams, tuple[str, ...]]:
+    """The parameters of a file and the fields the file gave (the others are Table 1's)."""
     path = check_path("path", path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -185,33 +246,42 @@ def load_params(path) -> LinkParams:
     except UnicodeDecodeError as exc:
         raise ValueError(f"Parameter file {str(path)!r} is not UTF-8 text (byte {exc.start}: "
                          f"{exc.object[exc.start:exc.start + 1]!r}); a TOML file is expected.") from None
+    return _params_from_text(text, f"Parameter file {str(path)!r}")
+
+
+def _params_from_text(text, where) -> tuple[LinkParams, tuple[str, ...]]:
+    """The one parser of parameter files: ``TABLE1.replace(**given)``, and the given fields."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"Parameter file {str(path)!r} is not valid TOML: {exc}.") from exc
+        raise ValueError(f"{where} is not valid TOML: {exc}.") from exc
+    names = list(_FIELD_NAMES)
     if "link" in data:
         if not isinstance(data["link"], dict):
-            raise ValueError(f"Parameter file {str(path)!r}: 'link' must be a table.")
+            raise ValueError(f"{where}: 'link' must be a table.")
+        outside = sorted(k for k in data if k != "link")
+        if outside:
+            raise ValueError(f"{where}: key(s) {outside} outside the [link] table; give the fields "
+                             f"either at top level or under [link], not both; accepted fields are "
+                             f"{names}.")
         data = data["link"]
-    names = [f.name for f in fields(LinkParams)]
     unknown = sorted(set(data) - set(names))
     if unknown:
-        raise ValueError(
-            f"Parameter file {str(path)!r}: unknown field(s) {unknown}; accepted fields are {names}."
-        )
-    required = ["length", "rho", "EI", "hub_inertia"]
-    missing = [k for k in required if k not in data]
-    if missing:
-        raise ValueError(f"Parameter file {str(path)!r}: missing required field(s) {missing}.")
+        raise ValueError(f"{where}: unknown field(s) {unknown}; accepted fields are {names}.")
+    if not data:
+        raise ValueError(f"{where} gives no field; accepted fields are {names} (a field the file "
+                         f"does not give takes its Table 1 value; for Table 1 itself give no file).")
     for key, value in data.items():
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(
-                f"Parameter file {str(path)!r}: field {key!r} must be a number, got {show(value)}."
-            )
+            raise ValueError(f"{where}: field {key!r} must be a number, got {show(value)}.")
+    given = tuple(k for k in names if k in data)
     try:
-        return LinkParams(**data)
+        return TABLE1.replace(**data), given
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"Parameter file {str(path)!r}: {exc}") from exc
+        rest = [k for k in names if k not in data]
+        msg = f"{str(exc).rstrip('.')} (the fields not given are Table 1's: {', '.join(rest)})." \
+            if rest else str(exc)
+        raise ValueError(f"{where}: {msg}") from exc
 
 
 #: Exact conversion factors of the imperial (US customary) units.
