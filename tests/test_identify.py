@@ -246,7 +246,13 @@ def test_fit_link_recovers_EI_damping_and_payload_mass(fit_a):
 
 def test_fit_link_report_figure_and_toml(fit_a, tmp_path):
     truth, _, fit = fit_a
-    assert flexctl.load_params(fit.to_toml(tmp_path / "rig.toml")) == fit.params
+    path = fit.to_toml(tmp_path / "rig.toml")            # with a path: written, the path returned
+    assert path == tmp_path / "rig.toml" and flexctl.load_params(path) == fit.params
+    text = fit.to_toml()                                  # without: the text (the README's call)
+    assert isinstance(text, str) and text == path.read_text(encoding="utf-8")
+    assert flexctl.parse_params(text) == fit.params != TABLE1   # the estimates, not Table 1's defaults
+    assert [ln.split(" = ")[0] for ln in text.splitlines() if " = " in ln] == list(fit.params.as_dict())
+    assert sorted(tmp_path.iterdir()) == [path]           # no file written without a path
     rows = fit.table(truth)
     assert [r["parameter"] for r in rows] == ["EI", "damping", "payload_mass"]
     assert all(abs(r["z"]) < 3 for r in rows)

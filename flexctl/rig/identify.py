@@ -40,7 +40,7 @@ import numpy as np
 import scipy.optimize
 import scipy.signal
 
-from .._validate import check_choice, check_int, check_positive, check_real
+from .._validate import check_choice, check_int, check_path, check_positive, check_real
 from ..plant.beam import exact_frequencies
 from ..plant.model import FlexibleLink, cached_link, link_state_derivative, stack_link_arrays
 from ..plant.params import LinkParams
@@ -1080,16 +1080,33 @@ class LinkFit:
                          + f" ({CHANNELS[_parse_channel_name(c)[0]][0]})")
         return "\n".join(lines)
 
-    def to_toml(self, path) -> Path:
-        """Write the fitted parameters as a ``[link]`` TOML file (:func:`flexctl.load_params`,
-        ``flexctl export --params``), the standard errors as comments; returns the path."""
-        path = Path(path)
+    def to_toml(self, path=None):
+        """The fitted parameters as ``[link]`` TOML text, the standard errors as comments.
+
+        Parameters
+        ----------
+        path : str or os.PathLike, optional
+            Where to write the text (UTF-8); without it nothing is written.
+
+        Returns
+        -------
+        str or pathlib.Path
+            The text when ``path`` is None, else the written ``Path``. Either
+            reads back to :attr:`params` (every field is written):
+            ``flexctl.parse_params(fit.to_toml()) == fit.params``,
+            ``flexctl.load_params(fit.to_toml("rig.toml"))``, ``flexctl export
+            --params rig.toml``.
+        """
         lines = ["# LinkParams identified by flexctl.fit_link "
                  f"({len(self.time)} samples, channels {', '.join(self.channels)})", "[link]"]
         for k, v in self.params.as_dict().items():
             note = f"   # ± {self.se[k]:.3g} (std. error)" if k in self.se else "   # fixed"
             lines.append(f"{k} = {float(v)!r}{note}")
-        path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+        text = "\n".join(lines) + "\n"
+        if path is None:
+            return text
+        path = check_path("path", path)
+        path.write_text(text, encoding="utf-8")
         return path
 
     def figure(self, channels=None):
