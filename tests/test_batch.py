@@ -308,6 +308,62 @@ def test_only_the_asked_series_are_kept(table1):
     assert list(res.outputs) == ["u_f"]
 
 
+# ============================================================ scale keys (the parser sweep uses)
+def _zero_crossing_frequency(t, w):
+    """Angular frequency of an oscillation from its mean crossings (linear interpolation), rad/s."""
+    x = w - np.mean(w)
+    z = np.flatnonzero(np.signbit(x[:-1]) != np.signbit(x[1:]))
+    tz = t[z] - x[z] * (t[z + 1] - t[z]) / (x[z + 1] - x[z])
+    return np.pi * (tz.size - 1) / (tz[-1] - tz[0])
+
+
+def test_scale_keys_are_the_nominal_value_times_the_scale():
+    scales = [0.5, 1.0, 2.0]
+    kw = dict(tf=8.0, plant="linear", output_step=1e-3, outputs="all")
+    res = simulate_batch("pd", {"link_EI_scale": scales}, **kw)
+    ref = simulate_batch("pd", {"link_EI": [5.91, 11.82, 23.64]}, **kw)    # Table 1's EI, by hand
+    np.testing.assert_allclose(res.params["link_EI"], [5.91, 11.82, 23.64], rtol=1e-15)
+    np.testing.assert_array_equal(res.params["link_EI_scale"], scales)
+    for s in res.output_labels:
+        np.testing.assert_allclose(res.outputs[s], ref.outputs[s], rtol=0, atol=1e-13)
+    # physics: the tip oscillates at the flexible closed-loop poles of python-control's
+    # linearization of the loop built on each EI (9.73, 13.86, 19.68 rad/s: ~sqrt(EI))
+    late = res.time > 2.0
+    for i, scale in enumerate(scales):
+        loop = hybrid_loop(FlexibleLink(TABLE1.replace(EI=scale * 11.82), 1), smc=None, plant="linear")
+        wd = np.max(np.abs(ct.linearize(loop, np.zeros(loop.nstates), [0.0]).poles().imag))
+        w = _zero_crossing_frequency(res.time[late], res.outputs["w_tip"][i][late])
+        assert w == pytest.approx(wd, rel=5e-3), (scale, w, wd)
+    assert 1.95 < _zero_crossing_frequency(res.time[late], res.outputs["w_tip"][2][late]) \
+        / _zero_crossing_frequency(res.time[late], res.outputs["w_tip"][0][late]) < 2.05
+
+
+def test_scale_keys_multiply_each_runs_own_link(table1):
+    other = FlexibleLink(TABLE1.replace(EI=5.0, payload_mass=0.2), 1)
+    res = simulate_batch("pd", {"link_EI_scale": 2.0, "link_payload_mass_scale": [1.0, 0.5]},
+                         link=[table1, other], tf=0.5)
+    np.testing.assert_allclose(res.params["link_EI"], [23.64, 10.0], rtol=1e-15)
+    np.testing.assert_allclose(res.params["link_payload_mass"], [0.045, 0.1], rtol=1e-15)
+
+
+@pytest.mark.parametrize("params, match", [
+    ({"link_EI_scale": 0.0}, r"params\['link_EI_scale'\] must be a finite number in \(0, inf\).*got 0.0"),
+    ({"link_EI_scale": [1.0, -2.0]}, r"params\['link_EI_scale'\] must be .*\(0, inf\).*got -2.0"),
+    ({"link_damping_scale": np.nan}, r"params\['link_damping_scale'\] must be .*\(0, inf\).*got nan"),
+    ({"link_EI_scale": np.inf}, r"params\['link_EI_scale'\] must be .*\(0, inf\)"),
+    ({"link_EI_scale": "x"}, r"params\['link_EI_scale'\] must be a number"),
+    ({"link_EI": 10.0, "link_EI_scale": 2.0}, r"both 'link_EI' and 'link_EI_scale'"),
+    ({"link_nope_scale": 2.0}, r"params\['link_nope_scale'\]: 'nope' is not a link parameter; "
+                               r"the scale keys are link_length_scale, link_rho_scale, link_EI_scale"),
+    ({"link_payload_inertia_scale": 2.0}, r"nominal link's payload_inertia is 0"),
+    ({"link_EI_scale": 1e40}, r"params\['link_EI'\]: EI must be .*from params\['link_EI_scale'\]"),
+    ({"link_EI_scale": [1.0, 2.0], "kp": [1.0, 2.0, 3.0]}, r"params\['link_EI_scale'\] has 2 values"),
+])
+def test_bad_scale_names_the_key_and_the_range(params, match):
+    with pytest.raises(ValueError, match=match):
+        simulate_batch("pd", params, tf=0.5)
+
+
 # ============================================================ bad input
 @pytest.mark.parametrize("kwargs, match", [
     ({"loop": "lqr"}, "loop"),
@@ -339,6 +395,8 @@ def test_bad_input_names_the_parameter(kwargs, match):
 def test_paper_link_rejects_plant_params():
     with pytest.raises(ValueError, match="paper_link"):
         simulate_batch("pd", {"link_EI": 10.0}, link=paper_link(), tf=0.5)
+    with pytest.raises(ValueError, match=r"params\['link_EI_scale'\]: the link is paper_link"):
+        simulate_batch("pd", {"link_EI_scale": 2.0}, link=paper_link(), tf=0.5)
 
 
 def test_batch_params_lists():

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from conftest import assert_cli_fails_with_one_line
 
-from flexctl import TABLE1, FlexibleLink, simulate_batch, sweep
+from flexctl import TABLE1, FlexibleLink, paper_link, simulate_batch, sweep
 from flexctl.cli import main
 from flexctl.studies.sweeps import parse_range
 
@@ -123,11 +123,26 @@ def test_files_only_metrics_unless_series_are_asked(tmp_path, capsys):
     ({"grid": {"link_payload_mass": [0.1]}, "monte_carlo": 0}, "monte_carlo"),
     ({"grid": {"link_payload_mass": [0.1]}, "save_series": True}, "out"),
     ({"grid": {"link_payload_mass": [-0.1]}}, r"params\['link_payload_mass'\]"),
+    # the scale keys through simulate_batch's parser (flexctl.sim.scales.resolve_scales)
+    ({"grid": {"link_EI_scale": [1.0, 0.0]}}, r"grid\['link_EI_scale'\] must be a finite number in "
+                                               r"\(0, inf\)"),
+    ({"grid": {"link_EI_scale": [1.0], "link_EI": [10.0]}}, r"grid gives both 'link_EI' and 'link_EI_scale'"),
+    ({"grid": {"link_EI_scale": [1.0]}, "link": paper_link()}, r"grid\['link_EI_scale'\]: the link is "
+                                                               r"paper_link"),
 ])
 def test_bad_input_names_the_parameter(kwargs, match):
     kw = {"controllers": "pd", "tf": 0.5, "workers": 0, "progress": False, "figure": False, **kwargs}
     with pytest.raises((ValueError, TypeError), match=match):
         sweep(**kw)
+
+
+def test_sweep_and_simulate_batch_read_scale_keys_alike():
+    grid = {"link_EI_scale": [0.5, 2.0], "link_damping_scale": [3.0]}
+    res = sweep(grid, "pd", tf=1.0, workers=0, progress=False, figure=False)
+    ref = simulate_batch("pd", {"link_EI_scale": [0.5, 2.0], "link_damping_scale": 3.0}, tf=1.0)
+    np.testing.assert_allclose(res.column("pd", "link_EI").astype(float), [5.91, 23.64], rtol=1e-15)
+    np.testing.assert_allclose(res.column("pd", "link_damping").astype(float), 0.3, rtol=1e-15)
+    np.testing.assert_array_equal(res.column("pd", "iae").astype(float), ref.metrics["iae"])
 
 
 def test_parse_range():

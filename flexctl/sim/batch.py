@@ -102,6 +102,7 @@ from ..plant.model import (
 from ..progress import bar
 from ..sampling import _substeps_for, central_jacobian, zoh_matrices
 from ..sim.metrics import METRIC_FIELDS, step_metrics_arrays
+from ..sim.scales import resolve_scales, scale_base
 from ..sim.simulation import FIXED_STEP, MAX_STATE, OUTPUT_STEP, _grid
 from ..vocabulary import (
     ACTUATIONS,
@@ -353,12 +354,15 @@ def _check_params(params, allowed, loop, law):
     for name, value in params.items():
         if not isinstance(name, str):
             raise TypeError(f"params keys must be parameter names (str), got {show(name)}.")
-        if name not in allowed:
+        scale = scale_base(name) is not None
+        if name not in allowed and not scale:
             what = f"loop {loop!r}" + (f" with law {law!r}" if loop == "hybrid" else "")
             raise ValueError(f"params has unknown key {name!r} for {what}; accepted keys are "
-                             f"{', '.join(allowed)}.")
+                             f"{', '.join(allowed)} (and link_<field>_scale, a factor on the link's "
+                             "<field>, e.g. link_EI_scale).")
         arr = _as_values(name, value)
-        _check_range(name, arr)
+        if not scale:                  # a scale's range: resolve_scales, the one parser
+            _check_range(name, arr)
         values[name] = arr
     sizes = {k: v.size for k, v in values.items() if v.ndim == 1}
     if len(set(sizes.values())) > 1:
@@ -442,9 +446,15 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         Parameter name → a number (shared) or a 1-D array with one value per
         run (all arrays of one length B); names in :func:`batch_params`:
         ``reference`` (step height, rad; default 1), plant ``link_*``
-        (e.g. ``link_EI``, ``link_payload_mass``; default the link's),
-        gains (defaults those of :func:`~flexctl.augmented_pd`,
-        :func:`~flexctl.pi_smc`, or ``preset`` at ``dt``).
+        (e.g. ``link_EI``, ``link_payload_mass``; default the link's) or
+        ``link_<field>_scale``, a factor in (0, inf) on each run's nominal
+        link field (``link_EI_scale``: EI = scale × the link's EI; the keys
+        :func:`flexctl.sweep` takes, read by the same parser,
+        :func:`flexctl.sim.scales.resolve_scales`; ``res.params`` holds both
+        the scale and the resulting ``link_EI``; giving ``link_EI`` and
+        ``link_EI_scale`` together is a ``ValueError``), gains (defaults those
+        of :func:`~flexctl.augmented_pd`, :func:`~flexctl.pi_smc`, or
+        ``preset`` at ``dt``).
     law : str or sequence of str, optional
         Sliding-mode law of ``"hybrid"`` (:data:`flexctl.SMC_LAWS`); a
         sequence of B laws may mix ``"zero-offset"``, ``"paper"``,
@@ -546,7 +556,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         Unknown ``loop``/``law``/``plant``/``controller_model`` or parameter
         name, arrays of different lengths, an empty array, values out of
         range (plant values by :class:`flexctl.LinkParams`' ranges, named as
-        ``params['link_...']``), plant parameters for ``paper_link()``, more
+        ``params['link_...']``), a scale that is not finite and > 0, a field
+        and its scale both given, plant parameters for ``paper_link()``, more
         than 10⁶ output samples (``tf``/``output_step``, ``tf``/``dt``) or more
         than 500 000 RK4 steps per run (``step``, ``dt``).
 
@@ -593,6 +604,10 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                      "law": len(laws) if laws else None})
     n = templates[0].n_modes
     tidx = np.zeros(B, dtype=int) if len(templates) == 1 else np.arange(B)
+    # link_<field>_scale → link_<field> = scale × each run's nominal field (flexctl.sim.scales)
+    scales = {k: v for k, v in values.items() if scale_base(k) is not None}
+    if scales:
+        values = resolve_scales(values, templates)
 
     # full per-run parameter table (defaults filled in)
     table = {"reference": values.get("reference", np.asarray(1.0))}
@@ -618,7 +633,14 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                 table[f"{b}_{f}"] = values.get(f"{b}_{f}", np.asarray(math.inf if v is None else v))
     plant_keys = [k for k in _PLANT if k in values]
 
-    models, midx, cmodels, cidx = _plants(values, plant_keys, templates, tidx, B, controller_model)
+    try:
+        models, midx, cmodels, cidx = _plants(values, plant_keys, templates, tidx, B, controller_model)
+    except ValueError as exc:
+        given = [k for k in scales if repr(scale_base(k)) in str(exc)]
+        if not given:
+            raise
+        raise ValueError(f"{str(exc).rstrip('.')} (from params[{given[0]!r}] times the nominal "
+                         "link's value).") from None
     for k in plant_keys:
         table[k] = values[k]
 
@@ -788,7 +810,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     pbar.close()
     for s in keep:
         series[s][diverged] = np.nan
-    params_out = {k: np.broadcast_to(np.asarray(v, dtype=float), (B,)).copy() for k, v in table.items()}
+    params_out = {k: np.broadcast_to(np.asarray(v, dtype=float), (B,)).copy()
+                  for k, v in (table | scales).items()}
     info.update({"n_models": len(models), "chunk_size": chunk_size, "controller_model": controller_model,
                  "wall_time": time.perf_counter() - t_start})
     info["actuation"] = actuation

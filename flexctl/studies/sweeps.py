@@ -60,6 +60,7 @@ from ..plant.model import PARAM_PREFIX, FlexibleLink, default_link, paper_link
 from ..plant.params import LinkParams
 from ..sim.batch import METRIC_SIGNALS, batch_params, simulate_batch
 from ..sim.metrics import METRIC_FIELDS
+from ..sim.scales import SCALE_SUFFIX, resolve_scales  # link_EI_scale: simulate_batch's parser too
 from ..vocabulary import PLANTS, SAMPLERS, SWEEP_ALL, SWEEP_CONTROLLERS, residual_window
 
 __all__ = ["sweep", "resume_sweep", "SweepResult", "SweepInterrupted", "SWEEP_CONTROLLERS",
@@ -78,8 +79,6 @@ _CONTROLLER_MODELS = ("nominal", "plant")
 SWEEP_CONTROLLERS = SWEEP_CONTROLLERS
 #: What ``controllers="all"`` runs.
 ALL = SWEEP_ALL
-#: A grid key ``link_<field>_scale`` multiplies the nominal link's field (e.g. ``link_EI_scale``).
-SCALE_SUFFIX = "_scale"
 _METRICS = [k for k in METRIC_FIELDS if k not in ("reference", "settle_about")]
 
 
@@ -256,24 +255,11 @@ def _design(grid, monte_carlo, seed, sampler="random"):
 
 def _resolve(points, link, allowed, controller):
     """Batch params of one controller from the design points (scales → absolute values)."""
-    params = {}
-    for k, v in points.items():
-        if k.endswith(SCALE_SUFFIX) and k.startswith(PARAM_PREFIX):
-            base = k[:-len(SCALE_SUFFIX)]
-            field_ = base[len(PARAM_PREFIX):]
-            if base not in allowed:
-                raise ValueError(f"grid key {k!r}: {base!r} is not a link parameter.")
-            if link.is_printed:
-                raise ValueError(f"grid key {k!r}: paper_link() has fixed printed matrices.")
-            params[base] = v * getattr(link.params, field_)
-        elif k in allowed:
-            params[k] = v
-        else:
+    params = resolve_scales(points, link, what="grid")   # the parser of simulate_batch too
+    for k in params:
+        if k not in allowed:
             raise ValueError(f"grid key {k!r} is not a parameter of the {controller!r} controller; "
                              f"its parameters are {', '.join(allowed)} (and link_<field>_scale).")
-    dup = [k for k in params if k in points and k + SCALE_SUFFIX in points]
-    if dup:
-        raise ValueError(f"grid gives both {dup[0]!r} and {dup[0] + SCALE_SUFFIX!r}.")
     return params
 
 
