@@ -209,7 +209,7 @@ def load_params(path) -> LinkParams:
     >>> import pathlib, tempfile
     >>> from flexctl import TABLE1, load_params
     >>> f = pathlib.Path(tempfile.mkdtemp()) / "stiff.toml"
-    >>> _ = f.write_text("[link]\nEI = 20.0\n")
+    >>> _ = f.write_text("EI = 20.0  # N m^2; the other fields: Table 1")
     >>> load_params(f) == TABLE1.replace(EI=20.0)
     True
     """
