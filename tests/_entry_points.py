@@ -414,6 +414,14 @@ def toml_values(rng):
     return v, ("path", str(v)[:30] if isinstance(v, str) and v else "path")
 
 
+def toml_text_values(rng):
+    """TOML text (TOML_CASES decoded, undecodable bytes replaced) or a value that is not text."""
+    if rng.random() < 0.75:
+        return TOML_CASES[rng.integers(len(TOML_CASES))].decode("utf-8", "replace"), ("TOML text",)
+    other = [0, None, 1.5, b"EI = 1.0", ["a"], np.array(["a"])]
+    return other[rng.integers(len(other))], ("text",)
+
+
 def _step_metrics_ref():
     return obj("response")
 
@@ -433,6 +441,7 @@ entry("LinkParams.replace", lambda **kw: TABLE1.replace(**kw),
       [Arg(k, "pos" if k in ("length", "rho", "EI", "hub_inertia") else "nonneg", getattr(TABLE1, k))
        for k in _LINK_FIELDS])
 entry("load_params", lambda path: flexctl.load_params(path), [Arg("path", "toml", None)])
+entry("parse_params", lambda text: flexctl.parse_params(text), [Arg("text", "toml_text", "EI = 9.5")])
 entry("FlexibleLink", _with_params(lambda **kw: FlexibleLink(**kw)),
       [Arg("n_modes", "int", 1), Arg("shapes", "choice", "clamped-mass"),
        Arg("payload", "choice", "consistent"), Arg("name", "name", "link")]
@@ -747,6 +756,8 @@ def draw(arg: Arg, rng):
     names = (arg.name,) + tuple(arg.aliases)
     if arg.kind == "toml":
         return toml_values(rng)
+    if arg.kind == "toml_text":
+        return toml_text_values(rng)
     if arg.kind == "batch_params":
         return batch_param_values(rng)
     if arg.kind == "batch_params_fuzzy":

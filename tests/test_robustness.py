@@ -96,6 +96,11 @@ def value_strategy(arg: ep.Arg, sim: bool):
             st.sampled_from(ep.TOML_CASES).map(lambda c: (p := ep._toml_file(c), (os.path.basename(p),))),
             st.sampled_from([0, None, 1.5, b"\xff", ["a"], "/nonexistent/flexctl.toml", "", np.array(["a"])])
             .map(lambda v: (v, ("path",) + ((v,) if isinstance(v, str) and v else ()))))
+    elif kind == "toml_text":
+        return st.one_of(
+            st.sampled_from(ep.TOML_CASES).map(lambda c: (c.decode("utf-8", "replace"), ("TOML text",))),
+            st.sampled_from([0, None, 1.5, b"EI = 1.0", ["a"], np.array(["a"])])
+            .map(lambda v: (v, ("text",))))
     elif kind in ("batch_params", "batch_params_fuzzy"):
         keys = ep._BATCH_PARAM_KEYS if kind == "batch_params" else ["hub_kp", "hub_L", "vib_kd", "link_EI",
                                                                      "link_rho", "reference"]

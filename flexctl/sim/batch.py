@@ -192,7 +192,9 @@ def batch_params(loop: str, law: str = "zero-offset") -> tuple[str, ...]:
     SI units; the plant); ``kp``, ``kd`` (augmented PD); ``lam``, ``phi``,
     ``ki``, ``ks``, ``washout``, ``reset_time`` (PI sliding mode; the sign law
     takes ``lam``, ``phi``, ``ks``); ``hub_*``/``vib_*`` with the fields of
-    :class:`flexctl.controllers.presets.FuzzyBlockGains` (fuzzy loop).
+    :class:`flexctl.controllers.presets.FuzzyBlockGains` (fuzzy loop). Each
+    ``link_<field>`` may be given instead as ``link_<field>_scale``, a factor on
+    the nominal link's field (:data:`flexctl.sim.scales.SCALE_KEYS`, not listed here).
     """
     loop = check_choice("loop", loop, LOOPS)
     law = check_choice("law", law, SMC_LAWS)
