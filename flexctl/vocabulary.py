@@ -23,7 +23,7 @@ docstring says which one it takes:
 from __future__ import annotations
 
 __all__ = [
-    "SHAPES", "PAYLOADS", "ACTUATIONS", "PLANTS", "MAX_MODES",
+    "SHAPES", "PAYLOADS", "ACTUATIONS", "PLANTS", "LINK_OUTPUTS", "MAX_MODES",
     "SMC_LAWS", "PI_LAWS", "LAW_DESCRIPTIONS", "LAW_STATES", "LAW_LEAKS", "LAW_SATURATES", "LAW_NO_INTEGRAL",
     "LOOPS", "BATCH_ENGINES", "CONTINUOUS_SOLVERS", "CONTROLLER_MODELS", "SWEEP_CONTROLLERS", "SWEEP_ALL",
     "COMPARE_CONTROLLERS", "CLAIM_HYBRIDS", "PLANT_CHOICES", "ENGINES", "FORMATS", "FIG_FORMATS",
@@ -41,6 +41,10 @@ PAYLOADS = ("consistent", "paper")
 ACTUATIONS = ("hub", "modal")
 #: Link model in a closed loop.
 PLANTS = ("nonlinear", "linear")
+#: Outputs of the link's IO systems (:meth:`flexctl.FlexibleLink.linear`, ``.nonlinear``):
+#: ``"signals"`` — θ, θ̇, tip and root signals, δ_i, δ̇_i (``output_labels``); ``"states"`` — the
+#: state itself (C = I, the state names), for python-control's state-feedback tools.
+LINK_OUTPUTS = ("signals", "states")
 #: Largest number of assumed modes.
 MAX_MODES = 30
 

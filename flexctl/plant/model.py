@@ -15,6 +15,9 @@ Signals (both :meth:`FlexibleLink.linear` and :meth:`FlexibleLink.nonlinear`)::
                  |  states: theta, delta_i,     |→ w_tip, w_tip_dot       [m, m/s]
                  |  theta_dot, delta_i_dot      |→ y_tip, y_tip_dot       [m, m/s]
                  +-----------------------------+→ root_curvature [1/m], delta_i, delta_i_dot
+
+``linear(outputs="states")`` outputs the state instead (C = I, named theta, delta_i, theta_dot,
+delta_i_dot), for python-control's state-feedback tools (``create_statefbk_iosystem``).
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ from .._validate import (
 )
 from ..plant.beam import ModeShapes
 from ..plant.params import TABLE1, LinkParams
-from ..vocabulary import ACTUATIONS, MAX_MODES, PAYLOADS, SHAPES
+from ..vocabulary import ACTUATIONS, LINK_OUTPUTS, MAX_MODES, PAYLOADS, SHAPES
 
 __all__ = ["FlexibleLink", "paper_link", "check_link", "cached_link", "default_link", "SHAPES", "PAYLOADS",
            "ACTUATIONS", "PARAM_PREFIX",
@@ -630,26 +633,50 @@ class FlexibleLink:
         actuation = check_choice("actuation", actuation, ACTUATIONS)
         return ["tau"] + (modal_force_labels(self.n_modes) if actuation == "modal" else [])
 
-    def linear(self, name: str | None = None, actuation: str = "hub") -> ct.StateSpace:
+    def linear(self, name: str | None = None, actuation: str = "hub",
+               outputs: str = "signals") -> ct.StateSpace:
         """Linearized model about rest (q = q̇ = 0) as a named ``control.StateSpace``.
 
-        Input ``tau`` (N·m); outputs :attr:`output_labels`; states
-        :attr:`state_labels`. A = [[0, I], [−M₀⁻¹K, −M₀⁻¹D]], B = [0; M₀⁻¹e₁].
+        Input ``tau`` (N·m); states :attr:`state_labels`;
+        A = [[0, I], [−M₀⁻¹K, −M₀⁻¹D]], B = [0; M₀⁻¹e₁].
 
         ``actuation="modal"`` adds the inputs ``f_delta_i`` (generalized forces
         on the modal equations, B = [0; M₀⁻¹]): the reading under which the
         paper's hybrid figures are reproduced, **not physically realizable**
         with one hub motor (see :data:`ACTUATIONS`).
+
+        ``outputs`` (:data:`~flexctl.vocabulary.LINK_OUTPUTS`): ``"signals"``
+        (default) gives :attr:`output_labels` (θ, θ̇, w_tip, …, δ_i, δ̇_i);
+        ``"states"`` gives the state, C = I and D = 0, its outputs named
+        :attr:`state_labels`, as ``control.create_statefbk_iosystem`` and
+        ``control.lqr`` expect.
+
+        Examples
+        --------
+        >>> import control as ct
+        >>> from flexctl import TABLE1, FlexibleLink, lqr_gain
+        >>> link = FlexibleLink(TABLE1, 1)
+        >>> plant = link.linear(outputs="states")
+        >>> plant.output_labels
+        ['theta', 'delta_1', 'theta_dot', 'delta_1_dot']
+        >>> ctrl, loop = ct.create_statefbk_iosystem(plant, lqr_gain(link, R=0.01))
+        >>> bool(all(loop.poles().real < 0))
+        True
         """
         check_name("name", name, allow_none=True)
         inputs = self.input_labels(actuation)
+        outputs = check_choice("outputs", outputs, LINK_OUTPUTS)
         nq = self.n_modes + 1
+        if outputs == "states":
+            out_labels, C = list(self.state_labels), np.eye(2 * nq)
+        else:
+            out_labels, C = list(self.output_labels), self._C.copy()
         B = np.zeros((2 * nq, len(inputs)))
         B[:, 0] = self._Bv
         if actuation == "modal":
             B[nq:, 1:] = self._M0inv[:, 1:]
-        return ct.ss(self._A.copy(), B, self._C, np.zeros((self._C.shape[0], len(inputs))),
-                     inputs=inputs, outputs=self.output_labels, states=self.state_labels,
+        return ct.ss(self._A.copy(), B, C, np.zeros((C.shape[0], len(inputs))),
+                     inputs=inputs, outputs=out_labels, states=self.state_labels,
                      name=name or self.name)
 
     def nonlinear(self, name: str | None = None, actuation: str = "hub") -> ct.NonlinearIOSystem:
