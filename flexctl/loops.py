@@ -11,7 +11,14 @@ reading and actuation, the blocks' typed specs (:class:`~flexctl.controllers.hyb
 :class:`~flexctl.controllers.hybrid.SmcSpec`, the fuzzy preset), the solver it needs and the RK4
 step bound. :func:`flexctl.simulate`, :func:`flexctl.simulate_batch` and :func:`flexctl.export_c`
 read it; nothing else is attached to python-control objects except the documented mirrors
-``loop.law``, ``loop.plant`` (and ``loop.vib_sign`` of the fuzzy loop).
+``loop.law``, ``loop.plant`` (and ``loop.vib_sign`` of the fuzzy loop) and
+``loop.connection_table``, python-control's table read from the explicit connections, blocks
+named (:func:`flexctl._wiring.connection_table`).
+
+Every controller block of the hybrid loops may read, by name, the link's outputs, the reference
+signals (:data:`REFERENCE_SIGNALS`) and ``theta_error`` = θ_d − θ (:data:`ERROR_SIGNAL`, from the
+error junction): any python-control system with output ``u_r`` (``u_f``) and such inputs can be
+the PD (the vibration controller), e.g. ``control.tf`` on ``theta_error``.
 
 The outputs of every loop are the link's, then :data:`CONTROL_OUTPUTS` (``tau``, ``u_r``, ``u_f``,
 ``theta_error``), then the blocks' extra outputs (``f_delta_i``, ``sigma_i``): :func:`loop_outputs`.
@@ -31,7 +38,7 @@ from ._validate import (
     check_name,
     check_positive,
 )
-from ._wiring import ERROR_SUM, error_junction
+from ._wiring import ERROR_SUM, error_junction, name_connections
 from .controllers.hybrid import _DEFAULT, PdSpec, SmcSpec, augmented_pd, pi_smc
 from .controllers.lqr import LQR_PLANTS, _check_q_r, lqr_controller, lqr_gain
 from .controllers.presets import PAPER_FUZZY, FuzzyBlockGains, vibration_sign
@@ -41,6 +48,7 @@ from .vocabulary import ACTUATIONS, PLANTS
 
 __all__ = ["CONTROL_OUTPUTS", "LOOP_KINDS", "loop_outputs", "LoopSpec", "spec_of", "wire_hybrid",
            "STEP_FACTOR", "undamped_step_bound", "fixed_step_bound", "REFERENCE_SIGNALS",
+           "ERROR_SIGNAL",
            "resolve_hybrid_blocks", "hybrid_loop",
            "fuzzy_loop", "sampled_hybrid_loop", "lqr_loop"]
 
@@ -132,7 +140,9 @@ def spec_of(sys) -> LoopSpec | None:
 
 
 def _attach(loop, spec: LoopSpec):
-    """Give ``loop`` its spec and the documented mirrors (``law``, ``plant``)."""
+    """Give ``loop`` its spec, the documented mirrors (``law``, ``plant``) and its named
+    ``connection_table`` (:class:`flexctl._wiring.ConnectionTable`)."""
+    name_connections(loop)
     loop.spec = spec
     loop.law = spec.law
     loop.plant = spec.plant
@@ -170,17 +180,22 @@ def wire_hybrid(link_sys, pd, smc, ref_all, name, actuation="hub", **kwargs):
     """Interconnect ``link`` + ``pd`` + ``smc`` with τ = u_r + u_f (the hybrid loop's wiring).
 
     Shared by :func:`hybrid_loop` and :func:`flexctl.sampled_hybrid_loop` (which
-    passes sampled blocks and ``dt``); ``kwargs`` go to ``control.interconnect``. Inputs: the
-    reference signals of ``ref_all`` that a block reads; outputs: the link's, then ``tau``,
-    ``u_r``, ``u_f``, ``theta_error`` and the blocks' extra outputs (e.g. ``sigma_i``).
+    passes sampled blocks and ``dt``); ``kwargs`` go to ``control.interconnect``. Inputs:
+    ``theta_ref`` (it feeds the error junction) and the other reference signals of ``ref_all``
+    that a block reads; a block input named ``theta_error`` reads the junction's output, any
+    other the link output of that name. Outputs: the link's, then ``tau``, ``u_r``, ``u_f``,
+    ``theta_error`` and the blocks' extra outputs (e.g. ``sigma_i``).
     With ``actuation="modal"`` the hub gets τ = u_r alone and each ``link.f_delta_i`` the
     smc's ``f_delta_i`` (not physically realizable).
     """
-    refs = [s for s in ref_all if s in pd.input_labels or s in smc.input_labels]
-    # Every loop output is a block output (python-control then prints the loop: print(loop),
-    # connection_table()): tau is the sum u_r + u_f of the blocks' outputs, as the link's input
-    # is, and theta_error comes from a summing junction (flexctl._wiring). A junction *feeding*
-    # link.tau would add one output-propagation pass per right-hand side (1.7x the run time).
+    refs = [s for s in ref_all
+            if s == "theta_ref" or s in pd.input_labels or s in smc.input_labels]
+    # Every loop output is a block output (python-control then prints the loop: print(loop)):
+    # tau is the sum u_r + u_f of the blocks' outputs, as the link's input is, and theta_error
+    # comes from a summing junction (flexctl._wiring). A junction *feeding* link.tau (the
+    # name-based wiring) would add one output-propagation pass per right-hand side (1.33x
+    # the run time, measured); the connections stay explicit and loop.connection_table reads
+    # them (_attach). A block reading theta_error adds that pass (link -> junction -> block).
     dt = kwargs.get("dt", 0)
     if actuation == "modal":
         forces = [s for s in link_sys.input_labels if s != "tau"]
@@ -193,7 +208,9 @@ def wire_hybrid(link_sys, pd, smc, ref_all, name, actuation="hub", **kwargs):
     connections.append([f"{ERROR_SUM}.theta", "link.theta"])
     for block in (pd, smc):
         for s in block.input_labels:
-            if s not in ref_all:
+            if s == ERROR_SIGNAL:
+                connections.append([f"{block.name}.{s}", f"{ERROR_SUM}.{s}"])
+            elif s not in ref_all:
                 connections.append([f"{block.name}.{s}", f"link.{s}"])
     inplist = [[f"{b.name}.{s}" for b in (pd, smc) if s in b.input_labels]
                + ([f"{ERROR_SUM}.theta_ref"] if s == "theta_ref" else []) for s in refs]
@@ -251,13 +268,24 @@ def fixed_step_bound(link, pd=None) -> float:
 
 #: Reference inputs a rigid controller may read.
 REFERENCE_SIGNALS = ("theta_ref", "theta_ref_dot", "theta_ref_ddot")
+#: The error junction's output θ_d − θ (rad), offered to every controller block of a hybrid loop.
+ERROR_SIGNAL = "theta_error"
+
+
+def _as_state_space(block):
+    """A ``control.TransferFunction`` block as the ``StateSpace`` interconnect makes of it, named
+    as it is (so that a loop of linear blocks stays linear and the sampled loop can ZOH it)."""
+    if isinstance(block, ct.TransferFunction):
+        return ct.ss(block, name=block.name)
+    return block
 
 
 def resolve_hybrid_blocks(link, link_sys, pd, smc, plant, *, dt=0,
                           dt_reason="to be wired with the continuous link", actuation="hub"):
     """Default, validate and name-check the pd / smc blocks of a hybrid loop.
 
-    Shared by :func:`hybrid_loop` and :func:`flexctl.sampled_hybrid_loop`.
+    Shared by :func:`hybrid_loop` and :func:`flexctl.sampled_hybrid_loop`. A block may read
+    the link's outputs, :data:`REFERENCE_SIGNALS` and :data:`ERROR_SIGNAL` (``theta_error``).
     ``smc=None`` becomes a zero static gain ``no_smc`` (timebase ``dt``), so an all-linear loop
     stays linear. Returns ``(pd, smc, law, ref_all)``.
     """
@@ -265,12 +293,10 @@ def resolve_hybrid_blocks(link, link_sys, pd, smc, plant, *, dt=0,
         pd = augmented_pd(link, nonlinear=(plant == "nonlinear"))
     if smc is _DEFAULT:
         smc = pi_smc(link, actuation=actuation)
+    pd, smc = _as_state_space(pd), _as_state_space(smc)
     ref_all = list(REFERENCE_SIGNALS)
-    available = set(link_sys.output_labels) | set(ref_all)
+    available = set(link_sys.output_labels) | set(ref_all) | {ERROR_SIGNAL}
     _check_block("pd", pd, "u_r", available, dt_reason)
-    if "theta_ref" not in pd.input_labels:
-        raise ValueError(f"pd must have an input named 'theta_ref'; its inputs are "
-                         f"{pd.input_labels}.")
     if smc is None:
         smc = ct.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[0.0]], dt,
                     inputs=["theta"], outputs=["u_f"], name="no_smc")
@@ -285,9 +311,9 @@ def resolve_hybrid_blocks(link, link_sys, pd, smc, plant, *, dt=0,
                 raise ValueError(f"actuation='modal' needs an smc with outputs {missing} (the modal "
                                  "forces), e.g. pi_smc(link, actuation='modal'); its outputs are "
                                  f"{smc.output_labels}.")
-    if len({link_sys.name, pd.name, smc.name}) < 3:
-        raise ValueError(f"pd and smc need distinct names other than 'link'; got pd.name = "
-                         f"{pd.name!r}, smc.name = {smc.name!r}.")
+    if len({link_sys.name, pd.name, smc.name, ERROR_SUM}) < 4:
+        raise ValueError(f"pd and smc need distinct names other than 'link' and {ERROR_SUM!r}; "
+                         f"got pd.name = {pd.name!r}, smc.name = {smc.name!r}.")
     return pd, smc, law, ref_all
 
 
@@ -300,12 +326,19 @@ def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid
     link : FlexibleLink
         The link (any number of modes, or :func:`flexctl.paper_link`).
     pd : control IO system, optional
-        Rigid controller with output ``u_r``; default
-        ``augmented_pd(link, nonlinear=(plant == "nonlinear"))`` (K_P = K_D = 5).
+        Rigid controller: any continuous python-control system with output
+        ``u_r`` [N·m] whose inputs, matched by name, are among the link's
+        outputs (``theta``, ``theta_dot``, ``delta_i``, ...), the reference
+        signals (``theta_ref``, ``theta_ref_dot``, ``theta_ref_ddot``) and
+        ``theta_error`` = θ_d − θ [rad] (the error junction's output), e.g.
+        ``control.tf2io(control.tf([kd, kp], [tau_f, 1]), inputs="theta_error",
+        outputs="u_r", name="mypd")``. Default
+        ``augmented_pd(link, nonlinear=(plant == "nonlinear"))`` (K_P = K_D = 5;
+        a ``StateSpace`` gain for the linear plant).
     smc : control IO system or None, optional
-        Flexible controller with output ``u_f``; default ``pi_smc(link)``
-        (the paper's gains, ``"zero-offset"`` law). ``None`` gives the PD-only
-        loop (u_f ≡ 0), the baseline.
+        Flexible controller with output ``u_f``, inputs as ``pd``; default
+        ``pi_smc(link)`` (the paper's gains, ``"zero-offset"`` law). ``None``
+        gives the PD-only loop (u_f ≡ 0), the baseline.
     plant : {"nonlinear", "linear"}, optional
         ``link.nonlinear()`` or ``link.linear()``.
     name : str, optional
@@ -331,8 +364,11 @@ def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid
         ``spec.solver`` (:class:`LoopSpec`) is ``"fixed-step"`` if a
         block needs it (the ``"sign"`` law), else ``"adaptive"``; attribute
         ``law`` is the sliding-mode law (None for PD-only or a foreign smc).
-        With linear blocks (e.g. ``plant="linear"``, ``smc=None`` and a
-        ``StateSpace`` pd) the loop is a ``StateSpace``: poles, zeros, Bode.
+        With linear blocks (``plant="linear"``, ``smc=None`` and the default
+        or any ``StateSpace`` pd) the loop is a ``StateSpace``
+        (``control.poles``, zeros, Bode). ``loop.connection_table()``
+        prints its connections, blocks named (``link``, ``pd``, ``smc``,
+        ``error_sum``).
 
     Raises
     ------
@@ -347,6 +383,17 @@ def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid
     >>> loop = hybrid_loop(FlexibleLink(TABLE1, 1))
     >>> loop.input_labels, loop.spec.solver
     (['theta_ref'], 'adaptive')
+
+    A linear loop is a ``StateSpace``; any python-control system can be the PD:
+
+    >>> import control as ct
+    >>> link = FlexibleLink(TABLE1, 1)
+    >>> pd_only = hybrid_loop(link, smc=None, plant="linear")
+    >>> isinstance(pd_only, ct.StateSpace), bool(all(ct.poles(pd_only).real < 0))
+    (True, True)
+    >>> mypd = ct.tf([5.0, 5.0], [0.01, 1.0], inputs="theta_error", outputs="u_r", name="mypd")
+    >>> hybrid_loop(link, pd=mypd, smc=None, plant="linear").nstates      # link + filter
+    5
     """
     check_link(link)
     plant = check_choice("plant", plant, PLANTS)
@@ -374,8 +421,10 @@ def hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, plant="nonlinear", name="hybrid
     #       theta, theta_dot, delta_i, delta_i_dot (each block reads what it needs)
     #
     # Explicit connections (a list of sources sums them: tau = u_r + u_f) keep
-    # the loop at three blocks: fewer blocks mean fewer passes of
-    # python-control's output propagation per right-hand-side evaluation.
+    # the chain link -> pd/smc -> link.tau at two blocks: no junction in front
+    # of the link, no extra pass of python-control's output propagation per
+    # right-hand-side evaluation (the error junction only feeds outputs, and
+    # the blocks that read theta_error).
     loop = wire_hybrid(link_sys, pd, smc, ref_all, name, actuation)
     pd_spec, smc_spec = _block_spec(pd, PdSpec), _block_spec(smc, SmcSpec)
     # Fixed-step bound: the fastest mode (damping and PD gains included) resolved with |λ|·h ≤ 0.5.
@@ -569,6 +618,25 @@ def _controller_substeps(block, dt):
     return n
 
 
+def _sampled_block(block, dt, substeps):
+    """``block`` sampled at ``dt`` (:func:`flexctl.sampling.sampled`): exact ZOH for a
+    ``StateSpace`` with states (e.g. a ``control.tf`` PD with a filter), RK4 with
+    :func:`_controller_substeps` otherwise (one substep for a static block, e.g.
+    ``augmented_pd(link, nonlinear=False)``); records the RK4 substeps in ``substeps`` (None
+    for ZOH)."""
+    if isinstance(block, ct.StateSpace):
+        if block.dt is None:        # a static gain's timebase: continuous here
+            block = ct.ss(block.A, block.B, block.C, block.D, 0, inputs=block.input_labels,
+                          outputs=block.output_labels, name=block.name)
+        if block.nstates:
+            substeps[block.name] = None
+            return sampled(block, dt, name=block.name)
+        substeps[block.name] = 1
+        return sampled(block, dt, method="rk4", substeps=1, name=block.name)
+    substeps[block.name] = _controller_substeps(block, dt)
+    return sampled(block, dt, substeps=substeps[block.name], name=block.name)
+
+
 def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonlinear", *,
                         name="hybrid_sampled") -> ct.InterconnectedSystem:
     """The hybrid loop of :func:`~flexctl.hybrid_loop` as a digital controller at ``dt``.
@@ -578,11 +646,13 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
     link : FlexibleLink
         The link.
     pd : control IO system, optional
-        Continuous rigid controller with output ``u_r``; default
+        Continuous rigid controller with output ``u_r``, inputs among the
+        link's outputs, the reference signals and ``theta_error`` (as
+        :func:`~flexctl.hybrid_loop`); default
         ``augmented_pd(link, nonlinear=(plant == "nonlinear"))``.
     smc : control IO system or None, optional
-        Continuous flexible controller with output ``u_f``; default
-        ``pi_smc(link)``; None: PD only.
+        Continuous flexible controller with output ``u_f`` (same inputs);
+        default ``pi_smc(link)``; None: PD only.
     dt : float, optional
         Sample period T, s (> 0).
     plant : {"nonlinear", "linear"}, optional
@@ -611,7 +681,9 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
     -----
     Each block is discretized with :func:`flexctl.sampling.sampled` -- its
     own continuous right-hand side integrated over the period with its
-    inputs held -- and its output is read at the sample: the controller sees
+    inputs held (exactly, by ZOH, for a ``StateSpace`` block such as
+    ``augmented_pd(link, nonlinear=False)`` or a ``control.tf`` PD) -- and
+    its output is read at the sample: the controller sees
     the link's outputs at nT, and τ(nT) = u_r(nT) + u_f(nT) is held over
     [nT, nT + T) (zero-order hold).  The static PD has no state; the sliding
     mode's integral is integrated by RK4 with enough substeps for its reset
@@ -634,11 +706,10 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
     pd, smc, law, ref_all = resolve_hybrid_blocks(
         link, link_d, pd, smc, plant, dt=dt, dt_reason="(sampled_hybrid_loop samples it itself)")
     smc_d = smc  # the zero block is already discrete; a real smc is sampled below
-    substeps = {pd.name: _controller_substeps(pd, dt)}
-    pd_d = sampled(pd, dt, substeps=substeps[pd.name], name=pd.name)
+    substeps = {}
+    pd_d = _sampled_block(pd, dt, substeps)
     if has_smc:
-        substeps[smc.name] = _controller_substeps(smc, dt)
-        smc_d = sampled(smc, dt, substeps=substeps[smc.name], name=smc.name)
+        smc_d = _sampled_block(smc, dt, substeps)
 
     #                      theta_ref (+ theta_ref_dot, theta_ref_ddot)
     #   --------------------+---------------------------------------> (+) theta_error
@@ -695,8 +766,6 @@ def lqr_loop(link, Q=None, R: float = 1.0, *, K=None, plant: str = "nonlinear",
     >>> bool(all(loop.poles().real < 0)), loop.input_labels
     (True, ['theta_ref'])
     """
-    from ._wiring import ERROR_SUM, error_junction
-
     check_link(link)
     plant = check_choice("plant", plant, LQR_PLANTS)
     check_name("name", name)

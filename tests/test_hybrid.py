@@ -121,9 +121,9 @@ class TestRigidLoop:
                                    rtol=1e-5)
 
     def test_all_linear_loop_is_statespace_with_analytic_step(self):
-        pd_lin = ct.linearize(augmented_pd(self.rigid, nonlinear=False), [], [0.0, 0.0, 0.0],
-                              copy_names=True)
-        loop = hybrid_loop(self.rigid, pd=pd_lin, smc=None, plant="linear")
+        # issue 21: the default PD of the linear plant is a StateSpace gain, so the PD-only
+        # linear loop is a StateSpace without linearizing anything by hand
+        loop = hybrid_loop(self.rigid, smc=None, plant="linear")
         assert isinstance(loop, ct.StateSpace)
         np.testing.assert_allclose(self._slow_poles(loop.poles()).real,
                                    [(-5 - math.sqrt(5)) / 2, (-5 + math.sqrt(5)) / 2], rtol=1e-6)
@@ -134,8 +134,9 @@ class TestRigidLoop:
         analytic = 1 - (s2 * np.exp(s1 * t) - s1 * np.exp(s2 * t)) / (s2 - s1)
         np.testing.assert_allclose(resp.outputs["theta"], analytic, atol=1e-6)
 
-    def test_pd_nlsys_on_rigid_hub_gives_analytic_step(self):
-        # The augmented PD (an nlsys, simulated adaptively) on a rigid hub θ̈ = τ/M_θθ.
+    def test_linear_pd_on_rigid_hub_gives_analytic_step(self):
+        # The augmented PD (a StateSpace gain for nonlinear=False) on a rigid hub θ̈ = τ/M_θθ,
+        # wired by hand: python-control keeps the interconnect a StateSpace (exact step).
         # (A stiff flexible link cannot be integrated explicitly at reasonable cost:
         # EI = 1e9 puts its mode at 9e4 rad/s.)
         m = float(self.rigid.rigid_inertia())
@@ -147,8 +148,9 @@ class TestRigidLoop:
                                                        ["pd.theta_dot", "hub.theta_dot"]],
                                inplist=["pd.theta_ref"], inputs=["theta_ref"],
                                outlist=["hub.theta"], outputs=["theta"])
+        assert isinstance(loop, ct.StateSpace)
         resp = simulate(loop, tf=8.0)
-        assert resp.solver["solver"] == "adaptive"
+        assert resp.solver["solver"] == "lti-exact"
         t = resp.time
         s1, s2 = (-5 + math.sqrt(5)) / 2, (-5 - math.sqrt(5)) / 2
         analytic = 1 - (s2 * np.exp(s1 * t) - s1 * np.exp(s2 * t)) / (s2 - s1)

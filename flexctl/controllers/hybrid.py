@@ -19,6 +19,7 @@ the model the controllers were built from — a deliberate model-mismatch knob.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -316,8 +317,13 @@ class SmcSpec:
 # --------------------------------------------------------------------------
 # Augmented PD (eq. 22-23)
 # --------------------------------------------------------------------------
+def _gain_output(D, t, x, u, params):
+    """``outfcn`` of a static ``StateSpace`` gain: y = D u."""
+    return D @ u
+
+
 def augmented_pd(link, kp=PdSpec.kp, kd=PdSpec.kd, *, omega=None, zeta=None, nonlinear=True,
-                 reference_derivatives=False, name="pd") -> ct.NonlinearIOSystem:
+                 reference_derivatives=False, name="pd") -> ct.NonlinearIOSystem | ct.StateSpace:
     """Augmented (inverse-dynamics) PD controller of the rigid motion, eq. 22–23.
 
     Parameters
@@ -346,11 +352,14 @@ def augmented_pd(link, kp=PdSpec.kp, kd=PdSpec.kd, *, omega=None, zeta=None, non
 
     Returns
     -------
-    control.NonlinearIOSystem
+    control.NonlinearIOSystem or control.StateSpace
         Static system (no states). Inputs: ``theta_ref`` [rad] (plus
         ``theta_ref_dot`` [rad/s], ``theta_ref_ddot`` [rad/s²]), ``theta``
         [rad], ``theta_dot`` [rad/s] (plus ``delta_i``, ``delta_i_dot``);
-        output ``u_r`` [N·m].
+        output ``u_r`` [N·m]. A ``NonlinearIOSystem`` when ``nonlinear`` is
+        True; a ``StateSpace`` (a pure gain, D = M_θθ(0)·[K_P, −K_P, −K_D]
+        over ``theta_ref``, ``theta``, ``theta_dot``) when it is False.
+        Either carries ``spec``, a :class:`PdSpec`.
 
     Raises
     ------
@@ -371,10 +380,11 @@ def augmented_pd(link, kp=PdSpec.kp, kd=PdSpec.kd, *, omega=None, zeta=None, non
     ë + K_D ė + K_P e = 0: with K_P = K_D = 5 the poles are
     (−5 ± √5)/2 = −1.382, −3.618.
 
-    The system is static and linear in its inputs when ``nonlinear`` is
-    False; ``control.linearize(pd, [], u0)`` then gives an exact
-    ``StateSpace`` (pure D matrix), and with a linear plant and no sliding
-    mode :func:`hybrid_loop` returns a ``StateSpace`` loop.
+    With ``nonlinear=False`` the law is linear in its inputs and the block is
+    that ``StateSpace`` gain (its D row is :func:`augmented_pd_torque` on each
+    unit input): with a linear plant and no sliding mode,
+    :func:`~flexctl.hybrid_loop` returns a ``StateSpace`` loop
+    (``control.poles``, ``zeros``, Bode).
 
     Examples
     --------
@@ -415,12 +425,26 @@ def augmented_pd(link, kp=PdSpec.kp, kd=PdSpec.kd, *, omega=None, zeta=None, non
     inputs = ref_labels + ["theta", "theta_dot"] + (d_labels + dd_labels if nonlinear else [])
     k = len(ref_labels)
 
+    spec = PdSpec(kp=kp, kd=kd, nonlinear=nonlinear, reference_derivatives=refd, link=link)
+    if not nonlinear:
+        # Linear in its inputs: the law evaluated on each unit input is the row of D (exact,
+        # the law stays in augmented_pd_torque), so a loop of linear blocks is a StateSpace.
+        eye = np.eye(len(inputs))
+        D = np.array([[augmented_pd_torque(e[0], e[k], e[k + 1], kp, kd, m0, None,
+                                           *((e[1], e[2]) if refd else (None, None)))
+                       for e in eye]])
+        sys = ct.ss(np.zeros((0, 0)), np.zeros((0, len(inputs))), np.zeros((1, 0)), D, 0,
+                    inputs=inputs, outputs=["u_r"], name=name)
+        # The same y = D u as python-control's own outfcn (C x + D u after shape checks, 5.4 µs),
+        # in 2.4 µs per _out (the nlsys law: 3.6 µs): evaluated ~3 times per right-hand side.
+        sys.outfcn = functools.partial(_gain_output, sys.D)
+        sys.spec = spec
+        return sys
+
     def outfcn(t, x, u, params):
         # The law is augmented_pd_torque; only the signals are picked here.
         rd, rdd = (u[1], u[2]) if refd else (None, None)
         r, th, thd = u[0], u[k], u[k + 1]
-        if not nonlinear:
-            return np.array([augmented_pd_torque(r, th, thd, kp, kd, m0, None, rd, rdd)])
         d = u[k + 2:k + 2 + n]
         dd = u[k + 2 + n:k + 2 + 2 * n]
         return np.array([augmented_pd_torque(r, th, thd, kp, kd, link.rigid_inertia(d),
@@ -428,7 +452,7 @@ def augmented_pd(link, kp=PdSpec.kp, kd=PdSpec.kd, *, omega=None, zeta=None, non
 
     sys = ct.nlsys(None, outfcn, inputs=inputs, outputs=["u_r"], params={},
                    name=name)
-    sys.spec = PdSpec(kp=kp, kd=kd, nonlinear=nonlinear, reference_derivatives=refd, link=link)
+    sys.spec = spec
     return sys
 
 

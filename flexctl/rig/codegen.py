@@ -1015,7 +1015,8 @@ def run_closed_loop(loop, controller=None, tf=10.0, reference=1.0) -> ClosedLoop
     for k in range(N):
         y = np.asarray(g(t[k], x, zero, p), dtype=float)
         sig = dict(zip(labels, y.tolist(), strict=True))
-        sig.update(theta_ref=reference, theta_ref_dot=0.0, theta_ref_ddot=0.0)
+        sig.update(theta_ref=reference, theta_ref_dot=0.0, theta_ref_ddot=0.0,
+                   theta_error=reference - sig["theta"])     # what a block may read (loops)
         if isinstance(ctrl, CController):
             if "delta" in ctrl.names:
                 sig["delta"] = [sig[f"delta_{i + 1}"] for i in range(n)]
