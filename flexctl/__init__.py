@@ -72,6 +72,7 @@ _LAZY = {
     "TABLE1": ("plant.params", "TABLE1"),
     "LinkParams": ("plant.params", "LinkParams"),
     "load_params": ("plant.params", "load_params"),
+    "parse_params": ("plant.params", "parse_params"),
     "rk4_substeps": ("sampling", "rk4_substeps"),
     "sampled": ("sampling", "sampled"),
     "zoh_matrices": ("sampling", "zoh_matrices"),
@@ -123,6 +124,7 @@ __all__ = [
     "DE_LUCA_SICILIANO_1989",
     "from_imperial",
     "load_params",
+    "parse_params",
     "FlexibleLink",
     "paper_link",
     # any plant: the protocol, the lumped link, the registry
