@@ -1,7 +1,5 @@
 """The Plant protocol (flexctl.plant.base): both plants implement it, their batch forms, the registry."""
 
-import inspect
-
 import numpy as np
 import pytest
 
@@ -122,8 +120,6 @@ def test_nonlinear_updates_with_rhs(link):
 
 def test_linear_outputs_states_names_the_states(link):
     for p in (LumpedFlexLink(LUMPED), link):
-        if "outputs" not in inspect.signature(p.linear).parameters:
-            pytest.skip("FlexibleLink.linear(outputs=) comes with branch h21-wire")
         sys = p.linear(outputs="states")
         assert sys.output_labels == p.state_labels
         np.testing.assert_array_equal(sys.C, np.eye(p.n_states))
