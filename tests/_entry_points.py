@@ -466,6 +466,52 @@ entry("FlexibleLink.rigid_inertia", _method("link", "rigid_inertia"), [Arg("delt
 entry("FlexibleLink.hub_coriolis", _method("link", "hub_coriolis"),
       [Arg("delta", "array", [0.01]), Arg("delta_dot", "array", [0.1]), Arg("theta_dot", "array", 1.0)])
 entry("paper_link", lambda name: flexctl.paper_link(name), [Arg("name", "name", "link")])
+entry("FlexibleLink.rhs", _method("link", "rhs"),
+      [Arg("x", "array", [0.1, 0.01, 0.0, 0.0]), Arg("u", "array", [1.0], aliases=("tau",))])
+entry("FlexibleLink.with_params", _method("link", "with_params"),
+      [Arg("params", "object", {"link_EI": 20.0})], check=lambda r, kw: check_link(r))
+# --- any plant (issue 22): the lumped link, stacks, the registry
+_LUMPED = {"J_hub": 2e-3, "J_link": 4e-3, "K_s": 1.3, "B_hub": 4e-3, "B_link": 1e-3, "L": 0.42}
+_LUMPED_ARGS = [Arg(k, "nonneg" if k.startswith("B_") else "pos", v) for k, v in _LUMPED.items()]
+
+
+def check_plant(plant, _kw=None):
+    """A plant built from valid-looking arguments: finite A, B and frequency."""
+    sysl = plant.linear()
+    for m in ("A", "B", "C"):
+        if not np.all(np.isfinite(getattr(sysl, m))):
+            raise Insane(f"plant.linear().{m} is not finite")
+    if not math.isfinite(plant.frequency()):
+        raise Insane(f"frequency {plant.frequency()} is not finite")
+
+
+def _lumped(**kw):
+    """A LumpedFlexLink whose LumpedParams is built from the field arguments inside the call."""
+    fields_ = {k: kw.pop(k) for k in list(kw) if k in _LUMPED}
+    return flexctl.LumpedFlexLink(flexctl.LumpedParams(**{**_LUMPED, **fields_}), **kw)
+
+
+entry("LumpedParams", lambda **kw: flexctl.LumpedParams(**kw), _LUMPED_ARGS)
+entry("LumpedParams.replace", lambda **kw: flexctl.LumpedParams(**_LUMPED).replace(**kw), _LUMPED_ARGS)
+entry("LumpedFlexLink", _lumped, _LUMPED_ARGS + [Arg("name", "name", "link")], check=check_plant)
+entry("LumpedFlexLink(params=)", lambda params: flexctl.LumpedFlexLink(params),
+      [Arg("params", "object", flexctl.LumpedParams(**_LUMPED))], check=check_plant)
+entry("LumpedFlexLink.rhs", lambda **kw: _lumped().rhs(**kw),
+      [Arg("x", "array", [0.1, 0.01, 0.0, 0.0]), Arg("u", "array", [0.5])])
+entry("LumpedFlexLink.output", lambda **kw: _lumped().output(**kw),
+      [Arg("x", "array", [0.1, 0.01, 0.2, 0.0])])
+entry("LumpedFlexLink.energy", lambda **kw: _lumped().energy(**kw),
+      [Arg("x", "array", [0.1, 0.01, 0.2, 0.0])])
+entry("LumpedFlexLink.linear", lambda **kw: _lumped().linear(**kw),
+      [Arg("name", "name", "x"), Arg("outputs", "choice", "states")])
+entry("LumpedFlexLink.nonlinear", lambda **kw: _lumped().nonlinear(**kw),
+      [Arg("name", "name", "x"), Arg("params", "object", {"link_K_s": 2.0})])
+entry("LumpedFlexLink.with_params", lambda **kw: _lumped().with_params(**kw),
+      [Arg("params", "object", {"link_K_s": 2.0})], check=check_plant)
+entry("stack_plants", lambda plants: flexctl.stack_plants(plants),
+      [Arg("plants", "object", lambda: [_lumped(), _lumped(K_s=2.0)])], check=lambda r, kw: None)
+entry("plant_class", lambda kind: flexctl.plant_class(kind), [Arg("kind", "choice", "lumped")],
+      check=lambda r, kw: None)
 entry("exact_frequencies", _with_params(lambda **kw: flexctl.exact_frequencies(**kw)),
       [Arg("n", "int", 3)] + [Arg(k, "pos" if k in ("length", "rho", "EI", "hub_inertia") else "nonneg",
                                   getattr(TABLE1, k)) for k in _LINK_FIELDS if k != "hub_mass"],

@@ -49,7 +49,7 @@ def sorted_roots(r):
 
 # ------------------------------------------------------------------ parameters
 @pytest.mark.parametrize("field", ["J_hub", "J_link", "K_s"])
-@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf])
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf, 1e-31, 1e31])
 def test_inertias_and_stiffness_must_be_positive(field, bad):
     with pytest.raises(ValueError, match=field):
         P.replace(**{field: bad})
@@ -58,8 +58,10 @@ def test_inertias_and_stiffness_must_be_positive(field, bad):
 @pytest.mark.parametrize("field", ["B_hub", "B_link"])
 def test_damping_must_be_nonnegative(field):
     assert getattr(P.replace(**{field: 0.0}), field) == 0.0
-    with pytest.raises(ValueError, match=rf"{field} must be .*\[0, inf\)"):
+    with pytest.raises(ValueError, match=rf"{field} must be non-negative \(accepted range \[0, 1e\+30\]\)"):
         P.replace(**{field: -1e-3})
+    with pytest.raises(ValueError, match=rf"{field} must be in \[0, 1e\+30\]"):
+        P.replace(**{field: 1e31})
 
 
 def test_length_is_optional_and_positive():
@@ -109,6 +111,14 @@ def test_rhs_is_the_workbook_equations():
         plant.rhs(np.zeros(3), [0.0])
     with pytest.raises(ValueError, match=r"u must have shape \(1,\) or \(B, 1\)"):
         plant.rhs(np.zeros(4), [0.0, 1.0])
+    with pytest.raises(ValueError, match="x must contain only finite values"):
+        plant.rhs([0.0, math.nan, 0.0, 0.0], [0.0])
+    with pytest.raises(ValueError, match="overflow .* x or u"), np.errstate(over="ignore"):
+        plant.rhs([0.0, 1e306, 0.0, 0.0], [0.0])
+    with pytest.raises(TypeError, match="u must be an array of real numbers"):
+        plant.rhs(np.zeros(4), [1j])
+    with pytest.raises(ValueError, match=r"out must be a writable float64 array of shape \(4,\)"):
+        plant.rhs(np.zeros(4), [0.0], out=np.empty(3))
 
 
 # ------------------------------------------------------------------ linear model

@@ -187,7 +187,9 @@ def test_every_public_name_with_arguments_has_an_entry():
                           # issue 15: a module, result types, and entry points whose runs compile C
                           # or fit for seconds (their bad input: tests/test_identify.py, test_codegen.py)
                           "identify", "FreeVibration", "LinkFit", "ExportedC", "fit_link", "export_c",
-                          "CController", "run_closed_loop"}
+                          "CController", "run_closed_loop",
+                          # issue 22: the plant protocol and its batch form (types), the kinds
+                          "Plant", "PlantStack", "PLANT_KINDS"}
     missing = [n for n in flexctl.__all__ if n not in covered and n not in constants_or_types]
     assert missing == [], missing
 

@@ -79,7 +79,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Protocol, runtime_checkable
 
-__all__ = ["Plant", "PlantStack", "stack_plants", "check_plants"]
+import numpy as np
+
+from .._validate import show
+
+__all__ = ["Plant", "PlantStack", "stack_plants", "check_plants", "check_out"]
 
 
 @runtime_checkable
@@ -263,3 +267,11 @@ def stack_plants(plants) -> PlantStack:
     """
     plants = check_plants(plants)
     return type(plants[0]).stack(plants)
+
+
+def check_out(out, shape):
+    """``out`` of a right-hand side: None, or a writable float ndarray of ``shape`` (ValueError naming it)."""
+    if out is not None and not (isinstance(out, np.ndarray) and out.shape == shape
+                                and out.dtype == np.float64 and out.flags.writeable):
+        raise ValueError(f"out must be a writable float64 array of shape {shape} (the shape of the "
+                         f"result), got {show(out)}.")

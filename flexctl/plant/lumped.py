@@ -23,9 +23,11 @@ from functools import partial
 
 import numpy as np
 
+from .._guards import check_finite_result
 from .._lazy import control as ct
-from .._validate import check_choice, check_name, check_nonnegative, check_positive, show
-from ..plant.base import check_plants
+from .._validate import check_choice, check_finite_array, check_name, check_nonnegative, check_positive
+from ..plant.base import check_out, check_plants
+from ..plant.params import SCALE_RANGE
 from ..vocabulary import LINK_OUTPUTS
 
 __all__ = ["LumpedParams", "LumpedFlexLink", "LumpedStack", "lumped_state_derivative"]
@@ -43,18 +45,25 @@ class LumpedParams:
     Parameters
     ----------
     J_hub : float
-        Hub inertia about the motor axis (motor, gears and hub), kg·m², > 0.
+        Hub inertia about the motor axis (motor, gears and hub), kg·m², in [1e-30, 1e30].
     J_link : float
-        Link inertia about the hub axis, kg·m², > 0 (a uniform bar of mass m and length L:
-        m L²/3).
+        Link inertia about the hub axis, kg·m², in [1e-30, 1e30] (a uniform bar of mass m and
+        length L: m L²/3).
     K_s : float
-        Torsional stiffness of the link's root spring, N·m/rad, > 0.
+        Torsional stiffness of the link's root spring, N·m/rad, in [1e-30, 1e30].
     B_hub : float, optional
-        Viscous damping of the hub against the ground, N·m·s/rad, ≥ 0.
+        Viscous damping of the hub against the ground, N·m·s/rad, in [0, 1e30].
     B_link : float, optional
-        Viscous damping of the deflection (in parallel with the spring), N·m·s/rad, ≥ 0.
+        Viscous damping of the deflection (in parallel with the spring), N·m·s/rad, in [0, 1e30].
     L : float or None, optional
-        Link length, m, > 0: adds the output ``y_tip`` = L(θ + α). None: no tip position.
+        Link length, m, in [1e-30, 1e30]: adds the output ``y_tip`` = L(θ + α). None: no tip
+        position.
+
+    Notes
+    -----
+    The bounds are those of floating point (:data:`flexctl.plant.params.SCALE_RANGE`, as
+    :class:`flexctl.LinkParams`'s): within them every entry of A = f(e_j) (ratios such as
+    K_s/J_hub) is finite.
 
     Raises
     ------
@@ -79,12 +88,15 @@ class LumpedParams:
     L: float | None = None
 
     def __post_init__(self):
+        lo, hi = SCALE_RANGE
         for key in ("J_hub", "J_link", "K_s"):
-            object.__setattr__(self, key, check_positive(key, getattr(self, key), unit=_UNITS[key]))
+            object.__setattr__(self, key, check_positive(key, getattr(self, key), lo=lo, hi=hi,
+                                                         unit=_UNITS[key]))
         for key in ("B_hub", "B_link"):
-            object.__setattr__(self, key, check_nonnegative(key, getattr(self, key), unit=_UNITS[key]))
+            object.__setattr__(self, key, check_nonnegative(key, getattr(self, key), hi=hi,
+                                                            unit=_UNITS[key]))
         if self.L is not None:
-            object.__setattr__(self, "L", check_positive("L", self.L, unit="m"))
+            object.__setattr__(self, "L", check_positive("L", self.L, lo=lo, hi=hi, unit="m"))
 
     def replace(self, **changes) -> LumpedParams:
         """A validated copy with the given fields changed."""
@@ -147,13 +159,8 @@ def _lumped_output(plant, t, x, u, params):
 
 
 def _array(name, value, last):
-    """``value`` as a float array whose last axis is ``last``, else a TypeError/ValueError naming it."""
-    if isinstance(value, (str, bytes, dict)) or value is None:
-        raise TypeError(f"{name} must be an array of real numbers, got {show(value)}.")
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be an array of real numbers, got {show(value)}.") from None
+    """``value`` as a finite float array of shape (last,) or (B, last), else an error naming it."""
+    a = check_finite_array(name, value)
     if a.ndim not in (1, 2) or a.shape[-1] != last:
         raise ValueError(f"{name} must have shape ({last},) or (B, {last}), got shape {a.shape}.")
     return a
@@ -269,19 +276,27 @@ class LumpedFlexLink:
         if x.ndim == 2 and u.ndim == 2 and u.shape[0] not in (1, x.shape[0]):
             raise ValueError(f"u of shape {u.shape} does not broadcast with x of shape {x.shape} "
                              "(one input row per state row).")
-        return lumped_state_derivative(x, u[..., 0], *self._args, out=out)
+        if out is not None:
+            check_out(out, np.broadcast_shapes(x.shape, u.shape[:-1] + (4,)))
+        xdot = lumped_state_derivative(x, u[..., 0], *self._args, out=out)
+        if not np.isfinite(xdot).all():           # NaN/inf in x or u, or an overflow: name them
+            _array("x", x, 4)
+            _array("u", u, 1)
+            check_finite_result(xdot, "The state derivatives", "x or u")
+        return xdot
 
     def output(self, x, u=None):
         """Outputs (:attr:`output_labels`) at x (4,) or (B, 4); ``u`` is unused (no feedthrough)."""
         x = _array("x", x, 4)
-        return x @ self._C.T
+        return check_finite_result(x @ self._C.T, "The outputs", "x")
 
     def energy(self, x):
         """E = ½ J_hub θ̇² + ½ J_link (θ̇ + α̇)² + ½ K_s α², J, at x (4,) or (B, 4)."""
         x = _array("x", x, 4)
         p = self.params
-        return (0.5 * p.J_hub * x[..., 2] ** 2 + 0.5 * p.J_link * (x[..., 2] + x[..., 3]) ** 2
-                + 0.5 * p.K_s * x[..., 1] ** 2)
+        E = (0.5 * p.J_hub * x[..., 2] ** 2 + 0.5 * p.J_link * (x[..., 2] + x[..., 3]) ** 2
+             + 0.5 * p.K_s * x[..., 1] ** 2)
+        return check_finite_result(E, "The energy", "x")
 
     def frequency(self) -> float:
         """Undamped flexible frequency with the hub free, √(K_s (J_hub + J_link)/(J_hub J_link)), rad/s.

@@ -320,6 +320,10 @@ class FlexibleLinkStack:
         xdot = link_state_derivative(x.T, u[:, 0], self.arrays, True, plan=self._plan)
         if out is None:
             return xdot.T
+        if not (type(out) is np.ndarray and out.shape == x.shape):
+            from .base import check_out
+
+            check_out(out, x.shape)
         out[...] = xdot.T
         return out
 
@@ -701,6 +705,9 @@ class FlexibleLink:
         xdot = self.state_derivative(x, u[..., 0])
         if out is None:
             return xdot
+        from .base import check_out
+
+        check_out(out, xdot.shape)
         out[...] = xdot
         return out
 
