@@ -14,6 +14,7 @@ right-hand side of an interconnect.
 from __future__ import annotations
 
 from ._lazy import control as ct
+from ._pickling import picklable
 
 __all__ = ["ERROR_SUM", "error_junction"]
 
@@ -44,7 +45,7 @@ def error_junction(dt=0, name=ERROR_SUM, *, linear=False) -> ct.NonlinearIOSyste
         Static (no states), linear: ``control.linearize`` gives D = [1, −1].
     """
     if linear:
-        return ct.summing_junction(inputs=["theta_ref", "-theta"], output="theta_error", dt=dt,
-                                   name=name)
-    return ct.nlsys(None, _difference, inputs=["theta_ref", "theta"], outputs=["theta_error"],
-                    params={}, dt=dt, name=name)
+        return picklable(ct.summing_junction(inputs=["theta_ref", "-theta"], output="theta_error",
+                                             dt=dt, name=name))
+    return picklable(ct.nlsys(None, _difference, inputs=["theta_ref", "theta"],
+                              outputs=["theta_error"], params={}, dt=dt, name=name))

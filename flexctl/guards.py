@@ -20,7 +20,7 @@ import warnings
 
 import numpy as np
 
-__all__ = ["UnitsWarning", "warn_reference", "check_loop_params", "check_plausible",
+__all__ = ["UnitsWarning", "warn_reference", "check_loop_params", "check_param_keys", "check_plausible",
            "PLAUSIBLE", "PAYLOAD_RATIO", "StepBudget", "default_max_steps", "TWO_PI"]
 
 TWO_PI = 2.0 * math.pi
@@ -69,19 +69,44 @@ def check_loop_params(loop, params) -> dict | None:
         raise TypeError(f"params must be a dict of parameter name to value, got "
                         f"{type(params).__name__}.")
     accepted = list(getattr(loop, "params", None) or {})
+    check_param_keys(params, accepted, f"the loop {getattr(loop, 'name', 'the loop')!r}",
+                     "a linear loop's matrices are fixed when it is built: rebuild it from a "
+                     "FlexibleLink with the changed LinkParams")
+    return params
+
+
+def check_param_keys(params, accepted, what: str, fixed_reason: str) -> None:
+    """Raise ``ValueError`` for the first key of ``params`` not in ``accepted`` (the one check).
+
+    Used by :func:`check_loop_params` and :meth:`flexctl.FlexibleLink.nonlinear`.
+
+    Parameters
+    ----------
+    params : mapping
+        The keys given.
+    accepted : sequence of str
+        The keys the system has.
+    what : str
+        The system, for the message (``"the loop 'hybrid'"``).
+    fixed_reason : str
+        Why a system without parameters has none (said when ``accepted`` is empty).
+
+    Raises
+    ------
+    ValueError
+        Naming the unknown key, the accepted keys and the closest one (``EI`` → ``link_EI``).
+    """
+    accepted = list(accepted)
     unknown = [k for k in params if k not in accepted]
     if not unknown:
-        return params
+        return
     key = unknown[0]
-    name = getattr(loop, "name", "the loop")
     if not accepted:
-        raise ValueError(f"params has key {key!r}, but the loop {name!r} has no parameters (a "
-                         "linear loop's matrices are fixed when it is built: rebuild it from a "
-                         "FlexibleLink with the changed LinkParams).")
+        raise ValueError(f"params has key {key!r}, but {what} has no parameters ({fixed_reason}).")
     guess = [a for a in accepted if a == f"link_{key}" or a.lower() == f"link_{key}".lower()]
     guess = guess or difflib.get_close_matches(str(key), accepted, n=1, cutoff=0.6)
     hint = f" Did you mean {guess[0]!r}?" if guess else ""
-    raise ValueError(f"params has unknown key {key!r} for the loop {name!r}; accepted keys are "
+    raise ValueError(f"params has unknown key {key!r} for {what}; accepted keys are "
                      f"{', '.join(accepted)}.{hint}")
 
 

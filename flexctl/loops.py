@@ -26,6 +26,7 @@ import numpy as np
 
 from ._guards import spectral_radius
 from ._lazy import control as ct
+from ._pickling import picklable
 from ._validate import (
     check_choice,
     check_name,
@@ -95,7 +96,8 @@ class LoopSpec:
         The controller IO systems: ``(pd, smc)`` (continuous, for the sampled hybrid loop:
         ``smc`` None for PD only) or ``(link_d, hub, vib)`` (fuzzy).
     substeps : dict
-        RK4 substeps of the sampled controller blocks (sampled hybrid loop).
+        RK4 substeps of the sampled controller blocks (sampled hybrid loop; None for a
+        ``StateSpace`` block, sampled exactly).
     vib_sign : float or None
         s of τ = u_r + s·u_vib (fuzzy loop).
     """
@@ -132,7 +134,10 @@ def spec_of(sys) -> LoopSpec | None:
 
 
 def _attach(loop, spec: LoopSpec):
-    """Give ``loop`` its spec and the documented mirrors (``law``, ``plant``)."""
+    """Give ``loop`` its spec and the documented mirrors (``law``, ``plant``); make it picklable."""
+    picklable(loop)                  # python-control's own closures (flexctl._pickling)
+    for block in spec.blocks:
+        picklable(block)
     loop.spec = spec
     loop.law = spec.law
     loop.plant = spec.plant
@@ -569,6 +574,15 @@ def _controller_substeps(block, dt):
     return n
 
 
+def _sampled_block(block, dt, substeps):
+    """A controller block sampled at dt: exact ZOH for a StateSpace, else RK4 (substeps recorded)."""
+    if isinstance(block, ct.StateSpace):
+        substeps[block.name] = None
+        return sampled(block, dt, name=block.name)
+    substeps[block.name] = _controller_substeps(block, dt)
+    return sampled(block, dt, substeps=substeps[block.name], name=block.name)
+
+
 def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonlinear", *,
                         name="hybrid_sampled") -> ct.InterconnectedSystem:
     """The hybrid loop of :func:`~flexctl.hybrid_loop` as a digital controller at ``dt``.
@@ -592,7 +606,7 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
 
     Returns
     -------
-    control.InterconnectedSystem
+    control.InterconnectedSystem or control.StateSpace
         Discrete-time (``dt``), with the input and output names of
         ``hybrid_loop(link, pd, smc, plant)`` (``theta_ref``; link outputs,
         ``tau``, ``u_r``, ``u_f``, ``theta_error``, and the smc's
@@ -615,7 +629,10 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
     the link's outputs at nT, and τ(nT) = u_r(nT) + u_f(nT) is held over
     [nT, nT + T) (zero-order hold).  The static PD has no state; the sliding
     mode's integral is integrated by RK4 with enough substeps for its reset
-    decay (:func:`~flexctl.pi_smc`'s ``reset_time``).  The
+    decay (:func:`~flexctl.pi_smc`'s ``reset_time``); a ``StateSpace`` block
+    (and the link with ``plant="linear"``) is sampled exactly (ZOH), so that
+    ``plant="linear"``, ``smc=None`` and a ``StateSpace`` pd give a discrete
+    ``StateSpace`` loop.  The
     difference from the continuous loop is the hold: a delay of about T/2.
 
     Examples
@@ -634,11 +651,10 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
     pd, smc, law, ref_all = resolve_hybrid_blocks(
         link, link_d, pd, smc, plant, dt=dt, dt_reason="(sampled_hybrid_loop samples it itself)")
     smc_d = smc  # the zero block is already discrete; a real smc is sampled below
-    substeps = {pd.name: _controller_substeps(pd, dt)}
-    pd_d = sampled(pd, dt, substeps=substeps[pd.name], name=pd.name)
+    substeps = {}
+    pd_d = _sampled_block(pd, dt, substeps)
     if has_smc:
-        substeps[smc.name] = _controller_substeps(smc, dt)
-        smc_d = sampled(smc, dt, substeps=substeps[smc.name], name=smc.name)
+        smc_d = _sampled_block(smc, dt, substeps)
 
     #                      theta_ref (+ theta_ref_dot, theta_ref_ddot)
     #   --------------------+---------------------------------------> (+) theta_error

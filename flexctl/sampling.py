@@ -2,8 +2,10 @@
 
 python-control refuses to interconnect continuous and discrete blocks
 ("incompatible timebases").  :func:`sampled` turns a continuous plant into a
-discrete-time ``NonlinearIOSystem`` with the same signals, so it can be wired
-to a digital controller such as :func:`flexctl.fuzzy_pid`::
+discrete-time system with the same signals -- a ``StateSpace`` (exact ZOH) for a
+``StateSpace``, a ``NonlinearIOSystem`` (RK4 over the period) for a nonlinear
+system -- so it can be wired to a digital controller such as
+:func:`flexctl.fuzzy_pid`::
 
     ref --> [ digital controller, dt ] --u[n]--> [ sampled(plant, dt) ] --y[n]--+
        ^                                         (u held over [nT, nT+T))       |
@@ -19,6 +21,7 @@ import numpy as np
 from ._guards import MAX_SUBSTEPS, check_finite_result
 from ._lazy import control as ct
 from ._ops import mv
+from ._pickling import callback, picklable
 from ._validate import check_choice, check_finite_array, check_int, check_name, check_positive
 
 __all__ = ["sampled", "rk4_substeps", "zoh_matrices", "rk4_step", "zoh_step"]
@@ -308,20 +311,25 @@ def sampled(system, dt, *, method=None, substeps=None, max_phase: float = 0.1, n
 
     Returns
     -------
-    control.NonlinearIOSystem
+    control.StateSpace or control.NonlinearIOSystem
         Discrete-time system (``dt``) with the same input, output and state
-        names and the same ``params`` (passed through to the continuous
-        callbacks at run time).  Its update maps x(nT) to x(nT+T) with u held
-        at u(nT); its output is the continuous output function at the sample
-        instant, :math:`y(nT) = h(nT, x(nT), u(nT))`, so a plant without
-        feedthrough stays strictly proper (no algebraic loop with a
-        direct-feedthrough controller).
+        names.  ``'zoh'``: a ``StateSpace`` (an all-``StateSpace`` loop built
+        on it stays a ``StateSpace``).  ``'rk4'``: a ``NonlinearIOSystem``
+        with the same ``params`` (passed through to the continuous callbacks
+        at run time).  Its update maps x(nT) to x(nT+T) with u held at u(nT);
+        its output is the continuous output function at the sample instant,
+        :math:`y(nT) = h(nT, x(nT), u(nT))`, so a plant without feedthrough
+        stays strictly proper (no algebraic loop with a direct-feedthrough
+        controller).  Attributes ``sampling_method`` (``method``) and
+        ``substeps`` (None for ``'zoh'``).  Picklable when ``system``'s
+        callbacks are (every system flexctl builds).
 
     Notes
     -----
     *StateSpace, 'zoh':* :math:`x^+ = A_d x + B_d u` with
-    :func:`zoh_matrices`, :math:`y = C x (+ D u` only if D is nonzero) -- the
-    same system as ``control.c2d(system, dt, 'zoh')``.
+    :func:`zoh_matrices`, :math:`y = C x + D u` -- the same matrices as
+    ``control.sample_system(system, dt, 'zoh')`` (both from
+    ``scipy.signal.cont2discrete``), with the signal names kept.
 
     *NonlinearIOSystem, 'rk4':* N substeps :math:`h = T/N` of
     :math:`k_1 = f(t, x)`, :math:`k_2 = f(t + h/2, x + h k_1/2)`,
@@ -359,50 +367,62 @@ def sampled(system, dt, *, method=None, substeps=None, max_phase: float = 0.1, n
         name = (ct.config.defaults["iosys.sampled_system_name_prefix"] + system.name
                 + ct.config.defaults["iosys.sampled_system_name_suffix"])
 
-    noutputs = system.noutputs
-    if is_ss:
-        A, B = np.asarray(system.A, float), np.asarray(system.B, float)
-        C, D = np.asarray(system.C, float), np.asarray(system.D, float)
-        if np.any(D != 0):
-            def outfcn(t, x, u, params):
-                return C @ x + D @ u
-        else:
-            def outfcn(t, x, u, params):      # strictly proper: no u dependence
-                return C @ x
-
-        def deriv(t, x, u, params):
-            return A @ x + B @ u
-    else:
-        deriv = system.updfcn
-        cont_out = system.outfcn
-        if cont_out is None:
-            def outfcn(t, x, u, params):
-                return x[:noutputs]
-        else:
-            outfcn = cont_out
-
     if method == "zoh":
-        Ad, Bd = zoh_matrices(A, B, dt)
-
-        def updfcn(t, x, u, params):
-            return zoh_step(Ad, Bd, x, u)
+        # exact ZOH of a StateSpace: a discrete StateSpace (control.sample_system's, names kept)
+        n, m = system.nstates, system.ninputs
+        if n:
+            Ad, Bd = zoh_matrices(system.A, system.B, dt)
+        else:
+            Ad, Bd = np.zeros((0, 0)), np.zeros((0, m))
+        out = ct.ss(Ad, Bd, np.asarray(system.C, float), np.asarray(system.D, float), dt,
+                    inputs=system.input_labels, outputs=system.output_labels,
+                    states=system.state_labels, name=name)
     else:
+        if is_ss:
+            A, B = np.asarray(system.A, float), np.asarray(system.B, float)
+            C, D = np.asarray(system.C, float), np.asarray(system.D, float)
+            deriv = callback(_linear_rate, A, B)
+            # strictly proper unless D is nonzero: no u dependence then
+            outfcn = callback(_linear_output, C, D if np.any(D != 0) else None)
+        else:
+            picklable(system)        # python-control's own closures (an interconnection's)
+            deriv = system.updfcn
+            outfcn = system.outfcn
+            if outfcn is None:
+                outfcn = callback(_first_states, system.noutputs)
         n_sub = rk4_substeps(system, dt, max_phase=max_phase) if substeps is None else substeps
-        h = dt / n_sub
-        asarray = np.asarray
-
-        def updfcn(t, x, u, params):
-            def f(ti, xi):
-                return asarray(deriv(ti, xi, u, params), dtype=float)
-
-            x = asarray(x, dtype=float)
-            for i in range(n_sub):
-                x = rk4_step(f, t + i * h, x, h)
-            return x
-
-    out = ct.nlsys(updfcn, outfcn, inputs=system.input_labels, outputs=system.output_labels,
-                   states=system.state_labels, params=dict(getattr(system, "params", {}) or {}),
-                   dt=dt, name=name)
+        out = ct.nlsys(callback(_rk4_update, deriv, n_sub, dt / n_sub), outfcn,
+                       inputs=system.input_labels, outputs=system.output_labels,
+                       states=system.state_labels, params=dict(getattr(system, "params", {}) or {}),
+                       dt=dt, name=name)
     out.sampling_method = method
     out.substeps = None if method == "zoh" else n_sub
-    return out
+    return picklable(out)
+
+
+def _linear_rate(A, B, t, x, u, params):
+    """ẋ = A x + B u (a StateSpace sampled by RK4)."""
+    return A @ x + B @ u
+
+
+def _linear_output(C, D, t, x, u, params):
+    """y = C x (+ D u when D is not None)."""
+    return C @ x if D is None else C @ x + D @ u
+
+
+def _first_states(noutputs, t, x, u, params):
+    """The output of a system without ``outfcn``: its first states."""
+    return x[:noutputs]
+
+
+def _rk4_update(deriv, n_sub, h, t, x, u, params):
+    """x(nT + T) from x(nT): ``n_sub`` RK4 substeps h of ``deriv`` with the input u held."""
+    asarray = np.asarray
+
+    def f(ti, xi):
+        return asarray(deriv(ti, xi, u, params), dtype=float)
+
+    x = asarray(x, dtype=float)
+    for i in range(n_sub):
+        x = rk4_step(f, t + i * h, x, h)
+    return x

@@ -14,7 +14,7 @@ import control as ct
 import numpy as np
 import pytest
 
-from flexctl import TABLE1, FlexibleLink, FuzzyPreset, fuzzy_pid, paper_link, simulate_batch
+from flexctl import TABLE1, FlexibleLink, FuzzyPreset, augmented_pd, fuzzy_pid, paper_link, simulate_batch
 from flexctl.controllers.presets import (
     PAPER_FUZZY,
     PAPER_FUZZY_DESIGN,
@@ -420,3 +420,62 @@ def test_tuning_bad_input(table1):
         tune_fuzzy(table1, tau_cap=0.1)           # every first-sample torque is above it
     with pytest.raises(ValueError, match="tau_cap must be positive"):
         tune_fuzzy(table1, tau_cap=-1.0)
+
+
+def test_linear_plant_loop_equals_the_hand_iterated_sampled_loop(table1):
+    """fuzzy_loop(plant="linear") (its link a discrete StateSpace since issue 21) against the loop
+    iterated by hand: the link by e^(A T) and ∫e^(As)ds B from scipy.linalg.expm, the blocks by
+    their own callbacks, τ(nT) = u_r + s·u_vib held over the period."""
+    import scipy.linalg
+
+    dt = 1e-3
+    loop = fuzzy_loop(table1, plant="linear", dt=dt)
+    link_d, hub, vib = loop.spec.blocks
+    assert isinstance(link_d, ct.StateSpace) and link_d.dt == dt
+    lin = table1.linear()
+    A, B, C = np.asarray(lin.A), np.asarray(lin.B), np.asarray(lin.C)
+    n = A.shape[0]
+    E = scipy.linalg.expm(np.block([[A, B], [np.zeros((1, n + 1))]]) * dt)
+    Ad, Bd = E[:n, :n], E[:n, n:]
+    s = loop.spec.vib_sign
+    i_w = lin.output_labels.index("w_tip")
+    N = 800
+    t = np.arange(N) * dt
+    x, xh, xv = np.zeros(n), np.zeros(hub.nstates), np.zeros(vib.nstates)
+    theta, tau = np.empty(N), np.empty(N)
+    for k in range(N):
+        y = C @ x
+        uh, uv = np.array([1.0, y[0]]), np.array([0.0, y[i_w]])
+        tau[k] = hub.outfcn(t[k], xh, uh, {})[0] + s * vib.outfcn(t[k], xv, uv, {})[0]
+        theta[k] = y[0]
+        xh, xv = hub.updfcn(t[k], xh, uh, {}), vib.updfcn(t[k], xv, uv, {})
+        x = Ad @ x + Bd[:, 0] * tau[k]
+    res = ct.input_output_response(loop, t, np.ones_like(t))
+    out = list(loop.output_labels)
+    np.testing.assert_allclose(res.outputs[out.index("theta")], theta, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(res.outputs[out.index("tau")], tau, rtol=0, atol=1e-9 * np.abs(tau).max())
+    assert np.abs(theta).max() > 0.1                   # it moved
+
+
+def test_sampled_all_statespace_loop_is_a_statespace(table1):
+    """plant="linear", smc=None and a StateSpace pd: the sampled hybrid loop is a discrete
+    StateSpace whose A is A_d + B_d D_pd C (the PD on θ, θ̇ closing the exactly sampled link)."""
+    import scipy.linalg
+
+    pd = augmented_pd(table1, nonlinear=False)
+    pd_ss = ct.linearize(pd, [], np.zeros(pd.ninputs), name="pd", inputs=pd.input_labels,
+                         outputs=pd.output_labels)
+    dt = 2e-3
+    loop = sampled_hybrid_loop(table1, pd=pd_ss, smc=None, plant="linear", dt=dt)
+    assert isinstance(loop, ct.StateSpace) and loop.dt == dt
+    lin = table1.linear()
+    A, B, C = np.asarray(lin.A), np.asarray(lin.B), np.asarray(lin.C)
+    n = A.shape[0]
+    E = scipy.linalg.expm(np.block([[A, B], [np.zeros((1, n + 1))]]) * dt)
+    Ad, Bd = E[:n, :n], E[:n, n:]
+    D = np.asarray(pd_ss.D)                                  # [theta_ref, theta, theta_dot] -> u_r
+    rows = [lin.output_labels.index(s) for s in ("theta", "theta_dot")]
+    A_cl = Ad + Bd @ D[:, 1:] @ C[rows]
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(loop.A)),
+                               np.sort_complex(np.linalg.eigvals(A_cl)), rtol=1e-9, atol=1e-12)
+    assert np.all(np.abs(np.linalg.eigvals(loop.A)) < 1)     # stable under the PD

@@ -21,7 +21,8 @@ REPO = ROOT.parent
 LAYERS = {
     # 0: words, checks, numerics and display helpers, no physics
     "vocabulary": 0, "_validate": 0, "_guards": 0, "_ops": 0, "_sentinel": 0, "_wiring": 0,
-    "_aliases": 0, "_lazy": 0, "_trace": 0, "guards": 0, "readout": 0, "progress": 0, "sampling": 0,
+    "_aliases": 0, "_lazy": 0, "_trace": 0, "_pickling": 0, "guards": 0, "readout": 0, "progress": 0,
+    "sampling": 0,
     "plant": 1,          # parameters, beam, model
     "controllers": 2,    # the laws and their IO blocks
     "loops": 3,          # every closed loop (interconnect) and its LoopSpec

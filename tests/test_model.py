@@ -595,6 +595,47 @@ def test_nonlinear_params_rebuild_dynamics_and_outputs():
     np.testing.assert_allclose(r.outputs, heavy.output(r.states.T).T, rtol=1e-12, atol=1e-15)
 
 
+def test_nonlinear_rejects_unknown_params_naming_the_accepted_keys():
+    """Issue 21, point 4: params={"EI": 20} no longer runs the nominal link in silence."""
+    link = FlexibleLink(TABLE1, 1)
+    with pytest.raises(ValueError, match=r"unknown key 'EI' .*accepted keys are link_length, link_rho, "
+                                         r"link_EI, .*link_damping\. Did you mean 'link_EI'\?"):
+        link.nonlinear(params={"EI": 20})
+    with pytest.raises(ValueError, match=r"'link_ei'.*Did you mean 'link_EI'"):
+        link.nonlinear(params={"link_ei": 20})
+    with pytest.raises(ValueError, match="EI"):                   # a value LinkParams rejects
+        link.nonlinear(params={"link_EI": -1.0})
+    with pytest.raises(TypeError, match="params must be a dict"):
+        link.nonlinear(params=[("link_EI", 20)])
+    with pytest.raises(ValueError, match=r"paper_link\(\).*no parameters.*printed matrices"):
+        paper_link().nonlinear(params={"link_EI": 20})
+    # at simulation time (python-control merges params into the callbacks' dict): the link's
+    # field names without the prefix, and unknown link_* keys, raise the same error ...
+    T = np.linspace(0, 0.1, 6)
+    for bad in ({"EI": 20}, {"link_mass": 1.0}):
+        with pytest.raises(ValueError, match=r"accepted keys are link_length"):
+            ct.input_output_response(link.nonlinear(), T, 0.1, params=bad)
+    # ... while a key of another block of an interconnection passes
+    r = ct.input_output_response(link.nonlinear(), T, 0.1, params={"gain": 2.0})
+    assert np.all(np.isfinite(r.outputs))
+
+
+def test_nonlinear_params_reach_the_plant():
+    """link_EI scales K alone (the shapes do not depend on EI): 4 EI doubles the frequencies."""
+    link = FlexibleLink(TABLE1.replace(damping=0.0), 2)
+    sys = link.nonlinear(params={"link_EI": 4 * TABLE1.EI})
+    assert sys.params["link_EI"] == 4 * TABLE1.EI and sys.params["link_rho"] == TABLE1.rho
+    lin = ct.linearize(sys, np.zeros(sys.nstates), [0.0])
+    w = np.sort(np.abs(np.linalg.eigvals(lin.A).imag))[::2][1:]      # conjugate pairs, rigid pair 0
+    np.testing.assert_allclose(w, 2.0 * link.frequencies(), rtol=1e-6)
+    stiff = FlexibleLink(TABLE1.replace(damping=0.0, EI=4 * TABLE1.EI), 2)
+    ev, ev_stiff = np.linalg.eigvals(lin.A), np.linalg.eigvals(stiff.linear().A)
+    np.testing.assert_allclose(np.sort(ev.imag), np.sort(ev_stiff.imag), rtol=1e-6, atol=1e-6)
+    assert np.abs(ev.real).max() < 1e-6                               # undamped
+    # the nominal system is unchanged
+    assert link.nonlinear().params["link_EI"] == TABLE1.EI
+
+
 # ------------------------------------------------------------ bad input
 @pytest.mark.parametrize("n", [0, -1, MAX_MODES + 1])
 def test_bad_n_modes_value(n):

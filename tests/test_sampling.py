@@ -267,3 +267,45 @@ def test_rk4_step_into_buffers_equals_the_allocating_step():
     k1 = f(0.3, x0)                          # a given k1 is not evaluated again
     x = x0.copy()
     np.testing.assert_array_equal(rk4_step(f, 0.3, x, 1e-2, k1=k1, work=work), want)
+
+
+# ------------------------------------------------------------------ issue 21, point 2
+@pytest.mark.parametrize("which", ["link", "feedthrough", "static"])
+def test_sampled_statespace_is_control_sample_system_with_names(which):
+    """sampled(StateSpace) is a discrete StateSpace: control.sample_system's matrices, names kept."""
+    rng = np.random.default_rng(21)
+    if which == "link":
+        from flexctl import TABLE1, FlexibleLink
+
+        sys = FlexibleLink(TABLE1, 2).linear(name="link")
+    elif which == "feedthrough":
+        sys = random_stable_ss(rng)
+        sys = ct.ss(sys.A, sys.B, sys.C, rng.normal(size=(3, 2)), inputs=sys.input_labels,
+                    outputs=sys.output_labels, states=sys.state_labels, name="plant")
+    else:
+        sys = ct.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), [[2.0, -1.0]], 0,
+                    inputs=["a", "b"], outputs="y", name="gain")
+    dt = 2e-3
+    sd, ref = sampled(sys, dt), ct.sample_system(sys, dt, method="zoh")
+    assert isinstance(sd, ct.StateSpace) and sd.dt == dt == ref.dt
+    for m in "ABCD":
+        assert np.asarray(getattr(sd, m)).shape == np.asarray(getattr(ref, m)).shape
+        np.testing.assert_allclose(getattr(sd, m), getattr(ref, m), rtol=0, atol=1e-12)
+    assert (sd.input_labels, sd.output_labels, sd.state_labels) == \
+        (sys.input_labels, sys.output_labels, sys.state_labels)
+    assert sd.name == sys.name + "$sampled" and sampled(sys, dt, name="d").name == "d"
+    assert (sd.sampling_method, sd.substeps) == ("zoh", None)
+
+
+def test_sampled_link_step_equals_the_continuous_step_at_the_samples():
+    """Independent truth: the continuous link integrated by solve_ivp under a held step."""
+    from flexctl import TABLE1, FlexibleLink
+
+    sys = FlexibleLink(TABLE1, 2).linear()
+    dt = 5e-3
+    t = np.arange(201) * dt
+    res = ct.input_output_response(sampled(sys, dt), t, np.ones_like(t), return_states=True)
+    A, B = np.asarray(sys.A), np.asarray(sys.B)[:, 0]
+    sol = solve_ivp(lambda tt, x: A @ x + B, (0, t[-1]), np.zeros(sys.nstates), t_eval=t,
+                    method="DOP853", rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(res.states, sol.y, rtol=0, atol=1e-9 * np.max(np.abs(sol.y)))

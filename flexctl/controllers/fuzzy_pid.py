@@ -23,6 +23,7 @@ import numpy as np
 from .._guards import check_finite_result
 from .._lazy import control as ct
 from .._ops import clip, where
+from .._pickling import callback
 from .._validate import check_name, check_positive, check_real, show
 from ..controllers.fuzzy import check_universe, fuzzy_block
 
@@ -159,6 +160,18 @@ def fuzzy_pid_step(state, ref, y, kp, ki, kd, kupi, kud, L, L_d, dt, u_max=math.
     return (e, u_pi, y, v, u_d, 1.0), out
 
 
+def _fuzzy_update(consts, t, x, u, params):
+    """``updfcn`` of :func:`fuzzy_pid`: the state at nT + T (:func:`fuzzy_pid_step` on floats)."""
+    r, y = u.tolist()
+    return np.array(fuzzy_pid_step(x.tolist(), r, y, *consts)[0])
+
+
+def _fuzzy_output(consts, t, x, u, params):
+    """``outfcn`` of :func:`fuzzy_pid`: the output at nT."""
+    r, y = u.tolist()
+    return np.array([fuzzy_pid_step(x.tolist(), r, y, *consts)[1]])
+
+
 def fuzzy_pid(kp, ki, kd, kupi, kud, L, dt, *, L_d=None, u_max=None, name=None,
               inputs=("ref", "y"), outputs="u") -> ct.NonlinearIOSystem:
     r"""Discrete-time fuzzy PI+D controller (Sooraksa & Chen; paper eq. 33).
@@ -198,8 +211,9 @@ def fuzzy_pid(kp, ki, kd, kupi, kud, L, dt, *, L_d=None, u_max=None, name=None,
     control.NonlinearIOSystem
         Discrete-time (``dt``) system with inputs ``inputs``, one output and the
         states :data:`FUZZY_PID_STATES`.  Start it from the zero state.  No
-        parameters: the constants live in closures, so nothing can collide in
-        an interconnect's flat parameter namespace.
+        parameters: the constants are bound to module-level callbacks (the
+        block pickles), so nothing can collide in an interconnect's flat
+        parameter namespace.
 
     Notes
     -----
@@ -271,20 +285,10 @@ def fuzzy_pid(kp, ki, kd, kupi, kud, L, dt, *, L_d=None, u_max=None, name=None,
     kp_, ki_, kd_, kupi_, kud_ = g["kp"], g["ki"], g["kd"], g["kupi"], g["kud"]
     umax = math.inf if u_max is None else u_max
 
-    def step(x, u):
-        """One sample: (new state, output) by fuzzy_pid_step on plain floats."""
-        r, y = u.tolist()
-        return fuzzy_pid_step(x.tolist(), r, y, kp_, ki_, kd_, kupi_, kud_, L, L_d, dt, umax)
-
-    def updfcn(t, x, u, params):
-        return np.array(step(x, u)[0])
-
-    def outfcn(t, x, u, params):
-        return np.array([step(x, u)[1]])
-
-    sys = ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=outputs,
-                   states=list(FUZZY_PID_STATES), dt=dt, name=name)
-    # the constants of the closures (read by flexctl.export_c)
+    consts = (kp_, ki_, kd_, kupi_, kud_, L, L_d, dt, umax)
+    sys = ct.nlsys(callback(_fuzzy_update, consts), callback(_fuzzy_output, consts),
+                   inputs=inputs, outputs=outputs, states=list(FUZZY_PID_STATES), dt=dt, name=name)
+    # the constants of the callbacks (read by flexctl.export_c)
     sys.spec = FuzzyPidSpec(kp=kp_, ki=ki_, kd=kd_, kupi=kupi_, kud=kud_, L=L, L_d=L_d, u_max=u_max,
                             dt=dt)
     return sys

@@ -11,10 +11,11 @@ fast flexible part, τ = u_r + u_f:
 
 Each block carries its typed, frozen spec as ``block.spec``; the loops
 (:func:`flexctl.hybrid_loop`), the batch engines (:func:`flexctl.simulate_batch`) and the C
-export (:func:`flexctl.export_c`) read it. Controller constants live in closures, not in
-python-control ``params`` (the params namespace is flat across an interconnect; the link owns
-the ``link_*`` keys): changing ``link_*`` params at simulation time changes the plant but not
-the model the controllers were built from — a deliberate model-mismatch knob.
+export (:func:`flexctl.export_c`) read it. Controller constants are bound to module-level
+callbacks (``flexctl._pickling.callback``: the blocks pickle), not put in python-control
+``params`` (the params namespace is flat across an interconnect; the link owns the ``link_*``
+keys): changing ``link_*`` params at simulation time changes the plant but not the model the
+controllers were built from — a deliberate model-mismatch knob.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import numpy as np
 
 from .._lazy import control as ct
 from .._ops import clip, sign, where
+from .._pickling import callback, picklable
 from .._sentinel import DEFAULT
 from .._validate import (
     check_bool,
@@ -316,6 +318,19 @@ class SmcSpec:
 # --------------------------------------------------------------------------
 # Augmented PD (eq. 22-23)
 # --------------------------------------------------------------------------
+def _pd_output(link, kp, kd, m0, k, n, refd, nonlinear, t, x, u, params):
+    """``outfcn`` of :func:`augmented_pd`: the law is :func:`augmented_pd_torque`, the signals
+    are picked here (``k`` reference inputs, then θ, θ̇, then δ_i, δ̇_i when ``nonlinear``)."""
+    rd, rdd = (u[1], u[2]) if refd else (None, None)
+    r, th, thd = u[0], u[k], u[k + 1]
+    if not nonlinear:
+        return np.array([augmented_pd_torque(r, th, thd, kp, kd, m0, None, rd, rdd)])
+    d = u[k + 2:k + 2 + n]
+    dd = u[k + 2 + n:k + 2 + 2 * n]
+    return np.array([augmented_pd_torque(r, th, thd, kp, kd, link.rigid_inertia(d),
+                                         link.hub_coriolis(d, dd, thd), rd, rdd)])
+
+
 def augmented_pd(link, kp=PdSpec.kp, kd=PdSpec.kd, *, omega=None, zeta=None, nonlinear=True,
                  reference_derivatives=False, name="pd") -> ct.NonlinearIOSystem:
     """Augmented (inverse-dynamics) PD controller of the rigid motion, eq. 22–23.
@@ -350,7 +365,7 @@ def augmented_pd(link, kp=PdSpec.kp, kd=PdSpec.kd, *, omega=None, zeta=None, non
         Static system (no states). Inputs: ``theta_ref`` [rad] (plus
         ``theta_ref_dot`` [rad/s], ``theta_ref_ddot`` [rad/s²]), ``theta``
         [rad], ``theta_dot`` [rad/s] (plus ``delta_i``, ``delta_i_dot``);
-        output ``u_r`` [N·m].
+        output ``u_r`` [N·m]. Picklable.
 
     Raises
     ------
@@ -415,19 +430,8 @@ def augmented_pd(link, kp=PdSpec.kp, kd=PdSpec.kd, *, omega=None, zeta=None, non
     inputs = ref_labels + ["theta", "theta_dot"] + (d_labels + dd_labels if nonlinear else [])
     k = len(ref_labels)
 
-    def outfcn(t, x, u, params):
-        # The law is augmented_pd_torque; only the signals are picked here.
-        rd, rdd = (u[1], u[2]) if refd else (None, None)
-        r, th, thd = u[0], u[k], u[k + 1]
-        if not nonlinear:
-            return np.array([augmented_pd_torque(r, th, thd, kp, kd, m0, None, rd, rdd)])
-        d = u[k + 2:k + 2 + n]
-        dd = u[k + 2 + n:k + 2 + 2 * n]
-        return np.array([augmented_pd_torque(r, th, thd, kp, kd, link.rigid_inertia(d),
-                                             link.hub_coriolis(d, dd, thd), rd, rdd)])
-
-    sys = ct.nlsys(None, outfcn, inputs=inputs, outputs=["u_r"], params={},
-                   name=name)
+    sys = picklable(ct.nlsys(None, callback(_pd_output, link, kp, kd, m0, k, n, refd, nonlinear),
+                             inputs=inputs, outputs=["u_r"], params={}, name=name))
     sys.spec = PdSpec(kp=kp, kd=kd, nonlinear=nonlinear, reference_derivatives=refd, link=link)
     return sys
 
@@ -460,6 +464,33 @@ def coupling_signs(link) -> np.ndarray:
     if not np.all(np.abs(b) > 1e-12 * max(scale, 1e-300)):
         raise ValueError(f"The torque does not couple to every mode: (M^-1)[1:, 0] = {b}.")
     return np.sign(b).astype(int)
+
+
+# Plain-float loops over the modes: these run ~10 times per right-hand-side evaluation of the
+# loop, where numpy's per-call overhead on 1-element arrays would dominate. The laws are
+# smc_surface, pi_smc_torque and pi_smc_rate (one source of truth, shared with
+# flexctl.simulate_batch).
+def _smc_output(n, n_out, n_f, n_states, lam, phi, ki, ks, sign_list, law, t, x, u, params):
+    """``outfcn`` of :func:`pi_smc`: u_f (the per-mode terms f_delta_i when modal), σ_i."""
+    u, x = u.tolist(), (x.tolist() if n_states else [0.0] * n)
+    y = [0.0] * n_out
+    uf = 0.0
+    for i in range(n):
+        s = smc_surface(u[i], u[n + i], lam, phi)
+        y[1 + n_f + i] = s
+        term = pi_smc_torque(s, x[i], ki, ks, sign_list[i], law)
+        if n_f:
+            y[1 + i] = term
+        uf += term
+    y[0] = uf
+    return np.array(y)
+
+
+def _smc_update(n, lam, phi, leak, reset_time, t, x, u, params):
+    """``updfcn`` of :func:`pi_smc`: the integrals' rates."""
+    u, x = u.tolist(), x.tolist()
+    return np.array([pi_smc_rate(smc_surface(u[i], u[n + i], lam, phi), x[i], leak, reset_time)
+                     for i in range(n)])
 
 
 def pi_smc(link, lam=SmcSpec.lam, phi=SmcSpec.phi, ki=SmcSpec.ki, ks=SmcSpec.ks, law=SmcSpec.law, *,
@@ -516,7 +547,7 @@ def pi_smc(link, lam=SmcSpec.lam, phi=SmcSpec.phi, ki=SmcSpec.ki, ks=SmcSpec.ks,
         terms), ``f_delta_1..n`` (modal actuation only) and ``sigma_1..n``
         (the normalized surfaces S_i/Φ); states ``integral_1..n`` (∫σ_i dt,
         s) for ``"paper"``, ``"paper-saturated"`` and ``"zero-offset"``,
-        none for ``"no-integral"`` and ``"sign"``.
+        none for ``"no-integral"`` and ``"sign"``. Picklable.
 
     Raises
     ------
@@ -651,34 +682,14 @@ def pi_smc(link, lam=SmcSpec.lam, phi=SmcSpec.phi, ki=SmcSpec.ki, ks=SmcSpec.ks,
     n_f = len(f_labels)
     n_states = n if spec.has_integral else 0
 
-    # Plain-float loops over the modes: these run ~10 times per right-hand-side
-    # evaluation of the loop, where numpy's per-call overhead on 1-element
-    # arrays would dominate. The laws are smc_surface, pi_smc_torque and
-    # pi_smc_rate (one source of truth, shared with flexctl.simulate_batch).
-    def outfcn(t, x, u, params):
-        u, x = u.tolist(), (x.tolist() if n_states else [0.0] * n)
-        y = [0.0] * n_out
-        uf = 0.0
-        for i in range(n):
-            s = smc_surface(u[i], u[n + i], lam, phi)
-            y[1 + n_f + i] = s
-            term = pi_smc_torque(s, x[i], ki, ks, sign_list[i], law)
-            if n_f:
-                y[1 + i] = term
-            uf += term
-        y[0] = uf
-        return np.array(y)
-
-    def updfcn(t, x, u, params):
-        u, x = u.tolist(), x.tolist()
-        return np.array([pi_smc_rate(smc_surface(u[i], u[n + i], lam, phi), x[i], leak, reset_time)
-                         for i in range(n)])
-
+    # The callbacks (module level: picklable) loop over the modes on plain floats.
+    out = callback(_smc_output, n, n_out, n_f, n_states, lam, phi, ki, ks, sign_list, law)
     if n_states == 0:
-        sys = ct.nlsys(None, outfcn, inputs=d_labels + dd_labels, outputs=outputs,
-                       params={}, name=name)
+        sys = ct.nlsys(None, out, inputs=d_labels + dd_labels, outputs=outputs, params={}, name=name)
     else:
-        sys = ct.nlsys(updfcn, outfcn, inputs=d_labels + dd_labels, outputs=outputs,
+        sys = ct.nlsys(callback(_smc_update, n, lam, phi, leak, reset_time), out,
+                       inputs=d_labels + dd_labels, outputs=outputs,
                        states=[f"integral_{i + 1}" for i in range(n)], params={}, name=name)
+    picklable(sys)
     sys.spec = spec
     return sys

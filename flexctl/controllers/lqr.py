@@ -21,6 +21,7 @@ import numpy as np
 
 from .._guards import check_finite_result
 from .._lazy import control as ct
+from .._pickling import picklable
 from .._validate import (
     check_finite_array,
     check_name,
@@ -179,7 +180,7 @@ def lqr_controller(link, K, name: str = "lqr") -> ct.StateSpace:
         ``delta_1..n``, ``theta_dot``, ``delta_1..n_dot`` (the link's outputs
         of the same names); outputs ``u_r`` = K_θ(θ_d − θ) − K_θ̇ θ̇ (rigid part)
         and ``u_f`` = −Σ K_δi δ_i − Σ K_δ̇i δ̇_i (flexible part), N·m;
-        τ = u_r + u_f = −K(x − θ_d e_θ).
+        τ = u_r + u_f = −K(x − θ_d e_θ). Picklable.
     """
     check_link(link)
     check_name("name", name)
@@ -197,4 +198,4 @@ def lqr_controller(link, K, name: str = "lqr") -> ct.StateSpace:
         D[0 if j in rigid else 1, 1 + j] = -k
     sys = ct.ss(np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((2, 0)), D,
                 inputs=inputs, outputs=["u_r", "u_f"], name=name)
-    return sys
+    return picklable(sys)

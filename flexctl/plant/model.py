@@ -19,6 +19,7 @@ Signals (both :meth:`FlexibleLink.linear` and :meth:`FlexibleLink.nonlinear`)::
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -28,6 +29,7 @@ import scipy.linalg
 from .._guards import check_finite_result
 from .._lazy import control as ct
 from .._ops import dot, mv, nonzero_columns
+from .._pickling import callback, picklable
 from .._validate import (
     check_bool,
     check_choice,
@@ -37,6 +39,7 @@ from .._validate import (
     is_complex,
     show,
 )
+from ..guards import check_param_keys
 from ..plant.beam import ModeShapes
 from ..plant.params import TABLE1, LinkParams
 from ..vocabulary import ACTUATIONS, MAX_MODES, PAYLOADS, SHAPES
@@ -227,6 +230,38 @@ def link_plan(m: LinkArrays) -> dict | None:
 def link_output(x, m: LinkArrays):
     """Outputs (:attr:`FlexibleLink.output_labels`) at states x (2(n+1), *batch), state-first."""
     return mv(m.C, x)
+
+
+def _link_update(link, fixed, modal, t, x, u, params):
+    """``updfcn`` of :meth:`FlexibleLink.nonlinear`: ẋ of the model for ``params``."""
+    model = link if fixed else link._model_for(params)     # paper_link(): params ignored
+    return model.state_derivative(x, u[0], force=u[1:] if modal else None)
+
+
+def _link_outputs(link, fixed, t, x, u, params):
+    """``outfcn`` of :meth:`FlexibleLink.nonlinear`: the output map (φ(L), φ''(0), L) of the model."""
+    model = link if fixed else link._model_for(params)
+    return link_output(x, model._arrays)
+
+
+def _check_link_keys(link, params, strict):
+    """Raise ``ValueError`` for a params key meant for the link that it does not have.
+
+    ``strict``: every key must be one of the link's (``nonlinear(params=...)``). Otherwise (the
+    merged params python-control passes at run time, shared by every block of an
+    interconnection) only the certain mistakes: a LinkParams field without the prefix
+    (``EI``) and an unknown ``link_*`` key.
+    """
+    accepted = () if link._printed else _PARAM_KEYS
+    what = (f"the nonlinear link {link.name!r}" if not link._printed
+            else f"paper_link() (system {link.name!r})")
+    if not strict:
+        params = [k for k in params if isinstance(k, str) and k not in accepted
+                  and (k in _FIELDS or k.startswith(PARAM_PREFIX))]
+        if not params:
+            return
+    check_param_keys(params, accepted, what, "its printed matrices are fixed; use "
+                     "FlexibleLink(LinkParams(...), payload='paper') for a model whose parameters change")
 
 
 def rigid_inertia(m00, G, delta, cols=None):
@@ -615,6 +650,8 @@ class FlexibleLink:
 
     def _model_for(self, params):
         """The model for a python-control params dict (rebuilt when link_* keys change)."""
+        if len(params) != len(self._param_keys):
+            _check_link_keys(self, params, strict=False)
         key = tuple([params.get(k, v) for k, v in zip(self._param_keys, self._key, strict=True)])
         if key == self._key:
             return self
@@ -652,37 +689,77 @@ class FlexibleLink:
                      inputs=inputs, outputs=self.output_labels, states=self.state_labels,
                      name=name or self.name)
 
-    def nonlinear(self, name: str | None = None, actuation: str = "hub") -> ct.NonlinearIOSystem:
+    def nonlinear(self, name: str | None = None, actuation: str = "hub", *,
+                  params=None) -> ct.NonlinearIOSystem:
         """Nonlinear model (Coriolis and centrifugal terms) as a ``control.NonlinearIOSystem``.
 
-        Same signals as :meth:`linear` (``actuation="modal"`` adds the inputs
-        ``f_delta_i``, not physically realizable). Its params are the LinkParams
-        fields with prefix ``link_`` (e.g. ``link_EI``); passing new values to
-        ``control.input_output_response(..., params=...)`` rebuilds the model.
+        Parameters
+        ----------
+        name : str, optional
+            System name (default the link's ``name``).
+        actuation : {"hub", "modal"}, optional
+            ``"modal"`` adds the inputs ``f_delta_i`` (generalized forces on the modal
+            equations, not physically realizable), as :meth:`linear`.
+        params : dict, optional
+            Values of the system's params to start from instead of this link's:
+            keys ``link_<field>`` of :class:`LinkParams` (``link_EI`` [N·m²],
+            ``link_payload_mass`` [kg], …; :meth:`system_params`).
+
+        Returns
+        -------
+        control.NonlinearIOSystem
+            Same signals as :meth:`linear`; its params are the LinkParams fields with
+            prefix ``link_`` (``{}`` for :func:`paper_link`, whose printed matrices
+            are fixed). New values passed to
+            ``control.input_output_response(..., params=...)`` rebuild the model.
+            Picklable (module-level callbacks holding this link).
+
+        Raises
+        ------
+        ValueError
+            If ``params`` has a key that is not one of the ``link_*`` keys (the
+            message lists them: ``{"EI": 20}`` → did you mean ``'link_EI'``?) or a
+            value :class:`LinkParams` rejects. At simulation time, params that name
+            a LinkParams field without the prefix (``EI``) or an unknown ``link_*``
+            key raise the same error (python-control would ignore them and run the
+            nominal link); other keys may belong to other blocks of an
+            interconnection and pass. (:func:`paper_link`'s printed matrices
+            ignore params at simulation time; ``params=`` here raises for it.)
         """
         check_name("name", name, allow_none=True)
         fixed = self._printed
         inputs = self.input_labels(actuation)
         modal = actuation == "modal"
-
-        def updfcn(t, x, u, params):
-            model = self if fixed else self._model_for(params)
-            return model.state_derivative(x, u[0], force=u[1:] if modal else None)
-
-        def outfcn(t, x, u, params):
-            # The output map (φ(L), φ''(0), L) depends on the params too.
-            model = self if fixed else self._model_for(params)
-            return link_output(x, model._arrays)
-
-        return ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=self.output_labels,
-                        states=self.state_labels, params={} if fixed else self.system_params(),
-                        name=name or self.name)
+        own = {} if fixed else self.system_params()
+        if params is not None:
+            if not hasattr(params, "keys"):
+                raise TypeError(f"params must be a dict of parameter name to value, got "
+                                f"{type(params).__name__}.")
+            _check_link_keys(self, params, strict=True)
+            own.update(params)
+            self._model_for(own)          # a value LinkParams rejects raises here
+        return ct.nlsys(callback(_link_update, self, fixed, modal), callback(_link_outputs, self, fixed),
+                        inputs=inputs, outputs=self.output_labels, states=self.state_labels,
+                        params=own, name=name or self.name)
 
     def __repr__(self):
         kind = "paper_link()" if self._printed else (
             f"FlexibleLink({self.params!r}, n_modes={self.n_modes}, shapes={self.shapes!r}, "
             f"payload={self.payload!r})")
         return kind
+
+
+def _picklable_result(method):
+    """``method`` returning :func:`flexctl._pickling.picklable` of its result (same signature, doc)."""
+    @functools.wraps(method)
+    def wrapper(*args, **kwargs):
+        return picklable(method(*args, **kwargs))
+    return wrapper
+
+
+# python-control's StateSpace stores lambdas over itself: linear()'s system gets module-level
+# equivalents, so that it pickles (wrapped here, apart from the method's own code).
+FlexibleLink.linear = _picklable_result(FlexibleLink.linear)
 
 
 #: The paper's printed one-mode matrices (section 5).
