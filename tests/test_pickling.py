@@ -162,3 +162,15 @@ def test_pickled_loops_run_in_a_spawned_process_pool():
         results = [ex.submit(flexctl.simulate, loop, tf=0.3).result() for loop in loops]
     for loop, res in zip(loops, results, strict=True):
         assert np.array_equal(res.outputs, flexctl.simulate(loop, tf=0.3).outputs)
+
+
+def test_a_link_pickles_without_its_params_cache():
+    link = FlexibleLink(TABLE1, 1)
+    sys = link.nonlinear()
+    x = np.array([0.1, 0.01, 0.2, -0.1])
+    stiff = sys.dynamics(0, x, [0.5], {"link_EI": 4 * TABLE1.EI})     # fills the cache
+    assert link._model_cache
+    copy = pickle.loads(pickle.dumps(sys))
+    assert copy.updfcn.args[0]._model_cache == {}
+    assert np.array_equal(copy.dynamics(0, x, [0.5], {"link_EI": 4 * TABLE1.EI}), stiff)
+    assert np.array_equal(copy.dynamics(0, x, [0.5]), sys.dynamics(0, x, [0.5]))

@@ -742,6 +742,12 @@ class FlexibleLink:
                         inputs=inputs, outputs=self.output_labels, states=self.state_labels,
                         params=own, name=name or self.name)
 
+    def __getstate__(self):
+        # pickled without the models built for other params (_model_for's cache, rebuilt on demand)
+        state = self.__dict__.copy()
+        state["_model_cache"] = {}
+        return state
+
     def __repr__(self):
         kind = "paper_link()" if self._printed else (
             f"FlexibleLink({self.params!r}, n_modes={self.n_modes}, shapes={self.shapes!r}, "
