@@ -11,7 +11,9 @@ reading and actuation, the blocks' typed specs (:class:`~flexctl.controllers.hyb
 :class:`~flexctl.controllers.hybrid.SmcSpec`, the fuzzy preset), the solver it needs and the RK4
 step bound. :func:`flexctl.simulate`, :func:`flexctl.simulate_batch` and :func:`flexctl.export_c`
 read it; nothing else is attached to python-control objects except the documented mirrors
-``loop.law``, ``loop.plant`` (and ``loop.vib_sign`` of the fuzzy loop).
+``loop.law``, ``loop.plant`` (and ``loop.vib_sign`` of the fuzzy loop). Every loop pickles, its
+spec included (``pickle.loads(pickle.dumps(loop))`` simulates bit-identically; for a process pool
+or a file): the blocks' callbacks are module-level (``flexctl._pickling``).
 
 The outputs of every loop are the link's, then :data:`CONTROL_OUTPUTS` (``tau``, ``u_r``, ``u_f``,
 ``theta_error``), then the blocks' extra outputs (``f_delta_i``, ``sigma_i``): :func:`loop_outputs`.
