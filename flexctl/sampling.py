@@ -175,7 +175,8 @@ def zoh_step(Ad, Bd, x, u):
 
     ``Ad`` (n, n[, *batch]), ``Bd`` (n, m[, *batch]) from :func:`zoh_matrices`;
     ``x`` (n[, *batch]), ``u`` (m[, *batch]) in the state-first convention of
-    :mod:`flexctl._ops` (used by :func:`sampled` and :func:`flexctl.simulate_batch`).
+    :mod:`flexctl._ops` (used by :func:`flexctl.simulate_batch` and :func:`flexctl.fit_link`;
+    :func:`sampled` returns a discrete ``StateSpace`` with these matrices).
     """
     return mv(Ad, x) + mv(Bd, u)
 
