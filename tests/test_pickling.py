@@ -40,6 +40,7 @@ LOOPS = {
     "pd linear StateSpace": lambda: flexctl.hybrid_loop(LINK, pd=_static_linear_pd(LINK), smc=None,
                                                         plant="linear"),
     "sampled hybrid": lambda: flexctl.sampled_hybrid_loop(LINK),
+    "sampled hybrid linear": lambda: flexctl.sampled_hybrid_loop(LINK, plant="linear"),
     "sampled pd StateSpace": lambda: flexctl.sampled_hybrid_loop(LINK, pd=_static_linear_pd(LINK),
                                                                  smc=None, plant="linear"),
     "fuzzy": lambda: flexctl.fuzzy_loop(LINK),
