@@ -20,6 +20,10 @@ signals (:data:`REFERENCE_SIGNALS`) and ``theta_error`` = θ_d − θ (:data:`ER
 error junction): any python-control system with output ``u_r`` (``u_f``) and such inputs can be
 the PD (the vibration controller), e.g. ``control.tf`` on ``theta_error``.
 
+Every loop pickles, its spec included (``pickle.loads(pickle.dumps(loop))`` simulates
+bit-identically; for a process pool or a file): the blocks' callbacks are module-level
+(``flexctl._pickling``).
+
 The outputs of every loop are the link's, then :data:`CONTROL_OUTPUTS` (``tau``, ``u_r``, ``u_f``,
 ``theta_error``), then the blocks' extra outputs (``f_delta_i``, ``sigma_i``): :func:`loop_outputs`.
 """
@@ -33,6 +37,7 @@ import numpy as np
 
 from ._guards import spectral_radius
 from ._lazy import control as ct
+from ._pickling import picklable
 from ._validate import (
     check_choice,
     check_name,
@@ -103,7 +108,8 @@ class LoopSpec:
         The controller IO systems: ``(pd, smc)`` (continuous, for the sampled hybrid loop:
         ``smc`` None for PD only) or ``(link_d, hub, vib)`` (fuzzy).
     substeps : dict
-        RK4 substeps of the sampled controller blocks (sampled hybrid loop).
+        RK4 substeps of the sampled controller blocks (sampled hybrid loop; None for a
+        ``StateSpace`` block, sampled exactly).
     vib_sign : float or None
         s of τ = u_r + s·u_vib (fuzzy loop).
     """
@@ -141,8 +147,11 @@ def spec_of(sys) -> LoopSpec | None:
 
 def _attach(loop, spec: LoopSpec):
     """Give ``loop`` its spec, the documented mirrors (``law``, ``plant``) and its named
-    ``connection_table`` (:class:`flexctl._wiring.ConnectionTable`)."""
+    ``connection_table`` (:class:`flexctl._wiring.ConnectionTable`); make it picklable."""
     name_connections(loop)
+    picklable(loop)                  # python-control's own closures (flexctl._pickling)
+    for block in spec.blocks:
+        picklable(block)
     loop.spec = spec
     loop.law = spec.law
     loop.plant = spec.plant
@@ -620,19 +629,16 @@ def _controller_substeps(block, dt):
 
 def _sampled_block(block, dt, substeps):
     """``block`` sampled at ``dt`` (:func:`flexctl.sampling.sampled`): exact ZOH for a
-    ``StateSpace`` with states (e.g. a ``control.tf`` PD with a filter), RK4 with
-    :func:`_controller_substeps` otherwise (one substep for a static block, e.g.
-    ``augmented_pd(link, nonlinear=False)``); records the RK4 substeps in ``substeps`` (None
-    for ZOH)."""
+    ``StateSpace`` (a static gain, e.g. ``augmented_pd(link, nonlinear=False)``, stays the same
+    gain; a ``control.tf`` PD with a filter is sampled exactly), RK4 with
+    :func:`_controller_substeps` otherwise; records the RK4 substeps in ``substeps`` (None for
+    ZOH)."""
     if isinstance(block, ct.StateSpace):
         if block.dt is None:        # a static gain's timebase: continuous here
             block = ct.ss(block.A, block.B, block.C, block.D, 0, inputs=block.input_labels,
                           outputs=block.output_labels, name=block.name)
-        if block.nstates:
-            substeps[block.name] = None
-            return sampled(block, dt, name=block.name)
-        substeps[block.name] = 1
-        return sampled(block, dt, method="rk4", substeps=1, name=block.name)
+        substeps[block.name] = None
+        return sampled(block, dt, name=block.name)
     substeps[block.name] = _controller_substeps(block, dt)
     return sampled(block, dt, substeps=substeps[block.name], name=block.name)
 
@@ -662,7 +668,7 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
 
     Returns
     -------
-    control.InterconnectedSystem
+    control.InterconnectedSystem or control.StateSpace
         Discrete-time (``dt``), with the input and output names of
         ``hybrid_loop(link, pd, smc, plant)`` (``theta_ref``; link outputs,
         ``tau``, ``u_r``, ``u_f``, ``theta_error``, and the smc's
@@ -687,7 +693,10 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
     the link's outputs at nT, and τ(nT) = u_r(nT) + u_f(nT) is held over
     [nT, nT + T) (zero-order hold).  The static PD has no state; the sliding
     mode's integral is integrated by RK4 with enough substeps for its reset
-    decay (:func:`~flexctl.pi_smc`'s ``reset_time``).  The
+    decay (:func:`~flexctl.pi_smc`'s ``reset_time``); a ``StateSpace`` block
+    (and the link with ``plant="linear"``) is sampled exactly (ZOH), so that
+    ``plant="linear"``, ``smc=None`` and a ``StateSpace`` pd give a discrete
+    ``StateSpace`` loop.  The
     difference from the continuous loop is the hold: a delay of about T/2.
 
     Examples
