@@ -137,7 +137,10 @@ class TestLinearPd:
     def test_sampled_loop_takes_the_statespace_pd(self):
         link = FlexibleLink(TABLE1, 1)
         loop = sampled_hybrid_loop(link, plant="linear", smc=None)
-        assert loop.spec.substeps == {"pd": 1}
+        # a static StateSpace gain is sampled exactly (ZOH: the same gain), so the loop of the
+        # sampled linear link and the gain is a discrete StateSpace
+        assert loop.spec.substeps == {"pd": None}
+        assert isinstance(loop, ct.StateSpace) and loop.dt == loop.spec.dt
         # the hold delays by about T/2: close to the continuous (exact, StateSpace) loop
         y = simulate(loop, tf=3.0, dt=1e-3).outputs["theta"]
         cont = simulate(hybrid_loop(link, smc=None, plant="linear"), tf=3.0, dt=1e-3)
