@@ -274,6 +274,15 @@ def test_nonlinear_params_change_the_model():
     pickle.loads(pickle.dumps(sys))
 
 
+def test_systems_pickle():
+    plant = LumpedFlexLink(P)
+    x, u = np.array([0.1, 0.05, -0.2, 0.3]), np.array([0.01])
+    for sys in (plant.linear(), plant.linear(outputs="states"), plant.nonlinear()):
+        back = pickle.loads(pickle.dumps(sys))
+        np.testing.assert_array_equal(back._rhs(0.0, x, u), sys._rhs(0.0, x, u))
+        assert back.output_labels == sys.output_labels
+
+
 # ------------------------------------------------------------------ closed loops through simulate
 def pd_loop(plant, kp, kd, linear=False):
     """τ = kp (θ_ref − θ) − kd θ̇, a static python-control gain wired by signal names."""

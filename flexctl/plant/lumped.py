@@ -19,12 +19,12 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from functools import partial
 
 import numpy as np
 
 from .._guards import check_finite_result
 from .._lazy import control as ct
+from .._pickling import callback, picklable
 from .._validate import check_choice, check_finite_array, check_name, check_nonnegative, check_positive
 from ..plant.base import check_out, check_plants
 from ..plant.params import SCALE_RANGE
@@ -321,7 +321,7 @@ class LumpedFlexLink:
         Returns
         -------
         control.StateSpace
-            Input ``tau`` [N·m], states :attr:`state_labels`.
+            Input ``tau`` [N·m], states :attr:`state_labels`. Picklable.
         """
         check_name("name", name, allow_none=True)
         outputs = check_choice("outputs", outputs, LINK_OUTPUTS)
@@ -329,8 +329,9 @@ class LumpedFlexLink:
             C, labels = np.eye(4), self.state_labels
         else:
             C, labels = self._C.copy(), self.output_labels
-        return ct.ss(self._A.copy(), self._B.copy(), C, np.zeros((C.shape[0], 1)), inputs=self.input_labels,
-                     outputs=labels, states=self.state_labels, name=name or self.name)
+        return picklable(ct.ss(self._A.copy(), self._B.copy(), C, np.zeros((C.shape[0], 1)),
+                               inputs=self.input_labels, outputs=labels, states=self.state_labels,
+                               name=name or self.name))
 
     def nonlinear(self, name: str | None = None, *, params=None) -> ct.NonlinearIOSystem:
         """The model as a ``control.NonlinearIOSystem`` whose update is :meth:`rhs`.
@@ -357,7 +358,7 @@ class LumpedFlexLink:
         """
         check_name("name", name, allow_none=True)
         plant = self if params is None else self.with_params(params)
-        return ct.nlsys(partial(_lumped_update, plant), partial(_lumped_output, plant),
+        return ct.nlsys(callback(_lumped_update, plant), callback(_lumped_output, plant),
                         inputs=plant.input_labels, outputs=plant.output_labels,
                         states=plant.state_labels, params=plant.system_params(), name=name or self.name)
 
