@@ -116,6 +116,11 @@ def test_nonlinear_updates_with_rhs(link):
         x, u = rng.normal(scale=0.2, size=p.n_states), rng.normal(size=1)
         np.testing.assert_allclose(sys._rhs(0.0, x, u), p.rhs(x, u), rtol=1e-15, atol=0)
         np.testing.assert_allclose(sys._out(0.0, x, u), p.output(x, u), rtol=1e-15, atol=0)
+    # nonlinear(params=) is the plant with_params gives
+    for p, change in ((link, {"link_EI": 2 * TABLE1.EI}), (LumpedFlexLink(LUMPED), {"link_K_s": 2.6})):
+        x, u = rng.normal(scale=0.2, size=p.n_states), rng.normal(size=1)
+        np.testing.assert_allclose(p.nonlinear(params=change)._rhs(0.0, x, u),
+                                   p.with_params(change).rhs(x, u), rtol=1e-15, atol=0)
 
 
 def test_linear_outputs_states_names_the_states(link):
