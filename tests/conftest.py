@@ -1,4 +1,4 @@
-"""Shared test configuration: headless matplotlib."""
+"""Shared test configuration: headless matplotlib; helpers shared by the tests."""
 
 import os
 
@@ -24,3 +24,23 @@ def assert_cli_fails_with_one_line(argv, capsys):
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "error" in err[0] and "Traceback" not in err[0], err
+
+
+def require_numba():
+    """The numba module, for the tests of the compiled engines (``engine="numba"``).
+
+    numba is in the ``dev`` extra, so ``pip install -e ".[dev]" && pytest`` runs these tests. Where
+    it is missing they are skipped (a user's ``pip install -e .`` plus pytest), except on CI (the
+    environment variable ``CI`` set, as every CI service does): there a missing numba means the
+    install step lost the extra, and about 900 lines of kernels would go untested — the tests fail.
+    """
+    import pytest
+
+    try:
+        import numba
+    except ImportError:
+        if os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no"):
+            pytest.fail("numba is not installed, but CI is set: the numba engine tests must run on CI "
+                        '(numba is in the dev extra: pip install -e ".[dev]")', pytrace=False)
+        pytest.skip('numba not installed (pip install -e ".[dev]" or flexctl[fast])', allow_module_level=True)
+    return numba

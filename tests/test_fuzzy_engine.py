@@ -15,8 +15,9 @@ cases below: 0 (nonlinear, one run: bit-identical), ≤ 2e-14 for θ and the lin
 
 import numpy as np
 import pytest
+from conftest import require_numba
 
-numba = pytest.importorskip("numba", reason="numba not installed (pip install flexctl[fast])")
+numba = require_numba()
 
 import flexctl.sim.batch as batch_module  # noqa: E402
 from flexctl import TABLE1, FlexibleLink  # noqa: E402

@@ -20,6 +20,7 @@ import tracemalloc
 
 import numpy as np
 import pytest
+from conftest import require_numba
 
 import flexctl.sim.batch as batch_module
 from flexctl import TABLE1, FlexibleLink
@@ -257,7 +258,7 @@ def test_chunk_rule_counts_what_a_chunk_holds(monkeypatch, link1, outputs, settl
 
 
 def test_numba_metrics_only_memory_stays_bounded(link1):
-    pytest.importorskip("numba", reason="numba not installed (pip install flexctl[fast])")
+    require_numba()
     simulate_batch("pd", {"kp": [4.0, 5.0]}, link=link1, tf=0.5, outputs=(), engine="numba")
     B = 2000
     res, peak = _peak(lambda: simulate_batch("pd", {"kp": np.linspace(3, 7, B)}, link=link1, tf=10.0,
@@ -298,7 +299,7 @@ def test_rows_into_a_buffer():
 def test_metrics_only_chunks_share_one_theta_buffer(link1, engine):
     """Several chunks (the last one partial) through the one θ buffer: the series path's metrics."""
     if engine == "numba":
-        pytest.importorskip("numba")
+        require_numba()
     params = {"reference": [1.0, 0.5, -1.5, 0.8, 1.2], "hub_kupi": [1.5e-5, 1.2e-5, 1.8e-5, 5e-2, 1.4e-5]}
     kw = dict(link=link1, tf=1.0, engine=engine, max_state=50.0)
     series = simulate_batch("fuzzy", params, outputs=("theta", "tau", "w_tip"), **kw)

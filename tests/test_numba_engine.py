@@ -4,12 +4,17 @@ The numba kernels (flexctl.sim._numba_continuous) are the one allowed second imp
 the continuous loops' math; the numpy engine (flexctl.sim.engine_continuous, itself checked
 against python-control in test_batch.py / test_switching.py) is their truth. Stated agreement:
 relative 1e-12 of each signal's scale (measured: bit-identical on every case below on x86-64;
-summation order may differ elsewhere). Skipped when numba is not installed; the engine
-plumbing without numba is tested at the end (it runs everywhere).
+summation order may differ elsewhere). numba is in the ``dev`` extra, so the README's test line
+runs them; skipped where numba is not installed, failed there on CI (``conftest.require_numba``).
+The engine plumbing without numba is tested at the end (it runs everywhere).
 """
+
+import importlib.util
+import sys
 
 import numpy as np
 import pytest
+from conftest import require_numba
 
 from flexctl import TABLE1, FlexibleLink, paper_link, simulate_batch
 from flexctl.sim import batch as batch_mod
@@ -52,7 +57,7 @@ def _agree(a, b):
                          ids=["pd", "sign", "zero-offset", "paper", "paper-saturated", "mixed-laws",
                               "modal", "rk4-zero-offset", "linear"])
 def test_numba_engine_equals_the_numpy_engine(table1, loop, law, kw):
-    pytest.importorskip("numba", reason="numba not installed (pip install flexctl[fast])")
+    require_numba()
     p = {"kp": [4.0, 5.0, 6.0, 5.5], "reference": [1.0, -0.5, 1.2, 0.8],
          "link_EI": [11.82, 9.0, 14.0, 11.82]}
     a = simulate_batch(loop, p, law=law, link=table1, tf=3.0, outputs="all", engine="numpy", **kw)
@@ -65,7 +70,7 @@ def test_numba_engine_equals_the_numpy_engine(table1, loop, law, kw):
 
 @pytest.mark.parametrize("law", ["zero-offset", "paper-saturated"])
 def test_numba_engine_two_modes_other_links_one_run_and_divergence(law):
-    pytest.importorskip("numba", reason="numba not installed (pip install flexctl[fast])")
+    require_numba()
     two = FlexibleLink(TABLE1, 2)
     for kw in ({"link": two}, {"link": [paper_link(), FlexibleLink(TABLE1, 1)]},
                {"link": two, "params": {"ks": 3.0}}):
@@ -83,7 +88,7 @@ def test_numba_tiles_lanes_crossing_at_different_steps_and_partial_tiles(table1)
     """Lanes of one tile cross |sigma| = 1 at different steps (only those redo the step), the last
     tile is partial (B not a multiple of the lanes) and a chunk spans two kernel blocks; per-run
     plants and controllers (controller_model="plant")."""
-    pytest.importorskip("numba", reason="numba not installed (pip install flexctl[fast])")
+    require_numba()
     from flexctl.sim._numba_continuous import _BLOCK, _LANES
 
     B = _BLOCK + _LANES // 2 + 3                   # two blocks, the last tile partial
@@ -111,7 +116,7 @@ def test_numba_tiles_lanes_crossing_at_different_steps_and_partial_tiles(table1)
 def test_numba_threads_run_chunks_side_by_side_with_the_same_runs(table1, loop, law):
     """numba.get_num_threads() threads take the chunks (the kernels release the GIL): every run,
     metric and divergence flag as on one thread, chunks assembled in order."""
-    numba = pytest.importorskip("numba", reason="numba not installed (pip install flexctl[fast])")
+    numba = require_numba()
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("numba allows one thread here (NUMBA_NUM_THREADS=1)")
     B = 150
@@ -156,3 +161,16 @@ def test_auto_engine_and_numba_without_numba(monkeypatch, table1):
     # the fuzzy loop runs numpy unless a compiled fuzzy kernel exists
     res = simulate_batch("fuzzy", link=table1, tf=0.2, engine="numpy")
     assert res.info["engine"] == "numpy"
+
+
+@pytest.mark.parametrize("ci, outcome", [("true", "fail"), ("1", "fail"), ("", "skip"), ("false", "skip")])
+def test_without_numba_the_engine_tests_skip_for_users_and_fail_on_ci(monkeypatch, ci, outcome):
+    """numba is in the dev extra: a CI run whose install lost it must not skip ~900 lines of kernels."""
+    monkeypatch.setitem(sys.modules, "numba", None)      # import numba -> ImportError
+    monkeypatch.setenv("CI", ci)
+    expected = pytest.fail.Exception if outcome == "fail" else pytest.skip.Exception
+    with pytest.raises(expected, match="numba"):
+        require_numba()
+    monkeypatch.undo()
+    if importlib.util.find_spec("numba") is not None:
+        assert require_numba().__name__ == "numba"      # installed (the dev extra): the module
