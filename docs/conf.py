@@ -2,13 +2,17 @@
 
 Build (from the repository root; about half a minute, nothing is executed)::
 
-    python -m sphinx -W --keep-going -b html docs docs/_build/html
+    python -m sphinx -W --keep-going -b html docs docs/_build/html                       # public site
+    python -m sphinx -t instructor -W --keep-going -b html docs docs/_build/instructor   # + solutions
 
 The API reference is generated from ``flexctl.__all__`` (autosummary, numpydoc docstrings);
-the seven labs are rendered by myst-nb from their committed outputs (``nb_execution_mode =
-"off"``: no notebook runs during the build); the gallery collects ``notebooks/figures/*.png``
-and every figure stored in the labs. The generated sources go to ``docs/_generated/``
-(ignored by git), written by the local extension ``_ext/flexctl_docs.py``.
+the labs are rendered by myst-nb from their committed outputs (``nb_execution_mode = "off"``: no
+notebook runs during the build) — by default the **student edition** (every cell tagged
+``solution`` removed, as ``notebooks/make_student.py`` does), with the tag ``instructor`` the
+**instructor edition** (the committed notebooks, solutions included); the gallery collects
+``notebooks/figures/*.png`` and every figure stored in the labs of that edition. The generated
+sources go to ``docs/_generated/`` (ignored by git), written by the local extension
+``_ext/flexctl_docs.py``.
 """
 
 import os
@@ -61,7 +65,9 @@ myst_heading_anchors = 3
 
 # -- HTML -------------------------------------------------------------------
 html_theme = "alabaster"
-html_title = f"flexctl {release}"
+#: -t instructor: the edition with the labs' solutions (docs/_ext/flexctl_docs.py)
+INSTRUCTOR = tags.has("instructor")  # noqa: F821 - Sphinx provides ``tags`` to conf.py
+html_title = f"flexctl {release}" + (" (instructor edition)" if INSTRUCTOR else "")
 html_static_path = []
 html_theme_options = {"description": "a single flexible-link manipulator on python-control",
                       "page_width": "1100px", "sidebar_width": "230px"}

@@ -2,7 +2,10 @@
 
 One build per session (``python -m sphinx -W --keep-going -b html docs <tmp>``, the README's
 command with another output folder), in a subprocess: about 20 s on 2 cores. The labs are
-rendered from their committed outputs — the build must run no notebook.
+rendered from their committed outputs — the build must run no notebook. That default build is
+the public site, the **student edition**: no solution of a lab (cells tagged ``solution``) may
+appear in it. The **instructor edition** (``-t instructor``, the labs with their solutions) is a
+second full build: marked slow.
 """
 
 import importlib.util
@@ -26,11 +29,10 @@ LABS = sorted((ROOT / "notebooks").glob(flexctl_docs.LAB_GLOB))
 PUBLIC = [n for n in flexctl.__all__ if not n.startswith("__")]
 
 
-@pytest.fixture(scope="module")
-def site(tmp_path_factory):
-    out = tmp_path_factory.mktemp("docs") / "html"
+def _build(out, *options):
+    """``python -m sphinx [options] -W --keep-going -b html docs out`` in a subprocess: (out, log)."""
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-b", "html",
+    proc = subprocess.run([sys.executable, "-m", "sphinx", *options, "-W", "--keep-going", "-b", "html",
                            str(DOCS), str(out)], cwd=ROOT, capture_output=True, text=True,
                           timeout=600)
     seconds = time.perf_counter() - t0
@@ -41,6 +43,19 @@ def site(tmp_path_factory):
 
 def _text(path):
     return path.read_text(encoding="utf-8")
+
+
+def _student(path):
+    return flexctl_docs.edition(nbformat.read(path, as_version=4))
+
+
+#: Text that only the solutions hold: their heading, and the bold "Exercise k." of each answer.
+SOLUTION_MARKS = ("Solutions (instructor version)", "<strong>Exercise 1.</strong>")
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    return _build(tmp_path_factory.mktemp("docs") / "html")
 
 
 def test_the_build_has_no_warning_and_executes_no_notebook(site):
@@ -73,7 +88,7 @@ def test_the_labs_are_rendered_with_their_committed_figures(site):
         page = out / "_generated" / "labs" / f"{path.stem}.html"
         assert page.exists(), path.name
         html = _text(page)
-        nb = nbformat.read(path, as_version=4)
+        nb = _student(path)
         n_png = sum("image/png" in o.get("data", {}) for c in nb.cells if c.cell_type == "code"
                     for o in c.outputs)
         assert html.count("<img") >= n_png, (path.name, html.count("<img"), n_png)
@@ -84,13 +99,54 @@ def test_the_gallery_shows_every_figure(site):
     out, _ = site
     html = _text(out / "_generated" / "gallery.html")
     figures = sorted((ROOT / "notebooks" / "figures").glob("*.png"))
-    n_lab = sum(len(flexctl_docs.lab_figures(nbformat.read(p, as_version=4))) for p in LABS)
+    n_lab = sum(len(flexctl_docs.lab_figures(_student(p))) for p in LABS)
     assert len(figures) >= 6 and n_lab >= 14
     assert html.count("<img") == len(figures) + n_lab
     for path in figures:
         assert path.name in html
     for path in LABS:
         assert f"labs/{path.stem}.html" in html
+
+
+def test_the_public_site_is_the_student_edition(site):
+    out, _ = site
+    pages = {p: _text(p) for p in out.rglob("*.html")}
+    leaks = [(p.name, m) for p, html in pages.items() for m in SOLUTION_MARKS if m in html]
+    assert not leaks, f"solutions on the public site: {leaks}"
+    for path in LABS:
+        html = pages[out / "_generated" / "labs" / f"{path.stem}.html"]
+        assert "Exercises" in html                      # the exercises stay, their answers go
+    labs = pages[out / "_generated" / "labs.html"]
+    assert "Student edition" in labs and '<span class="pre">instructor</span>' in labs   # -t instructor
+    assert f"The {flexctl_docs.count_word(len(LABS))} labs" in labs
+
+
+def test_the_editions_of_a_lab():
+    for path in LABS:
+        nb = nbformat.read(path, as_version=4)
+        solutions = [c for c in nb.cells if "solution" in c.metadata.get("tags", [])]
+        student = flexctl_docs.edition(nb)
+        assert solutions and len(student.cells) == len(nb.cells) - len(solutions)
+        assert not any("solution" in c.metadata.get("tags", []) for c in student.cells)
+        assert student.metadata["flexctl"]["variant"] == "student"
+        assert flexctl_docs.edition(nb, instructor=True) is nb
+    assert [flexctl_docs.count_word(n) for n in (7, 8, 12, 13)] == ["seven", "eight", "twelve", "13"]
+
+
+@pytest.mark.slow
+def test_the_instructor_edition_has_the_solutions(tmp_path):
+    out, log = _build(tmp_path / "instructor", "-t", flexctl_docs.INSTRUCTOR_TAG)
+    assert "build succeeded" in log
+    for path in LABS:
+        html = _text(out / "_generated" / "labs" / f"{path.stem}.html")
+        for mark in SOLUTION_MARKS:
+            assert mark in html, (path.name, mark)
+        nb = nbformat.read(path, as_version=4)
+        n_png = sum("image/png" in o.get("data", {}) for c in nb.cells if c.cell_type == "code"
+                    for o in c.outputs)
+        assert html.count("<img") >= n_png
+    labs = _text(out / "_generated" / "labs.html")
+    assert "Instructor edition" in labs and "(instructor edition)" in labs      # the page and the title
 
 
 def test_escape_bars_escapes_absolute_values_outside_math_and_code():

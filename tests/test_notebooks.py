@@ -290,3 +290,23 @@ def test_measure_evaluates_each_key_after_its_cell_and_leaves_the_notebook_as_it
     assert problems == ["key number 'lost': no code cell contains 'x = 9'"]
     assert [c.source for c in nb.cells][1:] == ["x = 1.5\nprint('one')", "x = 2.5\nprint('two')"]
     assert [o.text for c in nb.cells[1:] for o in c.outputs] == ["one\n", "two\n"]
+
+
+_WORDS = {7: "seven", 8: "eight", 9: "nine", 10: "ten"}
+
+
+def test_the_lab_count_is_the_same_everywhere():
+    """README (the labs section, its course-kit table, the documentation section) and the docs
+    state the number of labs there are, and the course-kit table has a row for each."""
+    word = _WORDS[len(LABS)]
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    labs = readme.split("## Teaching labs", 1)[1].split("\n## ", 1)[0]
+    assert labs.lstrip().startswith(f"{word.capitalize()} Jupyter notebooks")
+    table = labs.split("| lab | time |", 1)[1].split("\n\n", 1)[0]
+    assert [re.match(r"\| `(\w+)` \|", row).group(1) for row in table.splitlines()[2:]] == LABS
+    docs = readme.split("## Documentation", 1)[1].split("\n## ", 1)[0]
+    assert f"the {word} labs" in docs
+    index = (ROOT / "docs" / "index.rst").read_text(encoding="utf-8")
+    assert f"({word} Jupyter labs)" in index
+    for other in set(_WORDS.values()) - {word}:
+        assert f"{other} labs" not in (labs + docs + index).lower()

@@ -6,10 +6,13 @@ Run at Sphinx's ``config-inited`` (before the source files are collected), it wr
 * ``api.rst`` — one autosummary table per group of ``flexctl.__all__`` (the groups are the
   comments of the ``__all__`` list in ``flexctl/__init__.py``), documented by the top-level
   names ``flexctl.X``;
-* ``labs/NN_*.ipynb`` — copies of the committed labs (``notebooks/``), rendered by myst-nb
-  from their stored outputs;
+* ``labs/NN_*.ipynb`` — the labs (``notebooks/``) with their stored outputs, rendered by
+  myst-nb: by default the **student edition** (every cell tagged ``solution`` removed, by
+  ``notebooks/make_student.py``'s :func:`student_version`, the same copy students get); with the
+  Sphinx tag ``instructor`` (``python -m sphinx -t instructor ...``) the **instructor edition**,
+  the committed notebooks with their solutions;
 * ``gallery.rst`` and ``gallery/*.png`` — the figures of ``notebooks/figures/`` and every
-  PNG stored in a lab, each linked to its lab.
+  PNG stored in a lab of that edition, each linked to its lab.
 
 Files are rewritten only when their content changes, so an incremental build stays incremental.
 """
@@ -21,10 +24,38 @@ import hashlib
 import re
 from pathlib import Path
 
-__all__ = ["setup", "api_groups", "lab_figures", "escape_bars"]
+__all__ = ["setup", "api_groups", "lab_figures", "escape_bars", "edition", "count_word"]
 
 #: Lab notebooks rendered in the docs (the pattern of ``notebooks/run_all.py``).
 LAB_GLOB = "[0-9][0-9]_*.ipynb"
+#: The Sphinx tag (``-t instructor``) of the instructor edition: the labs with their solutions.
+INSTRUCTOR_TAG = "instructor"
+_WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten",
+          "eleven", "twelve")
+
+
+def count_word(n: int) -> str:
+    """``n`` in words up to twelve ("eight"), else digits."""
+    return _WORDS[n] if 0 <= n < len(_WORDS) else str(n)
+
+
+def edition(nb, instructor: bool = False):
+    """The lab as the docs show it: the student version (solution cells removed) by default, the
+    committed notebook itself for the instructor edition."""
+    if instructor:
+        return nb
+    import importlib.util
+    import sys
+
+    name = "flexctl_make_student"
+    module = sys.modules.get(name)
+    if module is None:
+        path = Path(__file__).resolve().parents[2] / "notebooks" / "make_student.py"
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return module.student_version(nb)
 
 
 def _write(path: Path, data: bytes | str) -> None:
@@ -201,26 +232,38 @@ def generate(app, config=None) -> None:
         _write(gen / "gallery" / path.name, path.read_bytes())
         g += [f".. figure:: gallery/{path.name}", "   :width: 48%", "",
               f"   ``{path.name}``", ""]
+    instructor = app.tags.has(INSTRUCTOR_TAG)
+    written = set()
     for path in labs:
-        data = path.read_bytes()
-        _write(gen / "labs" / path.name, data)
-        nb = nbformat.reads(data.decode("utf-8"), as_version=4)
+        nb = edition(nbformat.read(path, as_version=4), instructor)
+        _write(gen / "labs" / path.name, nbformat.writes(nb) + "\n")
         title = _title(nb)
         g += [title, "-" * len(title), "", f"From :doc:`labs/{path.stem}`.", ""]
         for i, (cell, heading, png) in enumerate(lab_figures(nb), 1):
             name = f"{path.stem}_{i:02d}.png"
             _write(gen / "gallery" / name, png)
+            written.add(name)
             digest = hashlib.sha1(png).hexdigest()[:8]
             lab = title.split("—")[0].strip()
             g += [f".. figure:: gallery/{name}", "   :width: 48%", "",
                   f"   {lab}, *{heading or title}* (code cell {cell}, figure {i}, ``{digest}``)", ""]
+    for stale in (gen / "gallery").glob("[0-9][0-9]_*.png"):   # figures of the other edition
+        if stale.name not in written:
+            stale.unlink()
     _write(gen / "gallery.rst", "\n".join(g))
     # the lab index: one toctree entry per committed lab
+    which = (["**Instructor edition**: each lab ends with the solutions of its exercises and design",
+              "task (the cells tagged ``solution``). The public site is the student edition, without them",
+              "(``python -m sphinx -W --keep-going -b html docs docs/_build/html``)."] if instructor else
+             ["**Student edition**: the labs without their solutions (the cells tagged ``solution`` are",
+              "removed, as in ``python notebooks/make_student.py``). Instructors build the edition with",
+              "the solutions with ``python -m sphinx -t instructor -W --keep-going -b html docs",
+              "docs/_build/instructor``."])
     t = ["Teaching labs", "=============", "",
-         "The seven labs, rendered from the committed notebooks with their stored outputs",
+         f"The {count_word(len(labs))} labs, rendered from the committed notebooks with their stored outputs",
          "(one full run of ``python notebooks/run_all.py``; the docs build runs no notebook).",
          "Sliders (ipywidgets) need a live kernel: open the notebook in Jupyter to use them.", "",
-         ".. toctree::", "   :maxdepth: 1", ""]
+         *which, "", ".. toctree::", "   :maxdepth: 1", ""]
     t += [f"   labs/{p.stem}" for p in labs]
     _write(gen / "labs.rst", "\n".join(t) + "\n")
 
