@@ -310,3 +310,13 @@ def test_the_lab_count_is_the_same_everywhere():
     assert f"({word} Jupyter labs)" in index
     for other in set(_WORDS.values()) - {word}:
         assert f"{other} labs" not in (labs + docs + index).lower()
+
+
+def test_modal_coordinates_are_labelled_in_m_to_the_three_halves():
+    """w = φ δ in m with ∫φ² dx = 1: φ in m^-1/2 (flexctl.plant.beam: φ⁽ᵏ⁾ in 1/m^(k+1/2)),
+    so δ is in m^3/2 (and m22 = ρ∫φ² + m_p φ(L)² in kg/m makes ½ m22 δ̇² an energy)."""
+    labels = [line for p in PATHS for c in _read(p).cells if c.cell_type == "code"
+              for line in c.source.splitlines() if "set_xlabel" in line or "set_ylabel" in line]
+    delta = [line for line in labels if "delta" in line and "(m" in line]
+    assert delta and all("m$^{3/2}$" in line for line in delta), delta
+    assert all("m$^{-1/2}$" in line for line in labels if "varphi_i(x)$" in line)
