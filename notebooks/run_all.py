@@ -150,7 +150,7 @@ def finalize(nb, mode: str = "full"):
 # ------------------------------------------------------------------ key numbers
 #: Marker of the line a probe cell prints (JSON of the measured key numbers).
 _PROBE_MARK = "<flexctl-key-numbers>"
-#: Metadata flag of the probe cells inserted by :func:`execute` (removed after the run).
+#: Metadata flag of the probe cells inserted by :func:`measure` (removed after the run).
 _PROBE_META = "flexctl_probe"
 
 
