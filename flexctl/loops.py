@@ -47,7 +47,7 @@ __all__ = ["CONTROL_OUTPUTS", "LOOP_KINDS", "loop_outputs", "LoopSpec", "spec_of
 #: Outputs every loop adds after the link's: hub torque, its two parts, hub error.
 CONTROL_OUTPUTS = ("tau", "u_r", "u_f", "theta_error")
 #: What a :class:`LoopSpec` can describe.
-LOOP_KINDS = ("hybrid", "pd", "sampled-hybrid", "fuzzy", "lqr")
+LOOP_KINDS = ("hybrid", "pd", "sampled-hybrid", "fuzzy", "lqr", "lqg")
 
 
 def loop_outputs(link, kind: str = "hybrid", actuation: str = "hub") -> list[str]:

@@ -31,6 +31,8 @@ LAYERS = {
     "rig": 7,            # identification and C export
     "cli": 8,
 }
+#: Modules above their package's layer: the controller registry and LQG build closed loops.
+MODULE_LAYERS = {("controllers", "registry"): 3, ("controllers", "lqg"): 3}
 
 #: Public names of the modules that were split, as their __all__ read before 0.2.
 SPLIT_BEFORE = {
@@ -92,7 +94,7 @@ def test_every_module_has_a_layer_and_imports_only_its_own_or_lower_ones():
     bad = []
     for path, rel in _modules():
         assert rel[0] in LAYERS, f"{path}: not in the layer table of tests/test_layout.py"
-        mine = LAYERS[rel[0]]
+        mine = MODULE_LAYERS.get(rel[:2], LAYERS[rel[0]])
         exempt = _compat_lines(path)
         for line, head in _imports(path, rel):
             if head in LAYERS and LAYERS[head] > mine and line not in exempt:
