@@ -26,7 +26,7 @@ without numpy); the factories import the loops when called. It sits at the loops
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from ..vocabulary import ACTUATIONS, COMPARE_CONTROLLERS, LAW_DESCRIPTIONS, SMC_LAWS
 
@@ -77,6 +77,8 @@ class Controller:
         Other accepted names (the sweep's spellings).
     compared : bool
         In :func:`flexctl.compare`'s default set.
+    initial_state : callable or None
+        ``initial_state(loop) -> x0`` of its python-control runs (None: the zero state, at rest).
     """
 
     name: str
@@ -90,7 +92,7 @@ class Controller:
     c_export: bool = False
     aliases: tuple = ()
     compared: bool = False
-    extra: dict = field(default_factory=dict)
+    initial_state: Callable | None = None
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name.strip():
@@ -247,6 +249,10 @@ def _lqg_loop(link, spec=None, *, plant="nonlinear", dt=1e-3):
     return lqg_loop(link, spec, plant=plant)
 
 
+def _lqg_start(loop):
+    return loop.x0          # at rest, the stationary covariance: the time-invariant LQG
+
+
 _SWEEP_NAME = {"zero-offset": "hybrid"}       # the sweep's spelling of the default law
 
 
@@ -281,7 +287,7 @@ def _register_shipped():
                         "lqr", _lqr_loop, _lqr_spec, aliases=("lqr",)))
     register(Controller("LQG", "LQR on a Kalman estimate from theta and y_tip "
                         "(create_estimator_iosystem + create_statefbk_iosystem)", "lqg",
-                        _lqg_loop, _lqg_spec, aliases=("lqg",)))
+                        _lqg_loop, _lqg_spec, aliases=("lqg",), initial_state=_lqg_start))
 
 
 _register_shipped()

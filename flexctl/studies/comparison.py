@@ -17,6 +17,7 @@ import numpy as np
 
 from .._trace import ResponseMap
 from .._validate import check_choice, check_int, check_nonnegative, check_positive, check_real, show
+from ..controllers import registry
 from ..guards import warn_reference
 from ..plant.model import FlexibleLink, paper_link
 from ..plant.params import TABLE1
@@ -40,8 +41,9 @@ __all__ = ["compare", "CompareResult", "CONTROLLERS", "CLAIM_HYBRIDS", "PLANT_CH
            "PAPER_CLAIMS", "OWN_HYBRID_CLAIMS", "plant_links", "check_claims", "claims_by_reading",
            "verdict", "short_verdict", "verdict_by_reading", "reading", "metrics_rows", "ENGINES"]
 
-#: Controllers compared (:data:`flexctl.vocabulary.COMPARE_CONTROLLERS`): key → (family,
-#: SMC law or None, actuation).
+#: Controllers compared by default (:data:`flexctl.vocabulary.COMPARE_CONTROLLERS`, registered
+#: in :mod:`flexctl.controllers.registry` with ``compared=True``): key → (family, SMC law or
+#: None, actuation). ``compare(controllers=...)`` takes any registered name.
 CONTROLLERS = COMPARE_CONTROLLERS
 #: The paper's numbers (section 5 and conclusions), by controller family.
 PAPER_CLAIMS = {
@@ -49,12 +51,15 @@ PAPER_CLAIMS = {
     "fuzzy": {"settling_time": 4.7, "steady_state_error": 0.1},
 }
 def reading(controller: str) -> str:
-    """How a controller of :data:`CONTROLLERS` is read: actuation and law, in words."""
-    fam, law, act = CONTROLLERS[controller]
+    """How a registered controller is read: actuation and law, in words."""
+    c = registry.get(controller)
+    fam, law, act = c.key
     if fam == "fuzzy":
         return "hub motor, fuzzy stand-in (flexctl's scalings)"
     if fam == "pd":
         return "hub motor, PD only"
+    if fam != "hybrid":
+        return f"hub motor, {c.description}"
     where = ("modal force (not physically realizable)" if act == "modal" else "hub motor")
     what = {"zero-offset": "flexctl zero-offset (not in the paper)"}.get(law, f"{law} law"
                                                                             if law in ("paper", "sign")
@@ -80,18 +85,10 @@ def plant_links(plant: str = "both", params=None, n_modes: int = 1) -> dict[str,
     return out
 
 
-def _build_loop(link, family, law, actuation, dt, preset):
-    from ..controllers.hybrid import pi_smc
-    from ..loops import hybrid_loop
-
-    if family == "hybrid":
-        return hybrid_loop(link, smc=pi_smc(link, law=law, actuation=actuation), actuation=actuation)
-    if family == "pd":
-        return hybrid_loop(link, smc=None)
-    from ..loops import fuzzy_loop
-
-    hub, vib = preset.blocks(dt)
-    return fuzzy_loop(link, hub, vib, dt=dt)
+def _build_loop(link, ctrl, dt, preset):
+    """The python-control loop of a registered controller (the fuzzy one with ``preset``)."""
+    c = registry.get(ctrl)
+    return c.loop(link, preset if c.family == "fuzzy" else None, dt=dt)
 
 
 @dataclass
@@ -169,7 +166,7 @@ def metrics_rows(metrics: dict, responses: dict | None = None, reference: float 
     """
     rows = []
     for (plant, ctrl), m in metrics.items():
-        fam, law, act = CONTROLLERS[ctrl]
+        fam, law, act = registry.get(ctrl).key
         claim = PAPER_CLAIMS.get(fam, {})
         rows.append({
             "plant": plant,
@@ -309,16 +306,22 @@ def _figures(responses, plants, controllers, reference, band, lengths=None):
 
 
 def _batch_groups(ctrls):
-    """Controllers grouped by loop structure: the runs of a group can share one simulate_batch call."""
+    """Controllers grouped by loop structure: the runs of a group can share one simulate_batch call.
+
+    Only controllers with a batch run (``registry.get(c).batch``); the others run on the
+    python-control path.
+    """
     groups = {}
     for c in ctrls:
-        fam, law, act = CONTROLLERS[c]
-        if fam in ("fuzzy", "pd"):
-            key = fam
-        elif law == "sign":
+        run = registry.get(c).batch
+        if run is None:
+            continue
+        if run.loop in ("fuzzy", "pd"):
+            key = run.loop
+        elif run.law == "sign":
             key = "sign"
         else:
-            key = "modal" if act == "modal" else "hybrid"
+            key = "modal" if run.actuation == "modal" else "hybrid"
         groups.setdefault(key, []).append(c)
     return groups
 
@@ -370,7 +373,7 @@ def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, wor
         # four PI-law runs of a plant against the rest), not one call of 8 runs on one core.
         split = len(members) > 1 and len(cases) <= SCALAR_AUTO_MAX_RUNS and len(links) > 1
         for part in ([[cs for cs in cases if cs[0] == p] for p in links] if split else [cases]):
-            laws = [CONTROLLERS[c][1] for _, c in part]
+            laws = [registry.get(c).batch.law for _, c in part]
             kw = dict(link=[links[p] for p, _ in part], tf=tf, params={"reference": reference},
                       outputs="all", band=band, residual_after=res_after)
             if key == "fuzzy":
@@ -479,27 +482,31 @@ def _simulate_all(links, ctrls, engine, tf, dt, reference, band, res_after, say,
     """Every (plant, controller) response of :func:`compare` and its metrics: (responses, metrics, timings).
 
     ``engine="batch"``: :func:`_simulate_batches` (``while_waiting`` runs while its workers
-    simulate); ``"python-control"``: one ``simulate`` per loop, here.
+    simulate) for the controllers with a batch run; ``"python-control"`` (and, with
+    ``"batch"``, every controller without a batch run, e.g. LQG): one ``simulate`` per loop,
+    here (timings under ``(plant, controller)``).
     """
-    from ..sim.simulation import simulate
-
     responses, metrics, timings = {}, {}, {}
-    if engine == "batch":
+    found = {}
+    if engine == "batch" and any(registry.get(c).batch is not None for c in ctrls):
         found, timings = _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say,
                                            workers, preset, show_bar, while_waiting=while_waiting)
-    total = len(links) * len(ctrls)
+    total = sum(1 for p in links for c in ctrls if (p, c) not in found)
     k = 0
     for pname, link in links.items():
         for ctrl in ctrls:
-            if engine == "batch":
+            if (pname, ctrl) in found:
                 resp = found[(pname, ctrl)]
             else:
+                from ..sim.simulation import simulate
+
                 k += 1
-                fam, law, act = CONTROLLERS[ctrl]
-                say(f"[{k}/{total}] {ctrl} on the {pname} plant")
+                say(f"[{k}/{total}] {ctrl} on the {pname} plant (python-control)")
                 t0 = time.perf_counter()
-                loop = _build_loop(link, fam, law, act, dt, preset)
-                resp = simulate(loop, tf=tf, reference=reference)
+                loop = _build_loop(link, ctrl, dt, preset)
+                init = registry.get(ctrl).initial_state
+                resp = simulate(loop, tf=tf, reference=reference,
+                                initial_state=None if init is None else init(loop))
                 timings[(pname, ctrl)] = time.perf_counter() - t0
             responses[(pname, ctrl)] = resp
             metrics[(pname, ctrl)] = step_metrics(resp, reference, band, residual_after=res_after)
@@ -525,7 +532,10 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     dt : float, optional
         Sample period of the fuzzy (PI+D)² loop, s (> 0).
     controllers : list of str, optional
-        Subset of :data:`CONTROLLERS` (default all).
+        Registered controllers (:func:`flexctl.controllers.registry.names`, or their aliases;
+        default :data:`CONTROLLERS`, the paper's set). One without a batch run (``LQR``,
+        ``LQG``) runs on the python-control path whatever ``engine``; its timing is under
+        ``(plant, controller)``.
     reference : float, optional
         Step height, rad (finite, non-zero).
     band : float, optional
@@ -608,7 +618,8 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
             raise TypeError(f"{nm} must be a sequence of format names (str), got {show(v)}.")
     if controllers is not None and (not isinstance(controllers, (list, tuple))
                                     or not all(isinstance(c, str) for c in controllers)):
-        raise TypeError(f"controllers must be a list of names of CONTROLLERS, got {show(controllers)}.")
+        raise TypeError(f"controllers must be a list of registered controller names, got "
+                        f"{show(controllers)}.")
     if progress is not None and not callable(progress) and not isinstance(progress, bool):
         raise TypeError(f"progress must be None, a bool or a callable, got {type(progress).__name__}.")
     engine = check_choice("engine", engine, ENGINES)
@@ -616,9 +627,8 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         check_choice("format", f, FORMATS)
     for f in fig_formats:
         check_choice("figure format", f, FIG_FORMATS)
-    ctrls = list(CONTROLLERS) if controllers is None else list(controllers)
-    for c in ctrls:
-        check_choice("controller", c, tuple(CONTROLLERS))
+    ctrls = list(CONTROLLERS) if controllers is None else list(
+        dict.fromkeys(registry.get(c).name for c in controllers))   # unknown: ValueError listing them
     links = plant_links(plant, params, n_modes)
     from ..controllers.presets import PAPER_FUZZY, FuzzyPreset
 

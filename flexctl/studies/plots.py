@@ -1,9 +1,10 @@
 """Figures of flexctl: one palette, one style per controller, the same in every figure.
 
 :data:`PALETTE` maps a controller — its family, sliding-mode law and actuation, the triple of
-:data:`flexctl.vocabulary.COMPARE_CONTROLLERS` — to one colour, line style and width;
-:func:`style` finds it from any name flexctl uses for a controller (a :func:`flexctl.compare`
-key, a :func:`flexctl.sweep` controller, a law name as lab 04 uses them, or the triple itself).
+:attr:`flexctl.controllers.registry.Controller.key` — to one colour, line style and width;
+:func:`style` finds it from any name flexctl uses for a controller (a registered name or alias
+of :mod:`flexctl.controllers.registry`, a law name as lab 04 uses them, or the triple itself;
+a registered controller without a palette entry draws in :data:`UNLISTED_STYLE`).
 :func:`flexctl.compare`, :func:`flexctl.analyze`, :func:`flexctl.sweep` and the CLI draw with the
 functions below, so a controller has the same look in the paper's figures, the sweep maps and
 the labs.
@@ -44,16 +45,14 @@ from pathlib import Path
 import numpy as np
 
 from ..vocabulary import (
-    COMPARE_CONTROLLERS,
     FIG_FORMATS,
     PARAMETER_LABELS,
     PI_LAWS,
     SMC_LAWS,
-    SWEEP_CONTROLLERS,
 )
 
 __all__ = ["PALETTE", "style", "label", "controller_key", "DPI", "INITIAL_WINDOW",
-           "CHATTERING_LAWS", "CHATTER_WINDOW", "moving_window", "RLOCUS_ZOOM_REACH",
+           "UNLISTED_STYLE", "CHATTERING_LAWS", "CHATTER_WINDOW", "moving_window", "RLOCUS_ZOOM_REACH",
            "tracking", "vibration", "torque", "errors", "compare_figures", "pzmap", "bode",
            "rlocus", "sweep_map", "parameter_label", "save", "SWEEP_METRICS"]
 
@@ -89,9 +88,9 @@ for (_f, _law, _a), _st in list(PALETTE.items()):
     if _f == "hybrid" and _a == "hub" and (_f, _law, "modal") not in PALETTE:
         PALETTE[(_f, _law, "modal")] = {**_st, "lw": _st["lw"] + 0.6}
 
-#: Lab and shorthand names of controllers → their (family, law, actuation).
-_ALIASES = {"PD only": ("pd", None, "hub"), "pd": ("pd", None, "hub"),
-            "fuzzy": ("fuzzy", None, "hub"), "lqr": ("lqr", None, "hub"), "LQR": ("lqr", None, "hub")}
+#: The style of a registered controller whose (family, law, actuation) has no entry above
+#: (:func:`flexctl.controllers.registry.register` needs no edit here).
+UNLISTED_STYLE = {"color": _TAB["pink"], "ls": "-", "lw": 1.4}
 
 
 def controller_key(name) -> tuple:
@@ -100,32 +99,29 @@ def controller_key(name) -> tuple:
     Parameters
     ----------
     name : str or tuple
-        A key of :data:`flexctl.vocabulary.COMPARE_CONTROLLERS` (``"hybrid (no-integral)"``), of
-        :data:`flexctl.vocabulary.SWEEP_CONTROLLERS` (``"hybrid"`` is the zero-offset law,
-        ``"hybrid-paper"``, ``"fuzzy"``, ``"pd"``), a law name (``"paper"``, ``"sign"``, …: the
-        hybrid with the hub motor, as lab 04 names them), ``"PD only"``, ``"lqr"``, or the
-        triple itself.
+        A registered controller (:func:`flexctl.controllers.registry.names`, e.g.
+        ``"hybrid (no-integral)"``, ``"PD only"``, ``"LQG"``) or one of its aliases (the sweep's
+        ``"hybrid"`` — the zero-offset law —, ``"hybrid-paper"``, ``"fuzzy"``, ``"pd"``, ``"lqr"``),
+        a law name (``"paper"``, ``"sign"``, …: the hybrid with the hub motor, as lab 04 names
+        them), or the triple itself.
 
     Raises
     ------
     KeyError
         For a name that names no controller.
     """
+    from ..controllers import registry
+
     if isinstance(name, tuple):
         key = name
-    elif name in COMPARE_CONTROLLERS:
-        key = COMPARE_CONTROLLERS[name]
-    elif name in _ALIASES:
-        key = _ALIASES[name]
-    elif name in SWEEP_CONTROLLERS:
-        loop, law = SWEEP_CONTROLLERS[name]
-        key = (loop, law if loop == "hybrid" else None, "hub")
-    elif isinstance(name, str) and ("hybrid", name, "hub") in PALETTE:
+    elif isinstance(name, str) and ("hybrid", name, "hub") in PALETTE and name not in registry.aliases():
         key = ("hybrid", name, "hub")
     else:
-        raise KeyError(f"{name!r} names no controller of flexctl's palette; use a compare "
-                       f"controller ({', '.join(COMPARE_CONTROLLERS)}), a sweep controller "
-                       f"({', '.join(SWEEP_CONTROLLERS)}) or a law name.")
+        try:
+            return registry.get(name).key
+        except ValueError as exc:
+            raise KeyError(f"{name!r} names no controller of flexctl's palette ({exc}); or use a "
+                           "law name.") from None
     if key not in PALETTE:
         raise KeyError(f"{key!r} is not in flexctl.studies.plots.PALETTE.")
     return key
@@ -134,7 +130,7 @@ def controller_key(name) -> tuple:
 def style(name) -> dict:
     """Line style of a controller (a copy of its :data:`PALETTE` entry: color, ls, lw, and for
     PD only zorder and markers, drawn on top of the curve it coincides with)."""
-    return dict(PALETTE[controller_key(name)])
+    return dict(PALETTE.get(controller_key(name), UNLISTED_STYLE))
 
 
 def label(name) -> str:

@@ -55,6 +55,7 @@ from .._validate import (
     check_real,
     show,
 )
+from ..controllers import registry
 from ..guards import warn_reference
 from ..plant.model import PARAM_PREFIX, FlexibleLink, default_link, paper_link
 from ..plant.params import LinkParams
@@ -192,13 +193,24 @@ def _controllers(controllers):
     elif isinstance(controllers, (Sequence, set, frozenset)) and not isinstance(controllers, bytes):
         names = list(controllers)
     else:
-        raise TypeError(f"controllers must be a name or a sequence of names of SWEEP_CONTROLLERS, got "
-                        f"{show(controllers)}.")
+        raise TypeError(f"controllers must be a name or a sequence of names of registered controllers, "
+                        f"got {show(controllers)}.")
     if not names:
         raise ValueError("controllers must name at least one controller.")
     for c in names:
-        check_choice("controllers", c, tuple(SWEEP_CONTROLLERS) + ("all",))
+        if c != "all":
+            registry.get(c)          # unknown: ValueError listing the registered ones
     return list(dict.fromkeys(names))
+
+
+#: Parameters of a controller without a batch run (the python-control path): the step and the link.
+PYTHON_CONTROL_PARAMS = ("reference", *(PARAM_PREFIX + f for f in LinkParams.__dataclass_fields__))
+
+
+def _params_of(name):
+    """Names a sweep controller takes in its grid (:func:`flexctl.sim.batch.batch_params`)."""
+    run = registry.get(name).batch
+    return PYTHON_CONTROL_PARAMS if run is None else batch_params(run.loop, run.law)
 
 
 def _qmc_unit(sampler, d, n, seed):
@@ -288,12 +300,59 @@ def _subset(params, idx):
     return {k: (v[idx] if np.ndim(v) else v) for k, v in params.items()}
 
 
+def _simulate_python_control(task, idx):
+    """The runs ``idx`` of a controller without a batch run: ``simulate`` of its registered loop."""
+    from ..sim.batch import _model
+    from ..sim.metrics import step_metrics
+    from ..sim.simulation import SimulationError, simulate
+
+    ctrl = registry.get(task["controller"])
+    n = idx.size
+    params = _subset(task["params"], idx)
+    metrics = {k: np.full(n, np.nan) for k in _METRICS}
+    diverged = np.zeros(n, dtype=bool)
+    outputs, times = {}, None
+    full = {k: np.broadcast_to(np.asarray(v, dtype=float), (n,)).copy() for k, v in params.items()}
+    full.setdefault("reference", np.ones(n))
+    for j in range(n):
+        ref = float(full["reference"][j])
+        link = _model(task["link"], {k: float(v[j]) for k, v in full.items() if k != "reference"})
+        loop = ctrl.loop(link, plant=task["plant"], dt=task["dt"])
+        x0 = None if ctrl.initial_state is None else ctrl.initial_state(loop)
+        try:
+            resp = simulate(loop, tf=task["tf"], reference=ref, initial_state=x0)
+        except SimulationError:
+            diverged[j] = True
+            continue
+        m = step_metrics(resp, ref, task["band"], residual_after=task["residual_after"])
+        for k in _METRICS:
+            metrics[k][j] = getattr(m, k)
+        if task["npz"]:
+            times = np.asarray(resp.time)
+            for s_ in task["series"]:
+                y = np.asarray(resp.outputs[resp.output_labels.index(s_)])
+                outputs.setdefault(s_, np.full((n, y.size), np.nan))[j] = y
+
+    class _Result:               # the fields of a BatchResult that _run_chunk reads
+        pass
+
+    res = _Result()
+    res.metrics, res.diverged, res.params = metrics, diverged, full
+    res.info = {"n_models": n}
+    res.time = np.zeros(0) if times is None else times
+    res.outputs = outputs
+    return res
+
+
 def _simulate(task, idx):
+    if task["loop"] is None:
+        return _simulate_python_control(task, idx)
     return simulate_batch(task["loop"], _subset(task["params"], idx), law=task["law"], link=task["link"],
                           plant=task["plant"], tf=task["tf"], dt=task["dt"],
                           controller_model=task["controller_model"],
                           outputs=task["series"] if task["npz"] else (),
-                          residual_after=task["residual_after"], band=task["band"])
+                          residual_after=task["residual_after"], band=task["band"],
+                          actuation=task.get("actuation", "hub"))
 
 
 def _run_points(task, idx, found):
@@ -492,8 +551,7 @@ def _columns(points, names, task_params):
     """The table's columns, in the order of the former (result-ordered) table."""
     cols = ["controller", "point", *points]
     for c in names:
-        loop, law = SWEEP_CONTROLLERS[c]
-        bp = batch_params(loop, law)
+        bp = _params_of(c)
         given = task_params[c]
         keys = (["reference"] + [k for k in bp if k != "reference" and not k.startswith(PARAM_PREFIX)]
                 + [k for k in bp if k.startswith(PARAM_PREFIX) and k in given])
@@ -519,12 +577,19 @@ def _prepare(study, link):
     tasks, task_params = [], {}
     residual_after = residual_window(tf) if study["residual_after"] is None else study["residual_after"]
     for c in names:
-        loop, law = SWEEP_CONTROLLERS[c]
-        params = {**base, **_resolve(points, link, batch_params(loop, law), c)}
+        run = registry.get(c).batch
+        loop, law, actuation = (None, None, "hub") if run is None else (run.loop, run.law, run.actuation)
+        params = {**base, **_resolve(points, link, _params_of(c), c)}
+        if run is None and study["controller_model"] == "nominal" and any(
+                k.startswith(PARAM_PREFIX) for k in params):
+            raise ValueError(f"controller {c!r} has no batch run: it runs on the python-control path, "
+                             "where its controller is designed on each point's link; sweep link "
+                             "parameters with controller_model='plant'.")
         task_params[c] = params
         for k, b0 in enumerate(range(0, P, study["chunk"])):
             rows = slice(b0, min(P, b0 + study["chunk"]))
-            tasks.append({"controller": c, "rows": rows, "loop": loop, "law": law, "link": link,
+            tasks.append({"controller": c, "rows": rows, "loop": loop, "law": law,
+                          "actuation": actuation, "link": link,
                           "params": {k2: (v[rows] if np.ndim(v) else v) for k2, v in params.items()},
                           "plant": study["plant"], "tf": tf, "dt": dt,
                           "controller_model": study["controller_model"],
@@ -867,10 +932,13 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, sampler="random"
         the design is the full grid (the product of the value lists; at most
         :data:`MAX_POINTS` points).
     controllers : str or sequence of str, optional
-        Names of :data:`SWEEP_CONTROLLERS` (``"hybrid"`` is the zero-offset
-        law; also ``"hybrid-paper"``, ``"hybrid-paper-saturated"``, ``"hybrid-no-integral"``,
-        ``"hybrid-sign"``, ``"fuzzy"``, ``"pd"``)
-        or ``"all"`` (hybrid, fuzzy, pd).
+        Registered controllers (:func:`flexctl.controllers.registry.names` or an alias:
+        ``"hybrid"`` is the zero-offset law; also ``"hybrid-paper"``,
+        ``"hybrid-paper-saturated"``, ``"hybrid-no-integral"``, ``"hybrid-sign"``, ``"fuzzy"``,
+        ``"pd"``, ``"lqr"``, ``"lqg"``, or compare's names) or ``"all"`` (hybrid, fuzzy, pd).
+        A controller without a batch run (LQR, LQG) runs on the python-control path,
+        :func:`flexctl.simulate` of its registered loop once per point (far slower; its grid
+        takes ``reference`` and ``link_*`` keys, the latter with ``controller_model="plant"``).
     monte_carlo : int, optional
         Draw this many points uniformly over [min, max] of each grid entry
         (``numpy.random.default_rng(seed)``) instead of the grid.
