@@ -27,7 +27,6 @@ from .vocabulary import (
     PLANT_CHOICES,
     SAMPLERS,
     SHAPES,
-    SWEEP_CONTROLLERS,
 )
 
 __all__ = ["main", "build_parser"]
@@ -148,7 +147,8 @@ def _compare(args, headless: bool) -> int:
     fig_formats = _fig_formats(args)
     res = compare(args.out, plant=args.plant, tf=args.tf, dt=args.dt, formats=formats,
                   fig_formats=fig_formats, progress=None if args.quiet else _progress,
-                  engine=args.engine, params=params, n_modes=args.modes, keep_figures=False)
+                  engine=args.engine, params=params, n_modes=args.modes, keep_figures=False,
+                  controllers=args.controllers)
     for line in short_verdict(res.claims, args.out, fig_formats, formats, args.verbose,
                               rows=res.rows, tf=args.tf, n_modes=args.modes, params=args.params):
         print(line)
@@ -268,12 +268,20 @@ def _sweep_summary(res, args, t0):
 
 def cmd_export(args) -> int:
     """Write the sampled controller as C99 (one header, one source) into a folder."""
+    from .controllers import registry
     from .controllers.hybrid import augmented_pd, pi_smc
     from .loops import fuzzy_loop, sampled_hybrid_loop
     from .rig.codegen import export_c
 
+    ctrl = registry.get(args.controller)       # choices: the registered controllers with c_export
+    law = args.law or ctrl.law
+    if args.law is not None and ctrl.family != "hybrid":
+        raise CLIError(f"--law applies to the hybrid controllers, not {args.controller!r}")
+    if args.law is not None and args.controller != "hybrid" and args.law != ctrl.law:
+        raise CLIError(f"{args.controller!r} is the {ctrl.law} law; --law {args.law} goes with "
+                       "--controller hybrid")
     link, _ = _link_from_args(args)
-    if args.controller == "fuzzy":
+    if ctrl.family == "fuzzy":
         given = [o for o in ("kp", "kd", "lam", "phi", "ki", "ks", "washout") if getattr(args, o) is not None]
         if given:
             raise CLIError(f"--{given[0]} applies to the hybrid and pd controllers; the fuzzy "
@@ -283,10 +291,10 @@ def cmd_export(args) -> int:
         pd_kw = {k: getattr(args, k) for k in ("kp", "kd") if getattr(args, k) is not None}
         pd = augmented_pd(link, **pd_kw)
         smc = None
-        if args.controller == "hybrid":
+        if ctrl.family == "hybrid":
             smc_kw = {k: getattr(args, k) for k in ("lam", "phi", "ki", "ks", "washout")
                       if getattr(args, k) is not None}
-            smc = pi_smc(link, law=args.law, **smc_kw)
+            smc = pi_smc(link, law=law, **smc_kw)
         loop = sampled_hybrid_loop(link, pd=pd, smc=smc, dt=args.dt)
     code = export_c(loop, prefix=args.prefix, out_dir=args.out,
                     precision="float" if args.float else "double")
@@ -375,7 +383,8 @@ _EPILOG_ANALYZE = """examples:
 _EPILOG_COMPARE = """examples:
   flexctl compare
   flexctl compare --plant consistent --tf 15 --verbose
-  flexctl compare --params my_link.toml --modes 2 --svg --format json"""
+  flexctl compare --params my_link.toml --modes 2 --svg --format json
+  flexctl compare --controllers LQG "PD only" "hybrid (no-integral)" --plant consistent"""
 
 
 def _epilog_sweep() -> str:
@@ -457,6 +466,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"flexctl {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     raw = argparse.RawDescriptionHelpFormatter
+    from .controllers import registry        # its names only: no numpy, no python-control
+
+    registered = (*registry.names(), *registry.aliases())
     p = sub.add_parser("model", help="print M, D, K, frequencies (model vs exact) and zeros",
                        epilog=_EPILOG_MODEL, formatter_class=raw)
     _add_link_options(p, "link parameters" + _PARAMS_NOTE,
@@ -500,7 +512,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="table format printed (md and csv files are always written; json on request)")
     _figure_options(p)
     p.add_argument("--engine", choices=ENGINES, default="batch",
-                   help="simulation path: flexctl.simulate_batch (default) or python-control, one by one")
+                   help="simulation path: flexctl.simulate_batch (default) or python-control, one by one "
+                        "(controllers without a batch run, LQR and LQG, always run on python-control)")
+    p.add_argument("--controllers", nargs="+", choices=registered, default=None, metavar="NAME",
+                   help="the controllers compared, registered names (quote those with spaces) or "
+                        "aliases: " + ", ".join(repr(n) for n in registered)
+                        + " (default: the paper's set, every registered name but LQR and LQG)")
     p.add_argument("--verbose", action="store_true",
                    help="also print the verdict by reading, the metrics table and every claim")
     p.add_argument("--quiet", action="store_true", help="no progress messages or bar")
@@ -508,8 +525,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("sweep", help="parameter/gain grid or Monte Carlo study: metrics CSV and figure",
                        epilog=_epilog_sweep(), formatter_class=raw)
-    p.add_argument("--controller", choices=(*SWEEP_CONTROLLERS, "all"), default="all",
-                   help="controller(s) (hybrid = zero-offset law; all = hybrid, fuzzy, pd)")
+    p.add_argument("--controller", choices=(*registered, "all"), default="all", metavar="NAME",
+                   help="a registered controller or alias (hybrid = zero-offset law, hybrid-<law>, pd, "
+                        "fuzzy, lqr, lqg, or compare's names) or all (default: hybrid, fuzzy, pd)")
     p.add_argument("--payload", metavar="A:B:N", help="payload mass grid, kg (e.g. 0:0.5:6)")
     p.add_argument("--ei-scale", metavar="A:B:N", help="EI scale grid (e.g. 0.8:1.2:5)")
     p.add_argument("--param", action="append", metavar="NAME=A:B:N",
@@ -559,10 +577,14 @@ def build_parser() -> argparse.ArgumentParser:
   flexctl export --params rig.toml --kp 4 --kd 4 --prefix arm --float
                                                    # gains for an identified link, float build
   cc -std=c99 -Wall -Wextra -Werror -pedantic -c flexctl_out/export/flexctl_hybrid.c""")
-    p.add_argument("--controller", choices=("hybrid", "pd", "fuzzy"), default="hybrid",
-                   help="hybrid (augmented PD + sliding mode, default), pd (PD only), fuzzy")
-    p.add_argument("--law", choices=SMC_LAWS, default=SMC_LAWS[0],
-                   help=f"sliding-mode law of the hybrid controller (default {SMC_LAWS[0]})")
+    exportable = tuple(n for c in registry.controllers() if c.c_export
+                       for n in (c.name, *c.aliases))
+    p.add_argument("--controller", choices=exportable, default="hybrid", metavar="NAME",
+                   help="hybrid (augmented PD + sliding mode, default), pd (PD only), fuzzy, or any "
+                        "registered controller with a C transcription: "
+                        + ", ".join(repr(n) for n in exportable))
+    p.add_argument("--law", choices=SMC_LAWS, default=None,
+                   help=f"sliding-mode law of --controller hybrid (default {SMC_LAWS[0]})")
     p.add_argument("--dt", type=_positive_float, default=1e-3,
                    help="sample period of the board, s (default 0.001)")
     p.add_argument("--prefix", default=None,

@@ -320,6 +320,12 @@ def controller_spec(loop_or_spec, dt=None, *, design=None):
         if smc.name == "no_smc":
             smc = None
         return _hybrid_from_blocks(pd, smc, dt, None, design)
+    if spec is not None:           # a loop of flexctl without a C transcription (LQR, LQG, ...)
+        from ..controllers import registry
+
+        can = [c.name for c in registry.controllers() if c.c_export]
+        raise ValueError(f"a {spec.kind!r} loop has no C transcription; export_c transcribes the "
+                         f"registered controllers {', '.join(map(repr, can))} (registry c_export).")
     raise TypeError("loop_or_spec must be made by flexctl.sampled_hybrid_loop, flexctl.hybrid_loop "
                     "or flexctl.fuzzy_loop (it carries none of their attributes).")
 
