@@ -5,8 +5,8 @@ A :class:`Controller` holds everything the toolbox needs to run a controller by 
 ``family`` and reading (``law``, ``actuation``), its one typed parameter spec (``spec()``, the
 default: ``(PdSpec, SmcSpec)`` of a hybrid, ``(PdSpec, None)`` of PD only, the
 :class:`~flexctl.controllers.presets.FuzzyPreset`, the :class:`~flexctl.controllers.lqg.LqgSpec`
-…), the factory of its python-control closed loop (``loop(link, spec=None, **kw)``, built with
-the factories of :mod:`flexctl.loops`), how :func:`flexctl.simulate_batch` runs it (``batch``:
+…), the factory of its python-control closed loop (``loop(link, spec, **kw)``, built with the
+factories of :mod:`flexctl.loops`; :meth:`Controller.build` fills in the default spec), how :func:`flexctl.simulate_batch` runs it (``batch``:
 its loop structure, law and actuation; None when only the python-control path exists) and
 whether :func:`flexctl.export_c` transcribes it (``c_export``). :func:`flexctl.compare`,
 :func:`flexctl.sweep`, the CLI's ``--controllers``/``--controller`` choices, the figures'
@@ -60,9 +60,10 @@ class Controller:
     family : str
         One of :data:`FAMILIES`.
     loop : callable
-        ``loop(link, spec=None, *, plant="nonlinear", dt=1e-3) -> control.InputOutputSystem``:
+        ``loop(link, spec, *, plant="nonlinear", dt=1e-3) -> control.InputOutputSystem``:
         the closed loop, input ``theta_ref``, outputs :func:`flexctl.loops.loop_outputs`
         (``dt``: the sample period of a sampled controller, ignored by continuous ones).
+        Call it through :meth:`build`, which gives it the default ``spec()``.
     spec : callable
         ``spec() -> the default parameter spec`` (typed: the object ``loop`` takes).
     law : str or None
@@ -103,6 +104,10 @@ class Controller:
             raise ValueError(f"actuation must be one of {ACTUATIONS}, got {self.actuation!r}.")
         if not callable(self.loop) or not callable(self.spec):
             raise TypeError(f"controller {self.name!r}: loop and spec must be callables.")
+
+    def build(self, link, spec=None, *, plant: str = "nonlinear", dt: float = 1e-3):
+        """The closed loop on ``link``: ``self.loop(link, spec or self.spec(), plant=, dt=)``."""
+        return self.loop(link, self.spec() if spec is None else spec, plant=plant, dt=dt)
 
     @property
     def key(self) -> tuple:

@@ -88,7 +88,7 @@ def plant_links(plant: str = "both", params=None, n_modes: int = 1) -> dict[str,
 def _build_loop(link, ctrl, dt, preset):
     """The python-control loop of a registered controller (the fuzzy one with ``preset``)."""
     c = registry.get(ctrl)
-    return c.loop(link, preset if c.family == "fuzzy" else None, dt=dt)
+    return c.build(link, preset if c.family == "fuzzy" else None, dt=dt)
 
 
 @dataclass

@@ -317,7 +317,7 @@ def _simulate_python_control(task, idx):
     for j in range(n):
         ref = float(full["reference"][j])
         link = _model(task["link"], {k: float(v[j]) for k, v in full.items() if k != "reference"})
-        loop = ctrl.loop(link, plant=task["plant"], dt=task["dt"])
+        loop = ctrl.build(link, plant=task["plant"], dt=task["dt"])
         x0 = None if ctrl.initial_state is None else ctrl.initial_state(loop)
         try:
             resp = simulate(loop, tf=task["tf"], reference=ref, initial_state=x0)
