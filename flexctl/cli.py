@@ -466,7 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"flexctl {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     raw = argparse.RawDescriptionHelpFormatter
-    from .controllers import registry        # its names only: no numpy, no python-control
+    from .controllers import registry  # its names only: no numpy, no python-control
 
     registered = (*registry.names(), *registry.aliases())
     p = sub.add_parser("model", help="print M, D, K, frequencies (model vs exact) and zeros",

@@ -76,7 +76,8 @@ def test_closed_loop_poles_are_the_lqr_and_lqe_poles(n, measure):
     assert _match(np.linalg.eigvals(J[:m, :m]), np.concatenate([reg, est])) < 1e-6
     # ... the covariance states do not feed them back, and their modes are λ_i + λ_j of A − LC
     assert np.all(J[:m, m:] == 0) and np.all(J[m:, :m] == 0)
-    assert _match(np.linalg.eigvals(J), np.concatenate([reg, est, (est[:, None] + est[None, :]).ravel()])) < 1e-6
+    covariance = (est[:, None] + est[None, :]).ravel()
+    assert _match(np.linalg.eigvals(J), np.concatenate([reg, est, covariance])) < 1e-6
 
 
 def test_estimation_error_follows_a_minus_lc_from_a_wrong_initial_estimate():

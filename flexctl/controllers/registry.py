@@ -6,17 +6,19 @@ A :class:`Controller` holds everything the toolbox needs to run a controller by 
 default: ``(PdSpec, SmcSpec)`` of a hybrid, ``(PdSpec, None)`` of PD only, the
 :class:`~flexctl.controllers.presets.FuzzyPreset`, the :class:`~flexctl.controllers.lqg.LqgSpec`
 …), the factory of its python-control closed loop (``loop(link, spec, **kw)``, built with the
-factories of :mod:`flexctl.loops`; :meth:`Controller.build` fills in the default spec), how :func:`flexctl.simulate_batch` runs it (``batch``:
-its loop structure, law and actuation; None when only the python-control path exists) and
-whether :func:`flexctl.export_c` transcribes it (``c_export``). :func:`flexctl.compare`,
-:func:`flexctl.sweep`, the CLI's ``--controllers``/``--controller`` choices, the figures'
-palette (:func:`flexctl.studies.plots.style`) and :func:`flexctl.export_c` read it.
+factories of :mod:`flexctl.loops`; :meth:`Controller.build` fills in the default spec), how
+:func:`flexctl.simulate_batch` runs it (``batch``: its loop structure, law and actuation; None
+when only the python-control path exists) and whether :func:`flexctl.export_c` transcribes it
+(``c_export``). :func:`flexctl.compare`, :func:`flexctl.sweep`, the CLI's
+``--controllers``/``--controller`` choices, the figures' palette
+(:func:`flexctl.studies.plots.style`) and :func:`flexctl.export_c` read it.
 
 Adding a controller is one module (its loop factory and spec), one :func:`register` call
 (below, for the controllers shipped with flexctl) and its tests; LQG is the example
 (:mod:`flexctl.controllers.lqg`). A controller without a batch engine runs on the
 python-control path: :func:`flexctl.compare` and :func:`flexctl.sweep` then call
-:func:`flexctl.simulate` on ``loop(link)`` for each run (their tables say so).
+:func:`flexctl.simulate` on :meth:`Controller.build` for each run (compare's ``timings`` hold
+it under ``(plant, controller)`` instead of ``("batch", structure)``).
 
 This module imports only the vocabulary at import time (``flexctl --help`` lists the names
 without numpy); the factories import the loops when called. It sits at the loops' layer
