@@ -382,9 +382,8 @@ _EPILOG_ANALYZE = """examples:
   flexctl analyze --modes 3 --pdf --quiet"""
 _EPILOG_COMPARE = """examples:
   flexctl compare
-  flexctl compare --plant consistent --tf 15 --verbose
-  flexctl compare --params my_link.toml --modes 2 --svg --format json
-  flexctl compare --controllers LQG "PD only" "hybrid (no-integral)" --plant consistent"""
+  flexctl compare --controllers LQG "PD only" "hybrid (no-integral)" --plant consistent --verbose
+  flexctl compare --params my_link.toml --modes 2 --svg --format json"""
 
 
 def _epilog_sweep() -> str:

@@ -733,6 +733,17 @@ entry("lqr_controller", lambda **kw: flexctl.lqr_controller(**kw),
 entry("lqr_loop", lambda **kw: flexctl.lqr_loop(**kw),
       [Arg("link", "link", _o("link")), Arg("Q", "array", None), Arg("R", "pos", 0.01),
        Arg("plant", "choice", "linear"), Arg("name", "name", "l")])
+# --- lqg and the controller registry (issue 22)
+entry("LqgSpec", lambda **kw: flexctl.LqgSpec(**kw),
+      [Arg("theta", "pos", 1.0), Arg("w_tip", "nonneg", 0.0), Arg("theta_dot", "nonneg", 0.0),
+       Arg("w_tip_dot", "nonneg", 10.0), Arg("delta", "nonneg", 0.0), Arg("R", "pos", 0.01),
+       Arg("QN", "pos", 1.0), Arg("RN", "array", (1e-6, 1e-6)), Arg("measure", "choice", "y_tip")])
+entry("lqg_design", lambda **kw: flexctl.lqg_design(**kw),
+      [Arg("link", "link", _o("link")), Arg("spec", "object", None)])
+entry("lqg_loop", lambda **kw: flexctl.lqg_loop(**kw),
+      [Arg("link", "link", _o("link")), Arg("spec", "object", None), Arg("plant", "choice", "linear"),
+       Arg("name", "name", "g")])
+entry("get_controller", lambda **kw: flexctl.get_controller(**kw), [Arg("name", "choice", "LQG")])
 entry("match_peak_torque", lambda **kw: flexctl.match_peak_torque(**kw),
       [Arg("link", "link", _o("link")), Arg("peak_torque", "pos", 8.0), Arg("reference", "pos", 1.0),
        Arg("tf", "time", 1.0), Arg("dt", "pos", 5e-3), Arg("bracket", "object", (1e-4, 1e2)),

@@ -154,7 +154,7 @@ def test_library_rejects_bad_values():
     with pytest.raises(ValueError, match="tf"):
         compare(None, tf=math.inf)
     with pytest.raises(ValueError, match="controller"):
-        compare(None, controllers=["lqr"])
+        compare(None, controllers=["nope"])         # "lqr" is registered since issue 22
 
 
 @pytest.fixture(scope="module")

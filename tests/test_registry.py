@@ -32,7 +32,7 @@ def test_every_public_spelling_names_one_registered_controller():
 
 
 def test_an_unknown_name_raises_listing_the_registered_ones():
-    with pytest.raises(ValueError, match="unknown controller 'nope'") as exc:
+    with pytest.raises(ValueError, match="unknown controller name 'nope'") as exc:
         registry.get("nope")
     for name in registry.names():
         assert repr(name) in str(exc.value)

@@ -187,7 +187,10 @@ def test_every_public_name_with_arguments_has_an_entry():
                           # issue 15: a module, result types, and entry points whose runs compile C
                           # or fit for seconds (their bad input: tests/test_identify.py, test_codegen.py)
                           "identify", "FreeVibration", "LinkFit", "ExportedC", "fit_link", "export_c",
-                          "CController", "run_closed_loop"}
+                          "CController", "run_closed_loop",
+                          # issue 22: the registry's record type, its listing (no arguments) and
+                          # register, which changes the registry (its errors: tests/test_registry.py)
+                          "Controller", "controller_names", "register_controller"}
     missing = [n for n in flexctl.__all__ if n not in covered and n not in constants_or_types]
     assert missing == [], missing
 

@@ -128,7 +128,7 @@ def register(controller: Controller, *, replace: bool = False) -> Controller:
     the same name).
     """
     if not isinstance(controller, Controller):
-        raise TypeError(f"register takes a Controller, got {type(controller).__name__}.")
+        raise TypeError(f"controller must be a flexctl Controller, got {type(controller).__name__}.")
     taken = [n for n in (controller.name, *controller.aliases)
              if (n in _REGISTRY or n in _ALIASES)
              and not (replace and _resolve(n) == controller.name)]
@@ -158,9 +158,11 @@ def get(name: str) -> Controller:
     """
     if isinstance(name, Controller):
         return name
-    key = _resolve(name) if isinstance(name, str) else None
+    if not isinstance(name, str):
+        raise TypeError(f"a controller name must be a str, got {type(name).__name__}.")
+    key = _resolve(name)
     if key is None:
-        raise ValueError(f"unknown controller {name!r}; registered controllers: "
+        raise ValueError(f"unknown controller name {name!r}; registered controllers: "
                          f"{', '.join(map(repr, names()))} (aliases: {', '.join(map(repr, _ALIASES))}).")
     return _REGISTRY[key]
 

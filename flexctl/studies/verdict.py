@@ -235,14 +235,19 @@ def _with_numbers(rows, plants, ctrl, lead: str = "; ", two_percent: bool = True
 
 def _compared(ctrls: list[str], plants: list[str], reference, tf, n_modes, params) -> str:
     """The first paragraph: what was compared, on which models, and the words the rest uses."""
+    from ..controllers import registry
+
+    fam = {c: registry.get(c).family for c in ctrls if c in registry.names()}
     names = []
-    if any(COMPARE_CONTROLLERS.get(c, ("",))[0] == "hybrid" for c in ctrls):
+    if any(f == "hybrid" for f in fam.values()):
         names.append("the paper's hybrid (a PD on the hub angle θ plus a sliding-mode vibration "
                      "damper)")
     if _FUZZY in ctrls:
         names.append("its fuzzy (PI+D)² controller")
     if _PD in ctrls:
         names.append("a PD-only baseline")
+    names += [f"{c} ({registry.get(c).description})" for c, f in fam.items()
+              if f not in ("hybrid", "fuzzy", "pd")]          # LQR, LQG, a user's own
     what = (", ".join(names[:-1]) + " and " + names[-1]) if len(names) > 1 else (names or ["nothing"])[0]
     modes = "one bending mode" if n_modes == 1 else f"{n_modes} bending modes"
     link = "Table 1's flexible link" if params is None else f"the flexible link of {params}"
