@@ -382,7 +382,7 @@ _EPILOG_ANALYZE = """examples:
   flexctl analyze --modes 3 --pdf --quiet"""
 _EPILOG_COMPARE = """examples:
   flexctl compare
-  flexctl compare --controllers LQG "PD only" "hybrid (no-integral)" --plant consistent --verbose
+  flexctl compare --controllers LQG pd hybrid-no-integral --plant consistent --verbose
   flexctl compare --params my_link.toml --modes 2 --svg --format json"""
 
 

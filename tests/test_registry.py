@@ -11,6 +11,8 @@ import flexctl
 from flexctl.controllers import registry
 from flexctl.vocabulary import COMPARE_CONTROLLERS, SWEEP_CONTROLLERS
 
+TABLE1_PAYLOAD = flexctl.TABLE1.payload_mass
+
 
 @pytest.fixture
 def scratch_registry(monkeypatch):
@@ -108,9 +110,19 @@ def test_lqg_runs_in_a_sweep_and_scales_with_the_step_on_the_linear_link():
     # a linear loop: the response is proportional to the step height
     assert e[0] == pytest.approx(0.5 * e[1], rel=1e-6)
     assert tau == pytest.approx([5.0, 10.0], rel=1e-6)
-    with pytest.raises(ValueError, match="controller_model='plant'"):
-        flexctl.sweep({"link_payload_mass": [0.0, 0.1]}, "lqg", tf=0.5, workers=0, progress=False,
-                      figure=False)
+
+
+def test_lqg_sweeps_a_link_parameter_with_the_nominal_or_the_plant_design():
+    grid = {"link_payload_mass": [TABLE1_PAYLOAD, 0.3]}
+    kw = dict(tf=0.2, plant="linear", workers=0, progress=False, figure=False)
+    nominal = flexctl.sweep(grid, "lqg", **kw)
+    plant = flexctl.sweep(grid, "lqg", controller_model="plant", **kw)
+    # the nominal point is the same loop either way; the heavier payload is not
+    for name in ("iae", "peak_tip_deflection"):
+        a, b = nominal.column("lqg", name), plant.column("lqg", name)
+        assert a[0] == pytest.approx(b[0], rel=1e-9) and a[1] != pytest.approx(b[1], rel=1e-6)
+    # at t = 0 the torque is K_θ θ_d whatever the design: K_θ = √(Q_θθ/R) does not depend on the link
+    assert nominal.column("lqg", "peak_torque") == pytest.approx([10.0, 10.0], rel=1e-6)
 
 
 def test_export_c_names_the_controllers_it_transcribes():

@@ -140,7 +140,7 @@ def lqg_design(link, spec: LqgSpec | None = None):
 
 
 def lqg_loop(link, spec: LqgSpec | None = None, *, plant: str = "nonlinear", name: str = "lqg",
-             **overrides):
+             plant_link=None, **overrides):
     r"""Closed loop of the link with an LQG controller (Kalman estimator + LQR), reference θ_d.
 
     Parameters
@@ -154,6 +154,10 @@ def lqg_loop(link, spec: LqgSpec | None = None, *, plant: str = "nonlinear", nam
         ``link.nonlinear()`` or ``link.linear()`` in the loop.
     name : str, optional
         Name of the loop.
+    plant_link : FlexibleLink, optional
+        The link in the loop when it is not the design model ``link`` (e.g. a heavier payload:
+        the controller designed on the nominal link, as ``controller_model="nominal"`` of a
+        sweep); the same number of modes.
 
     Returns
     -------
@@ -180,6 +184,10 @@ def lqg_loop(link, spec: LqgSpec | None = None, *, plant: str = "nonlinear", nam
     plant = check_choice("plant", plant, PLANTS)
     check_name("name", name)
     spec = _spec(spec, overrides)
+    plant_link = link if plant_link is None else check_link(plant_link, "plant_link")
+    if plant_link.n_modes != link.n_modes:
+        raise ValueError(f"plant_link must have the design link's {link.n_modes} mode(s), got "
+                         f"{plant_link.n_modes}.")
     K, L, P = lqg_design(link, spec)
     meas = measured_model(link, spec.measure)
     states = list(link.state_labels)
@@ -191,7 +199,8 @@ def lqg_loop(link, spec: LqgSpec | None = None, *, plant: str = "nonlinear", nam
     ctrl, _ = ct.create_statefbk_iosystem(meas, K, estimator=est, xd_labels=xd, ud_labels=["ud"],
                                           name="lqg_ctrl")
     split = lqr_controller(link, K, name="split")       # u_r, u_f of −K(x̂ − θ_d e_θ), for the outputs
-    link_sys = link.nonlinear(name="link") if plant == "nonlinear" else link.linear(name="link")
+    link_sys = (plant_link.nonlinear(name="link") if plant == "nonlinear"
+                else plant_link.linear(name="link"))
     err = error_junction(linear=False)
 
     #  theta_ref --+--> xd_theta +-----------+ tau  +---------+ theta, ..., y_tip, ...

@@ -65,7 +65,9 @@ class Controller:
         ``loop(link, spec, *, plant="nonlinear", dt=1e-3) -> control.InputOutputSystem``:
         the closed loop, input ``theta_ref``, outputs :func:`flexctl.loops.loop_outputs`
         (``dt``: the sample period of a sampled controller, ignored by continuous ones).
-        Call it through :meth:`build`, which gives it the default ``spec()``.
+        Call it through :meth:`build`, which gives it the default ``spec()``. A controller
+        without a batch run should accept ``plant_link=`` too (the link in the loop, designed on
+        ``link``): a sweep's default ``controller_model="nominal"`` passes it.
     spec : callable
         ``spec() -> the default parameter spec`` (typed: the object ``loop`` takes).
     law : str or None
@@ -107,9 +109,14 @@ class Controller:
         if not callable(self.loop) or not callable(self.spec):
             raise TypeError(f"controller {self.name!r}: loop and spec must be callables.")
 
-    def build(self, link, spec=None, *, plant: str = "nonlinear", dt: float = 1e-3):
-        """The closed loop on ``link``: ``self.loop(link, spec or self.spec(), plant=, dt=)``."""
-        return self.loop(link, self.spec() if spec is None else spec, plant=plant, dt=dt)
+    def build(self, link, spec=None, *, plant: str = "nonlinear", dt: float = 1e-3, plant_link=None):
+        """The closed loop on ``link``: ``self.loop(link, spec or self.spec(), plant=, dt=)``.
+
+        ``plant_link``: the link in the loop when it differs from the design model ``link``
+        (passed on to the factory, which must then accept it: LQR and LQG do).
+        """
+        kw = {} if plant_link is None else {"plant_link": plant_link}
+        return self.loop(link, self.spec() if spec is None else spec, plant=plant, dt=dt, **kw)
 
     @property
     def key(self) -> tuple:
@@ -239,11 +246,15 @@ def _lqr_spec():
     return {"Q": None, "R": 0.01}
 
 
-def _lqr_loop(link, spec=None, *, plant="nonlinear", dt=1e-3):
+def _lqr_loop(link, spec=None, *, plant="nonlinear", dt=1e-3, plant_link=None):
     from ..loops import lqr_loop
+    from .lqr import lqr_gain
 
     spec = _lqr_spec() if spec is None else spec
-    return lqr_loop(link, spec.get("Q"), spec.get("R", 0.01), plant=plant, name="lqr")
+    if plant_link is None:
+        return lqr_loop(link, spec.get("Q"), spec.get("R", 0.01), plant=plant, name="lqr")
+    return lqr_loop(plant_link, K=lqr_gain(link, spec.get("Q"), spec.get("R", 0.01)), plant=plant,
+                    name="lqr")
 
 
 def _lqg_spec():
@@ -252,10 +263,10 @@ def _lqg_spec():
     return LqgSpec()
 
 
-def _lqg_loop(link, spec=None, *, plant="nonlinear", dt=1e-3):
+def _lqg_loop(link, spec=None, *, plant="nonlinear", dt=1e-3, plant_link=None):
     from .lqg import lqg_loop
 
-    return lqg_loop(link, spec, plant=plant)
+    return lqg_loop(link, spec, plant=plant, plant_link=plant_link)
 
 
 def _lqg_start(loop):

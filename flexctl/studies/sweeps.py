@@ -317,7 +317,11 @@ def _simulate_python_control(task, idx):
     for j in range(n):
         ref = float(full["reference"][j])
         link = _model(task["link"], {k: float(v[j]) for k, v in full.items() if k != "reference"})
-        loop = ctrl.build(link, plant=task["plant"], dt=task["dt"])
+        if task["controller_model"] == "nominal" and link is not task["link"]:
+            # designed on the nominal link, the point's link in the loop (as the batch runs)
+            loop = ctrl.build(task["link"], plant=task["plant"], dt=task["dt"], plant_link=link)
+        else:
+            loop = ctrl.build(link, plant=task["plant"], dt=task["dt"])
         x0 = None if ctrl.initial_state is None else ctrl.initial_state(loop)
         try:
             resp = simulate(loop, tf=task["tf"], reference=ref, initial_state=x0)
@@ -580,11 +584,6 @@ def _prepare(study, link):
         run = registry.get(c).batch
         loop, law, actuation = (None, None, "hub") if run is None else (run.loop, run.law, run.actuation)
         params = {**base, **_resolve(points, link, _params_of(c), c)}
-        if run is None and study["controller_model"] == "nominal" and any(
-                k.startswith(PARAM_PREFIX) for k in params):
-            raise ValueError(f"controller {c!r} has no batch run: it runs on the python-control path, "
-                             "where its controller is designed on each point's link; sweep link "
-                             "parameters with controller_model='plant'.")
         task_params[c] = params
         for k, b0 in enumerate(range(0, P, study["chunk"])):
             rows = slice(b0, min(P, b0 + study["chunk"]))
@@ -938,7 +937,7 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, sampler="random"
         ``"pd"``, ``"lqr"``, ``"lqg"``, or compare's names) or ``"all"`` (hybrid, fuzzy, pd).
         A controller without a batch run (LQR, LQG) runs on the python-control path,
         :func:`flexctl.simulate` of its registered loop once per point (far slower; its grid
-        takes ``reference`` and ``link_*`` keys, the latter with ``controller_model="plant"``).
+        takes ``reference`` and ``link_*`` keys; ``controller_model`` as for the others).
     monte_carlo : int, optional
         Draw this many points uniformly over [min, max] of each grid entry
         (``numpy.random.default_rng(seed)``) instead of the grid.
