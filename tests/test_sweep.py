@@ -118,7 +118,8 @@ def test_files_only_metrics_unless_series_are_asked(tmp_path, capsys):
     ({"grid": {"link_payload_mass": [0.0, np.nan]}}, r"grid\['link_payload_mass'\]"),
     ({"grid": {"kp": [1.0]}, "controllers": "fuzzy"}, "'kp' is not a parameter of the 'fuzzy'"),
     ({"grid": {"link_nope_scale": [1.0]}}, "link_nope"),
-    ({"grid": {"link_payload_mass": [0.1]}, "controllers": "lqr"}, "controller"),
+    ({"grid": {"link_payload_mass": [0.1]}, "controllers": "nope"}, "controller"),   # lqr: registered
+    ({"grid": {"kp": [1.0]}, "controllers": "lqg"}, "'kp' is not a parameter of the 'lqg'"),
     ({"grid": {"link_payload_mass": [0.1]}, "chunk": 0}, "chunk"),
     ({"grid": {"link_payload_mass": [0.1]}, "monte_carlo": 0}, "monte_carlo"),
     ({"grid": {"link_payload_mass": [0.1]}, "save_series": True}, "out"),
@@ -183,7 +184,7 @@ def test_cli_sweep_monte_carlo_and_series(tmp_path, capsys):
 @pytest.mark.parametrize("argv", [
     ["sweep", "--payload", "0:0.5:0"],
     ["sweep", "--payload", "abc"],
-    ["sweep", "--controller", "lqr", "--payload", "0:1:2"],
+    ["sweep", "--controller", "nope", "--payload", "0:1:2"],       # lqr is registered (issue 22)
     ["sweep"],
     ["sweep", "--payload", "0:0.5:2", "--chunk", "0"],
     ["sweep", "--param", "kp", "--controller", "pd"],
