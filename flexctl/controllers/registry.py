@@ -303,10 +303,10 @@ def _register_shipped():
             register(Controller(alias, f"augmented PD + PI sliding mode: {LAW_DESCRIPTIONS[law]}",
                                 "hybrid", _hybrid_loop(spec), spec, law=law,
                                 batch=BatchRun("hybrid", law), c_export=True))
-    register(Controller("LQR", "full-state LQR on the linear model (measures every state), R = 0.01",
+    register(Controller("LQR", "full-state LQR designed on the linear model, every state measured, R = 0.01",
                         "lqr", _lqr_loop, _lqr_spec, aliases=("lqr",)))
-    register(Controller("LQG", "LQR on a Kalman estimate from theta and y_tip "
-                        "(create_estimator_iosystem + create_statefbk_iosystem)", "lqg",
+    register(Controller("LQG", "LQR on a Kalman estimate from theta and y_tip, python-control's "
+                        "create_estimator_iosystem and create_statefbk_iosystem", "lqg",
                         _lqg_loop, _lqg_spec, aliases=("lqg",), initial_state=_lqg_start))
 
 
