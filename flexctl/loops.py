@@ -32,11 +32,11 @@ from ._validate import (
     check_positive,
 )
 from ._wiring import ERROR_SUM, error_junction
-from .controllers.hybrid import _DEFAULT, PdSpec, SmcSpec, augmented_pd, pi_smc
+from .controllers.hybrid import _DEFAULT, PdSpec, SmcSpec, augmented_pd, augmented_pd_torque, pi_smc
 from .controllers.lqr import LQR_PLANTS, _check_q_r, lqr_controller, lqr_gain
 from .controllers.presets import PAPER_FUZZY, FuzzyBlockGains, vibration_sign
 from .plant.model import check_link, modal_force_labels
-from .sampling import rk4_substeps, sampled
+from .sampling import central_jacobian, rk4_substeps, sampled
 from .vocabulary import ACTUATIONS, PLANTS
 
 __all__ = ["CONTROL_OUTPUTS", "LOOP_KINDS", "loop_outputs", "LoopSpec", "spec_of", "wire_hybrid",
@@ -225,27 +225,33 @@ def fixed_step_bound(link, pd=None) -> float:
     """Largest RK4 step (s) resolving the link's fastest eigenvalue with |λ|·h ≤ 0.5.
 
     |λ|max is the largest of the undamped ω_max (the former rule), the
-    eigenvalues of the link's linear model (its damping included: a large
+    eigenvalues of the link linearized at rest (its damping included: a large
     damping gives a fast real eigenvalue −d/m that ω_max misses) and, when
     ``pd`` carries its gains (``pd.spec``, a :class:`~flexctl.controllers.hybrid.PdSpec` made by
     :func:`augmented_pd`), those of the link closed by the PD at rest,
-    τ = M_θθ(0) (K_P(θ_d − θ) − K_D θ̇). The sliding mode is left out: the
-    fixed-step path is for the discontinuous sign law, which has no
+    τ = M_θθ(0) (K_P(θ_d − θ) − K_D θ̇). Both are the central-difference Jacobian
+    (:func:`flexctl.sampling.central_jacobian`) of the link's one right-hand side
+    (:meth:`~flexctl.FlexibleLink.state_derivative`, the PD by
+    :func:`~flexctl.controllers.hybrid.augmented_pd_torque`). The sliding mode is
+    left out: the fixed-step path is for the discontinuous sign law, which has no
     linearization.
     """
     rate = float(np.max(link.frequencies()))
-    sys = link.linear()
-    A, B = np.asarray(sys.A, dtype=float), np.asarray(sys.B, dtype=float)[:, 0]
-    rate = max(rate, spectral_radius(A))
+    nq = link.n_modes + 1
+    x0 = np.zeros(2 * nq)
+    with np.errstate(all="ignore"):
+        rate = max(rate, spectral_radius(central_jacobian(
+            lambda x: link.state_derivative(x, 0.0, nonlinear=False), x0)))
     spec = _block_spec(pd, PdSpec)
     if spec is not None:
-        kp, kd = spec.kp, spec.kd
-        nq = link.n_modes + 1
         m00 = float(link.rigid_inertia(None))
-        K = np.zeros(2 * nq)
-        K[0], K[nq] = -m00 * kp, -m00 * kd
+
+        def closed(x):
+            tau = augmented_pd_torque(0.0, x[0], x[nq], spec.kp, spec.kd, m00)
+            return link.state_derivative(x, tau, nonlinear=False)
+
         with np.errstate(all="ignore"):
-            rate = max(rate, spectral_radius(A + np.outer(B, K)))
+            rate = max(rate, spectral_radius(central_jacobian(closed, x0)))
     return STEP_FACTOR / rate if rate > 0 else np.inf
 
 

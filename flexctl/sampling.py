@@ -107,8 +107,9 @@ def rk4_step(f, t, x, h, k1=None, *, work=None):
         writing ẋ into ``out`` (and returning it).
     t : float
         Time, s.
-    x : ndarray
-        State (any shape: one system, or a batch).
+    x : ndarray or list of float
+        State (any shape: one system, or a batch; a list: one run in plain
+        floats, ``f`` then returning a list too).
     h : float
         Step, s.
     k1 : ndarray, optional
@@ -135,12 +136,32 @@ def rk4_step(f, t, x, h, k1=None, *, work=None):
     """
     if work is not None:
         return _rk4_step_into(f, t, x, h, k1, work)
+    axpy, combine = (_axpy_list, _combine_list) if type(x) is list else (_axpy, _combine)
     if k1 is None:
         k1 = f(t, x)
-    k2 = f(t + 0.5 * h, x + 0.5 * h * k1)
-    k3 = f(t + 0.5 * h, x + 0.5 * h * k2)
-    k4 = f(t + h, x + h * k3)
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    k2 = f(t + 0.5 * h, axpy(x, 0.5 * h, k1))
+    k3 = f(t + 0.5 * h, axpy(x, 0.5 * h, k2))
+    k4 = f(t + h, axpy(x, h, k3))
+    return combine(x, h / 6.0, k1, k2, k3, k4)
+
+
+# the two operations of rk4_step: on arrays, and on lists of floats (one run of the plain-float
+# engine, flexctl.sim.engine_scalar: no numpy per operation); the same arithmetic, in the same order
+def _axpy(x, a, k):
+    return x + a * k
+
+
+def _combine(x, c, k1, k2, k3, k4):
+    return x + c * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def _axpy_list(x, a, k):
+    return [xi + a * ki for xi, ki in zip(x, k, strict=True)]
+
+
+def _combine_list(x, c, k1, k2, k3, k4):
+    return [a + c * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+            for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)]
 
 
 def _rk4_step_into(f, t, x, h, k1, work):
@@ -178,8 +199,44 @@ def zoh_step(Ad, Bd, x, u):
 
 
 def central_jacobian(f, x0):
-    """Central-difference Jacobian ∂f/∂x at ``x0`` (steps 1e-6·max(1, |x_j|)); ``f(x)`` returns ẋ."""
+    r"""Central-difference Jacobian ∂f/∂x at ``x0``: the one linearization of flexctl.
+
+    Parameters
+    ----------
+    f : callable
+        ``f(x)`` → ẋ, same shape as ``x``.
+    x0 : array_like, shape (n,) or (n, B)
+        The point; with a second axis, B points at once (state-first, as the
+        batch engines' states: ``f`` is then evaluated 2n times on (n, B)
+        arrays, every run perturbed together).
+
+    Returns
+    -------
+    ndarray, shape (n, n) or (B, n, n)
+        :math:`J_{ij} = (f_i(x + h_j e_j) - f_i(x - h_j e_j)) / (2 h_j)` with
+        :math:`h_j = 10^{-6} \max(1, |x_j|)` (per run).
+
+    Notes
+    -----
+    Used for every closed-loop linearization: the step bounds of
+    :func:`flexctl.loops.fixed_step_bound`, :func:`flexctl.simulate`'s
+    stiffness pre-check, :func:`flexctl.sampling.rk4_substeps` and
+    :func:`flexctl.sim.batch.stable_step` (the batch engine's own right-hand
+    side, all runs at once). Exact to rounding on a linear ``f``; on a smooth
+    ``f`` the error is O(h²) of its third derivative.
+    """
     x0 = np.asarray(x0, dtype=float)
+    if x0.ndim == 2:
+        n, nb = x0.shape
+        J = np.empty((nb, n, n))
+        for j in range(n):
+            h = 1e-6 * np.maximum(1.0, np.abs(x0[j]))
+            xp, xm = x0.copy(), x0.copy()
+            xp[j] += h
+            xm[j] -= h
+            J[:, :, j] = ((np.asarray(f(xp), dtype=float) - np.asarray(f(xm), dtype=float))
+                          / (2 * h)).T
+        return J
     n = x0.size
     J = np.empty((n, n))
     for j in range(n):

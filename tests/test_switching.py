@@ -60,7 +60,7 @@ class _Toy:
 
     eps = 0.01
 
-    def f(self, X, br, runs):
+    def f(self, X, br, runs, t=0.0):
         x = X[0]
         inside = br[0] == 0.0
         return np.array([np.where(inside, 1 + x * x, 2.0), np.where(inside, x, -X[1] / self.eps)])

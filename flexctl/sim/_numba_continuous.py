@@ -49,11 +49,34 @@ _LANES = 64
 #: 0.247 at 64.
 _BLOCK = 128
 #: Rows of the per-run parameter table: reference, kp, kd, lam, phi, ks, ki, leak, eps, sat,
-#: then the n coupling signs.
-_PRM = 10
+#: the run's row of the reference path, two time rows (scratch: a step's start, an evaluation's
+#: time), then the n coupling signs.
+_PRM = 13
 #: Scratch rows of the right-hand side per coordinate (wk: _WK (n + 1) rows >= 4 n + 7).
 _WK = 6
-_REF, _KP, _KD, _LAM, _PHI, _KS, _KI, _LEAK, _EPS, _SAT = range(_PRM)
+_REF, _KP, _KD, _LAM, _PHI, _KS, _KI, _LEAK, _EPS, _SAT, _RROW, _TL, _TQ = range(_PRM)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _ref_at(R, t0, dto, row, t):
+    """θ_d at t from the path row ``row`` of R on the grid t0 + k dto: the arithmetic of
+    :func:`flexctl.sim.engines.reference_at`."""
+    s = (t - t0) / dto
+    kf = math.floor(s)
+    if kf < 0.0:
+        kf = 0.0
+    if kf > R.shape[1] - 2:
+        kf = float(R.shape[1] - 2)
+    k = int(kf)
+    a = R[row, k]
+    return a + (s - kf) * (R[row, k + 1] - a)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _times(Q, c, hl, lo, hi):
+    """The evaluation times Q[_TQ] = Q[_TL] + c·hl (c = 0: the step start)."""
+    for l in range(lo, hi):
+        Q[_TQ, l] = Q[_TL, l] + c * hl[l] if c != 0.0 else Q[_TL, l]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -108,9 +131,16 @@ def _rhs(X, br, lo, LN, P, Q, ny, flags, dX, sig, ext, wk, nz):
     t4 = wk[n + 4]
     u_r, u_f, tau = ext[0], ext[1], ext[2]
     ref, kp, kd, m00c = Q[_REF], Q[_KP], Q[_KD], Q[o_m00c]
-    # augmented PD
-    for l in range(lo, hi):
-        v[l] = kd[l] * -thd[l] + kp[l] * (ref[l] - th[l])
+    # augmented PD (flags[7] on: the reference path flags[6] = (R, t0, dto) read at the times Q[_TQ])
+    if flags[7] is not None:
+        R, r_t0, r_dto = flags[6]
+        tq, rrow = Q[_TQ], Q[_RROW]
+        for l in range(lo, hi):
+            rl = _ref_at(R, r_t0, r_dto, int(rrow[l]), tq[l])
+            v[l] = kd[l] * -thd[l] + kp[l] * (rl - th[l])
+    else:
+        for l in range(lo, hi):
+            v[l] = kd[l] * -thd[l] + kp[l] * (ref[l] - th[l])
     # (each sum starts from its first term, as the numpy engine's dot / mv: no zero-fill pass)
     if nonlinear:
         for i in range(n):                  # t1: inertia delta' Gc delta, t2: delta' Gc delta_dot
@@ -256,6 +286,8 @@ def _rk4(X, br, hl, k1, lo, LN, P, Q, ny, flags, out, sig, ext, wk, wr, nz):
     for j in range(m):
         for l in range(lo, hi):
             xs[j, l] = X[j, l] + 0.5 * hl[l] * k1[j, l]
+    if flags[7] is not None:
+        _times(Q, 0.5, hl, lo, hi)
     _rhs(xs, br, lo, LN, P, Q, ny, flags, k2, sig, ext, wk, nz)
     for j in range(m):
         for l in range(lo, hi):
@@ -264,6 +296,8 @@ def _rk4(X, br, hl, k1, lo, LN, P, Q, ny, flags, out, sig, ext, wk, wr, nz):
     for j in range(m):
         for l in range(lo, hi):
             xs[j, l] = X[j, l] + hl[l] * k3[j, l]
+    if flags[7] is not None:
+        _times(Q, 1.0, hl, lo, hi)
     _rhs(xs, br, lo, LN, P, Q, ny, flags, k4, sig, ext, wk, nz)
     for j in range(m):
         for l in range(lo, hi):
@@ -372,12 +406,15 @@ def _split_step(l, b, splits, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g
     ONE = (0,)                      # one lane
     count = 0
     rem = h
+    tstep = Q[_TL, l]               # the step's start time (the times matter with a reference path)
     for it in range(_MAX_SPLITS + 1):
         if it > 0:
             hl[l] = rem
+            Q[_TL, l] = tstep + (h - rem)
             _rk4(X, br, hl, k1, lo, ONE, P, Q, ny, flags, X1, sig, ext, wk, wr, nz)
             fac[l] = np.exp(-rem / eps)
             _decay(X1, X, br, fac, lo, ONE, n, N)
+            Q[_TQ, l] = tstep + h
             _rhs(X1, br, lo, ONE, P, Q, ny, flags, kend, sig, ext, wk, nz)
             count += 4
             _switch_fns(X1, kend, br, lo, ONE, n, Q, g1, dg1)
@@ -410,10 +447,13 @@ def _split_step(l, b, splits, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g
                 break
         dt1 = first * rem
         hl[l] = dt1
+        tc = tstep + (h - rem)
+        Q[_TL, l] = tc
         _rk4(X, br, hl, k1, lo, ONE, P, Q, ny, flags, X2, sig, ext, wk, wr, nz)
         fac[l] = np.exp(-dt1 / eps)
         _decay(X2, X, br, fac, lo, ONE, n, N)
         for _ in range(REFINE_):
+            Q[_TQ, l] = tc + dt1
             _rhs(X2, br, lo, ONE, P, Q, ny, flags, kend, sig, ext, wk, nz)
             _switch_fns(X2, kend, br, lo, ONE, n, Q, g0, dg0)
             corr = (g0[row, l] - lev[row, l]) / dg0[row, l]
@@ -433,12 +473,14 @@ def _split_step(l, b, splits, h, P, Q, ny, flags, m_rows, X, k1, br, X1, kend, g
             br[r, l] = bc[r, l]
         for j in range(M):
             X[j, l] = X2[j, l]
+        Q[_TQ, l] = tc + dt1
         _rhs(X, br, lo, ONE, P, Q, ny, flags, k1, sig, ext, wk, nz)
         count += 4
         splits[b] += 1
         rem = rem - dt1
     hl[l] = h
     fac[l] = np.exp(-h / eps)
+    Q[_TL, l] = tstep
     return count
 
 
@@ -454,6 +496,7 @@ def kernel(P, LN, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, k
     """
     n = len(P)
     switching = flags[4] is not None
+    path = flags[7] is not None
     m_rows = 2 * n if flags[5] is not None else n
     nq = n + 1
     N = 2 * nq
@@ -543,6 +586,9 @@ def kernel(P, LN, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, k
         fresh = False               # k1, ext, sig and the forces are those of X (all lanes)
         for k in range(nT):
             if not fresh:
+                if path:
+                    for l in range(L):
+                        Q[_TQ, l] = T[k]
                 _rhs(X, br, 0, LN, P, Q, ny, flags, k1, sig, ext, wk, nz)
             fresh = switching       # a switching step ends with the right-hand side at its end
             for j in range(keep.shape[0]):
@@ -565,7 +611,11 @@ def kernel(P, LN, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, k
                         dst[t0 - b0 + l] = ext[1, l]
                 elif r == ny + 3:
                     for l in range(nl):
-                        dst[t0 - b0 + l] = Q[_REF, l] - X[0, l]
+                        if path:
+                            R, r_t0, r_dto = flags[6]
+                            dst[t0 - b0 + l] = _ref_at(R, r_t0, r_dto, int(Q[_RROW, l]), T[k]) - X[0, l]
+                        else:
+                            dst[t0 - b0 + l] = Q[_REF, l] - X[0, l]
                 elif r < ny + 4 + n:
                     for l in range(nl):
                         dst[t0 - b0 + l] = sig[r - ny - 4, l]
@@ -575,6 +625,10 @@ def kernel(P, LN, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, k
             if k == nT - 1:
                 break
             for _j in range(m_sub):
+                if path:
+                    for l in range(L):
+                        Q[_TL, l] = T[k] + _j * h
+                        Q[_TQ, l] = Q[_TL, l]
                 if not switching:
                     if _j > 0:
                         _rhs(X, br, 0, LN, P, Q, ny, flags, k1, sig, ext, wk, nz)
@@ -587,6 +641,8 @@ def kernel(P, LN, flags, prm, ptab, pidx, ctab, cidx, ny, T, m_sub, max_state, k
                 # the whole tile, branches frozen (k1 carried from the last sub-step)
                 _rk4(X, br, hl, k1, 0, LN, P, Q, ny, flags, X1, sig, ext, wk, wr, nz)
                 _decay(X1, X, br, fac, 0, LN, n, N)
+                if path:
+                    _times(Q, 1.0, hl, 0, L)
                 _rhs(X1, br, 0, LN, P, Q, ny, flags, kend, sig, ext, wk, nz)
                 full += 1
                 _switch_fns(X1, kend, br, 0, LN, n, Q, g1, dg1)
@@ -672,13 +728,22 @@ def run_continuous_numba(ctx, m_sub, out, solver="fixed-step", stats=None):
                  (_KI, q.ki if pi else 0.0), (_LEAK, q.leak if pi else 0.0),
                  (_EPS, q.eps if pi else 1.0), (_SAT, q.sat if pi else False)):
         prm[r] = v
+    prm[_TL] = 0.0
+    prm[_TQ] = 0.0
+    path = (np.zeros((1, 2)), 0.0, 1.0)  # typed alike with or without a path (flags[7] says)
+    prm[_RROW] = 0.0
+    if q.path is not None:               # the reference path: one row shared, or one per run
+        R = np.ascontiguousarray(np.atleast_2d(np.asarray(q.path, dtype=float)))
+        if R.shape[0] > 1:
+            prm[_RROW] = np.arange(nb, dtype=float)
+        path = (R, float(q.t0), float(q.dto))
     for i in range(n):
         prm[_PRM + i] = q.signs[i] if smc else 0.0
     ny = np.shape(pa.C)[0]
     ptab, pidx = _table([(pa.Al, 3), (pa.u, 2), (pa.u00, 1), (pa.M0invT, 3), (pa.G, 3), (pa.C, 3)], nb)
     ctab, cidx = _table([(ca.m00, 1), (ca.G, 3)], nb)
     flags = tuple(1 if on else None for on in (q.nonlinear, q.modal, q.has_smc, q.has_int, switching,
-                                                 clipped))
+                                                 clipped)) + (path, 1 if q.path is not None else None)
     T = np.asarray(ctx.T, dtype=float)
     labels = link_output_labels(n) + ["tau", "u_r", "u_f", "theta_error"]
     if q.has_smc:

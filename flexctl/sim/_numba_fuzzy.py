@@ -128,8 +128,11 @@ def _layout(n):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _kernel(k0, m, nT, P, bad, ntag, dt, zoh, n_sub, max_state, kind, row, buf):
+def _kernel(k0, m, nT, P, bad, ntag, dt, zoh, n_sub, max_state, kind, row, buf, path, R):
     """Samples k0 .. k0+m-1 of every run: lane group by lane group (P (groups, rows·LANES)).
+
+    ``path``: θ_d read from R (groups or 1, nT, LANES or 1) at each sample (a time-varying
+    reference), else the constant row REF.
 
     ``ntag``: a tuple of n zeros (n, the number of modes, becomes a compile-time constant: one
     compiled kernel per n). Recorded signals into buf (nrec, m, groups·LANES) (time-major).
@@ -147,8 +150,12 @@ def _kernel(k0, m, nT, P, bad, ntag, dt, zoh, n_sub, max_state, kind, row, buf):
     for grp in range(P.shape[0]):
         Q = P[grp]
         c0 = grp * W
+        rg = min(grp, R.shape[0] - 1)
         for kk in range(m):
             k = k0 + kk
+            if path:
+                for l in range(W):
+                    Q[REF * W + l] = R[rg, k, min(l, R.shape[2] - 1)]
             for l in range(W):                  # the controllers at nT (lanes vectorize)
                 w = 0.0                         # w_tip = C_w x, summed in state order
                 for i in range(N):
@@ -354,9 +361,17 @@ def run_fuzzy_numba(ctx: EngineInput, dt: float, out):
     buf = np.empty((len(names), Kb, G * LANES))         # time-major, as the recorders store
     block = getattr(out, "write_block", None)
     ntag = (0,) * n
+    path = ctx.ref_path is not None
+    if not path:
+        R = np.zeros((1, 1, 1))
+    elif np.ndim(ctx.ref_path) == 1:              # shared: one row for every lane
+        R = np.ascontiguousarray(np.asarray(ctx.ref_path, dtype=float).reshape(1, -1, 1))
+    else:                                          # per run: (groups, nT, LANES), padded as _groups
+        R = np.ascontiguousarray(_groups(np.asarray(ctx.ref_path, dtype=float).T, 1, nb, G))
     for k0 in range(0, nT, Kb):
         m = min(Kb, nT - k0)
-        _kernel(k0, m, nT, P, bad, ntag, float(dt), zoh, n_sub, float(ctx.max_state), kind, row, buf)
+        _kernel(k0, m, nT, P, bad, ntag, float(dt), zoh, n_sub, float(ctx.max_state), kind, row, buf,
+                path, R)
         for j, s in enumerate(names):
             if block is not None:
                 block(k0, s, buf[j, :m, :nb])

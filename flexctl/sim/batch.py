@@ -112,17 +112,17 @@ from ..vocabulary import (
     LAW_LEAKS,
     LAW_NO_INTEGRAL,
     LAW_SATURATES,
-    LAW_STATES,
     LOOPS,
     PI_LAWS,
     PLANTS,
     SMC_LAWS,
     residual_window,
 )
-from .engine_continuous import run_continuous
+from .engine_continuous import rest_jacobian, run_continuous
 from .engine_fuzzy import run_fuzzy
 from .engine_scalar import run_continuous_scalar, run_fuzzy_scalar
 from .engines import EngineInput, MetricsRecorder, SeriesRecorder
+from .reference import parse_reference, reference_path
 
 __all__ = ["simulate_batch", "BatchResult", "batch_params", "LOOPS", "CONTROLLER_MODELS",
            "METRIC_SIGNALS", "MEMORY_BUDGET", "METRICS_CHUNK", "STREAM_CHUNK"]
@@ -379,7 +379,7 @@ def _batch_size(sizes: dict):
     known = {k: n for k, n in sizes.items() if n is not None}
     if len(set(known.values())) > 1:
         what = {"params": "the params arrays have {} values", "link": "link has {} models",
-                "law": "law has {} entries"}
+                "law": "law has {} entries", "reference": "reference has {} rows"}
         desc = ", ".join(what[k].format(n) for k, n in known.items())
         raise ValueError(f"The batch sizes disagree: {desc}; give one value (shared) or the "
                          "same number B for each.")
@@ -436,7 +436,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                    preset=None, controller_model="nominal", outputs=METRIC_SIGNALS,
                    band=0.02, residual_after=None, settle_about="reference",
                    max_state=MAX_STATE, chunk_size=None, actuation="hub",
-                   progress=False, solver=None, engine="auto") -> BatchResult:
+                   progress=False, solver=None, engine="auto", reference=None) -> BatchResult:
     """Simulate B step responses of closed loops of one structure, vectorized over the batch.
 
     Parameters
@@ -547,6 +547,19 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
         ``numba.set_num_threads`` to change it; each run's numbers do not
         depend on it, tests/test_numba_engine.py); ``info["threads"]`` says how
         many ran (1 for the other engines).
+    reference : None, float, array_like, callable or Shaper, optional
+        θ_d(t), rad (:mod:`flexctl.sim.reference`): None (default) or a number,
+        a step (of height ``params["reference"]``, or this number); an array of
+        shape (N,) (shared) or (B, N) (per run) on the simulation grid
+        ``res.time`` (N points: ``tf``/``output_step`` + 1, or ``tf``/``dt`` + 1
+        for the fuzzy loop); a callable ``r(t)`` of the grid t returning
+        those shapes; a :class:`~flexctl.Shaper` (e.g.
+        :func:`flexctl.design_shaper`) applied to the step of height
+        ``params["reference"]``, as :func:`flexctl.shaped_response` applies it.
+        Between the samples the continuous loops take θ_d linearly
+        interpolated (python-control's input interpolation); the fuzzy loop
+        reads it at the samples. The metrics settle about θ_d(t_f)
+        (``res.params["reference"]``); ``info["reference"]`` names the kind.
 
     Returns
     -------
@@ -600,10 +613,11 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     run_cont, run_fz, engine_used = _engines(engine, loop)
     allowed = batch_params(loop, "sign" if law == "sign" else "zero-offset")
     values, n_par = _check_params(params, allowed, loop, law)
+    ref_kind, ref_spec, ref_rows = parse_reference(reference, values)
 
     templates = _templates(link)
     B = _batch_size({"params": n_par, "link": len(templates) if len(templates) > 1 else None,
-                     "law": len(laws) if laws else None})
+                     "law": len(laws) if laws else None, "reference": ref_rows})
     n = templates[0].n_modes
     tidx = np.zeros(B, dtype=int) if len(templates) == 1 else np.arange(B)
     # link_<field>_scale → link_<field> = scale × each run's nominal field (flexctl.sim.scales)
@@ -613,7 +627,8 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
 
     # full per-run parameter table (defaults filled in)
     table = {"reference": values.get("reference", np.asarray(1.0))}
-    warn_reference(table["reference"])     # |reference| > 2 pi: degrees?
+    if ref_kind in ("step", "shaped"):
+        warn_reference(table["reference"])     # |reference| > 2 pi: degrees?
     if loop in ("hybrid", "pd"):
         for k in _PD:
             table[k] = values.get(k, np.asarray(_PD_DEFAULTS[k]))
@@ -656,6 +671,13 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                                           controller_model, actuation)
         n_sub = None
 
+    path = None
+    if ref_kind != "step":
+        path, final = reference_path(ref_kind, ref_spec, T, B, table["reference"],
+                                     "zoh" if loop == "fuzzy" else "linear")
+        if ref_kind != "shaped":
+            warn_reference(path)
+        table["reference"] = np.asarray(final)
     labels = loop_outputs(templates[0], loop, actuation)
     keep = _kept_outputs(outputs, labels, loop)
     record = list(dict.fromkeys(keep + list(METRIC_SIGNALS)))
@@ -708,14 +730,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
     series = {s: np.empty((B, nT)) for s in keep}
     metrics = {}
     diverged = np.zeros(B, dtype=bool)
-    leak_all = ki_all = sat_all = None
-    if loop == "hybrid" and law != "sign":
-        # The PI laws differ only in the washout (zero-offset), K_I (0 for no-integral)
-        # and the clipping of rho (paper-saturated): per-run values of one structure.
-        per = np.broadcast_to(np.array(laws if laws is not None else (law,)), (B,))
-        leak_all = np.where(np.isin(per, LAW_LEAKS), 1.0 / np.broadcast_to(table["washout"], (B,)), 0.0)
-        ki_all = np.where(np.isin(per, LAW_NO_INTEGRAL), 0.0, np.broadcast_to(table["ki"], (B,)))
-        sat_all = np.isin(per, LAW_SATURATES)
+    leak_all, ki_all, sat_all = _pi_terms(loop, law, laws, table, B)
     plant_arrays = [m.arrays for m in models]
     ctrl_arrays = [m.arrays for m in cmodels]
     # the distinct models stacked once (..., P); a chunk takes its runs' columns (the values of
@@ -745,8 +760,11 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                 else stack_link_arrays(plant_arrays)
             ca = _take_runs(ctrl_stack, cidx[rows]) if ctrl_stack is not None \
                 else stack_link_arrays(ctrl_arrays)
+        rp = None
+        if path is not None:
+            rp = path if path.ndim == 1 else (path[b0] if nb == 1 else path[rows])
         common = dict(n=n, nb=nb, plant=pa, ctrl=ca, p=p, nonlinear=plant == "nonlinear", T=T,
-                      max_state=max_state)
+                      max_state=max_state, ref_path=rp)
         if loop == "fuzzy":
             z = None
             if zoh is not None:
@@ -818,6 +836,7 @@ def simulate_batch(loop="hybrid", params=None, *, law="zero-offset", link=None,
                  "wall_time": time.perf_counter() - t_start})
     info["actuation"] = actuation
     info["engine"] = engine_used
+    info["reference"] = ref_kind
     info["threads"] = threads
     if "rhs" in stats:
         info["rhs_per_run"] = stats["rhs"] / B
@@ -1049,7 +1068,22 @@ def _kept_outputs(outputs, labels, loop):
     return keep
 
 
-def stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B, block=4096, actuation="hub"):
+def _pi_terms(loop, law, laws, table, B):
+    """The PI laws' per-run (leak 1/T_w, K_I, ρ clipping), or Nones (PD only, sign law).
+
+    The PI laws differ only in the washout (zero-offset), K_I (0 for no-integral) and the
+    clipping of ρ (paper-saturated): per-run values of one structure.
+    """
+    if loop != "hybrid" or law == "sign":
+        return None, None, None
+    per = np.broadcast_to(np.array(laws if laws is not None else (law,)), (B,))
+    leak = np.where(np.isin(per, LAW_LEAKS), 1.0 / np.broadcast_to(table["washout"], (B,)), 0.0)
+    ki = np.where(np.isin(per, LAW_NO_INTEGRAL), 0.0, np.broadcast_to(table["ki"], (B,)))
+    return leak, ki, np.isin(per, LAW_SATURATES)
+
+
+def stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B, block=4096, actuation="hub",
+                plant="linear"):
     """The RK4 step bound 0.5/max|λ| of the batch's linearized closed loops (s), at rest.
 
     Parameters
@@ -1069,83 +1103,61 @@ def stable_step(loop, law, laws, table, models, midx, cmodels, cidx, B, block=40
         The controllers' models (M_r, coupling signs) and the one of each run.
     B : int
         Number of runs.
+    block : int, optional
+        Distinct runs linearized together.
     actuation : {"hub", "modal"}, optional
-        Where u_f acts: in τ, or as the generalized modal force (through
-        (M₀⁻¹)ᵀ's mode columns, no coupling sign).
+        Where u_f acts: in τ, or as the generalized modal force.
+    plant : {"nonlinear", "linear"}, optional
+        The link model of the right-hand side (equal Jacobians at rest).
 
     Returns
     -------
     float
         0.5 / max over the runs of max|λ|, the largest eigenvalue magnitude of
-        the closed loop linearized at rest: the plant (its damping included),
-        the augmented PD and, for the PI laws, the sliding mode inside its
-        boundary layer (σ = (λδ + δ̇)/Φ, u_f = −K_s s (σ + K_I I),
-        İ = σ − I/T_w) — the fastest closed-loop eigenvalue, where the
-        undamped ω_max misses a large damping or gain. The sign law is not
-        linearizable; its runs use the PD and the plant. The integral's reset
-        decay −1/ε is bounded apart (step ≤ ``reset_time``).
+        the closed loop linearized at rest — the Jacobian of the numpy engine's
+        own right-hand side (:func:`flexctl.sim.engine_continuous.rest_jacobian`,
+        by :func:`flexctl.sampling.central_jacobian`): the plant (its damping
+        included), the augmented PD and, for the PI laws, the sliding mode
+        inside its boundary layer with its integral states — the fastest
+        closed-loop eigenvalue, where the undamped ω_max misses a large damping
+        or gain. The sign law is not linearizable; its runs use the PD and the
+        plant. The integral's reset decay −1/ε is bounded apart (step ≤
+        ``reset_time``). Runs with equal gains and models are linearized once.
     """
     n = models[0].n_modes
-    nq = n + 1
-    N = 2 * nq
-    pi = (law in LAW_STATES or law == "pi") and loop == "hybrid"
-    modal = actuation == "modal"
     smc = loop == "hybrid" and law != "sign"
-    ns = n if pi else 0
-    Nt = N + ns
 
     def per_run(key):
         return np.broadcast_to(np.asarray(table[key], dtype=float), (B,))
 
-    kp, kd = per_run("kp"), per_run("kd")
-    cols = [midx.astype(float), cidx.astype(float), kp, kd]
+    leak, ki, sat = _pi_terms(loop, law, laws, table, B)
+    p = {"reference": np.zeros(B), "kp": per_run("kp"), "kd": per_run("kd")}
+    if loop == "hybrid":
+        p.update(lam=per_run("lam"), phi=per_run("phi"), ks=per_run("ks"))
     if smc:
-        lam, phi, ki, ks = per_run("lam"), per_run("phi"), per_run("ki"), per_run("ks")
-        if laws is not None:
-            leak = np.where(np.array([lw in LAW_LEAKS for lw in laws]), 1.0 / per_run("washout"), 0.0)
-        else:
-            leak = 1.0 / per_run("washout") if law in LAW_LEAKS else np.zeros(B)
-        cols += [lam, phi, ki, ks, leak]
-    keys, first = np.unique(np.stack(cols, axis=1), axis=0, return_index=True)
-    al = np.array([m.arrays.Al for m in models])              # (M, nq, N)
-    bu = np.array([m.arrays.u for m in models])               # (M, nq)
-    mf = np.array([m.arrays.M0invT[:, 1:] for m in models])   # (M, nq, n): modal forces
-    m00 = np.array([float(m.arrays.m00) for m in cmodels])
-    sg = np.array([coupling_signs(m).astype(float) for m in cmodels]) if smc else None
+        p["reset_time"] = per_run("reset_time")
+    cols = [midx.astype(float), cidx.astype(float)] + list(p.values())[1:]
+    if smc:
+        cols += [leak, ki]
+    _, first = np.unique(np.stack(cols, axis=1), axis=0, return_index=True)
+    pa_all = [m.arrays for m in models]
+    ca_all = [m.arrays for m in cmodels]
+    sg = np.array([coupling_signs(m).astype(float) for m in cmodels]) if loop == "hybrid" else None
+    structure = "sign" if law == "sign" else ("none" if loop == "pd" else "pi")
     rate = 0.0
     with np.errstate(all="ignore"):
         for j0 in range(0, len(first), block):
             rows = first[j0:j0 + block]
-            nb = rows.size
-            A = np.zeros((nb, Nt, Nt))
-            A[:, :nq, nq:N] = np.eye(nq)
-            mi, ci = midx[rows], cidx[rows]
-            kt = np.zeros((nb, Nt))                            # dτ/d(state)
-            kt[:, 0] = -m00[ci] * kp[rows]
-            kt[:, nq] = -m00[ci] * kd[rows]
-            kf = np.zeros((nb, n, Nt))                         # d(modal force_i)/d(state)
-            if smc and modal:
-                for i in range(n):
-                    kf[:, i, 1 + i] = -ks[rows] / phi[rows] * lam[rows]
-                    kf[:, i, nq + 1 + i] = -ks[rows] / phi[rows]
-                    if pi:
-                        kf[:, i, N + i] = -ks[rows] * ki[rows]
+            kw = {}
             if smc:
-                if not modal:
-                    g = -(ks[rows] / phi[rows])[:, None] * sg[ci]  # (nb, n)
-                    kt[:, 1:nq] = g * lam[rows][:, None]
-                    kt[:, nq + 1:N] = g
-                    if pi:
-                        kt[:, N:] = -(ks[rows] * ki[rows])[:, None] * sg[ci]
-                if pi:
-                    for i in range(n):
-                        A[:, N + i, 1 + i] = lam[rows] / phi[rows]
-                        A[:, N + i, nq + 1 + i] = 1.0 / phi[rows]
-                        A[:, N + i, N + i] = -leak[rows]
-            A[:, nq:N, :N] = al[mi]
-            A[:, nq:N, :] += bu[mi][:, :, None] * kt[:, None, :]
-            if smc and modal:
-                A[:, nq:N, :] += np.einsum("bqi,bis->bqs", mf[mi], kf)
+                kw = dict(leak=leak[rows], ki=ki[rows], sat=sat[rows])
+            ctx = EngineInput(
+                n=n, nb=rows.size, plant=stack_link_arrays(pa_all, midx[rows]),
+                ctrl=stack_link_arrays(ca_all, cidx[rows]), p={k: v[rows] for k, v in p.items()},
+                nonlinear=plant == "nonlinear", T=np.zeros(2), max_state=math.inf, law=structure,
+                modal=actuation == "modal",
+                signs=() if sg is None else tuple(sg[cidx[rows], i] for i in range(n)), **kw)
+            A = rest_jacobian(ctx)
             if not np.all(np.isfinite(A)):
                 return 0.0
             rate = max(rate, float(np.max(np.abs(np.linalg.eigvals(A)))))

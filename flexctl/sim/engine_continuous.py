@@ -33,7 +33,7 @@ from ..plant.model import (
     link_state_derivative,
     rigid_inertia,
 )
-from ..sampling import rk4_step
+from ..sampling import central_jacobian, rk4_step
 from ..vocabulary import CONTINUOUS_SOLVERS  # noqa: F401 - re-exported (its __all__)
 from .engines import (
     EngineInput,
@@ -42,10 +42,11 @@ from .engines import (
     freeze_diverged,
     link_output_labels,
     loop_signals,
+    reference_at,
 )
 from .switching import switching_rk4_step
 
-__all__ = ["run_continuous", "CONTINUOUS_SOLVERS"]
+__all__ = ["run_continuous", "rest_jacobian", "CONTINUOUS_SOLVERS"]
 
 
 
@@ -72,6 +73,9 @@ class _Loop:
     sat: object = False
     signs: tuple = ()
     smc_law: str = "sign"
+    path: object = None          # a time-varying reference on the grid t0 + k dto (reference_at)
+    t0: float = 0.0
+    dto: float = 1.0
 
     def take(self, runs):
         """The same loop for the runs ``runs`` (index array) of the chunk."""
@@ -84,7 +88,10 @@ class _Loop:
             return LinkArrays(a.n_modes, *(np.asarray(getattr(a, f))[..., runs]
                                            for f in LinkArrays._fields[1:]))
 
-        return replace(self, pa=arrays(self.pa), ca=arrays(self.ca),
+        path = self.path
+        if isinstance(path, np.ndarray) and path.ndim == 2:
+            path = path[runs]
+        return replace(self, pa=arrays(self.pa), ca=arrays(self.ca), path=path,
                        **{k: t(getattr(self, k)) for k in ("ref", "kp", "kd", "lam", "phi", "ks", "ki",
                                                          "leak", "eps", "sat")},
                        signs=tuple(t(s) for s in self.signs))
@@ -113,19 +120,26 @@ class _Rhs:
         """The same right-hand side for the runs ``runs`` (index array) of its set."""
         return _Rhs(self.q.take(runs), self.plans)
 
-    def __call__(self, X, br=None):
-        """Ẋ and (u_r, u_f, τ, σ's, modal forces) at X; ``br``: the frozen branches (switching)."""
+    def reference(self, t):
+        """θ_d at time(s) t: the constant step, or the path read by :func:`reference_at`."""
+        q = self.q
+        return q.ref if q.path is None else reference_at(q.path, q.t0, q.dto, t)
+
+    def __call__(self, X, br=None, t=0.0):
+        """Ẋ and (u_r, u_f, τ, σ's, modal forces) at (t, X); ``br``: the frozen branches
+        (switching); ``t`` (s, float or one per run) matters only with a reference path."""
         q, nq, N, ns = self.q, self.nq, self.N, self.ns
         n = q.n
         th, thd = X[0], X[nq]
         d, dd = X[1:nq], X[nq + 1:N]
         ca = q.ca
+        ref = q.ref if q.path is None else reference_at(q.path, q.t0, q.dto, t)
         # augmented PD (hybrid_loop's default: nonlinear terms with the nonlinear plant)
         if q.nonlinear:
-            u_r = augmented_pd_torque(q.ref, th, thd, q.kp, q.kd, rigid_inertia(ca.m00, ca.G, d, self.cG),
+            u_r = augmented_pd_torque(ref, th, thd, q.kp, q.kd, rigid_inertia(ca.m00, ca.G, d, self.cG),
                                       hub_coriolis(ca.G, d, dd, thd, self.cG))
         else:
-            u_r = augmented_pd_torque(q.ref, th, thd, q.kp, q.kd, ca.m00)
+            u_r = augmented_pd_torque(ref, th, thd, q.kp, q.kd, ca.m00)
         sig, rates, forces = [], [], []
         u_f = 0.0
         if q.has_smc:
@@ -165,8 +179,29 @@ def _loop_of(ctx: EngineInput) -> _Loop:
     if has_int:
         # the PI structure; ki, sat and leak carry the law
         kw.update(ki=ctx.ki, sat=ctx.sat, leak=ctx.leak, eps=p["reset_time"], smc_law="paper")
+    if ctx.ref_path is not None:
+        T = ctx.T
+        kw.update(path=ctx.ref_path, t0=float(T[0]), dto=float(T[1] - T[0]))
     return _Loop(n=n, nonlinear=ctx.nonlinear, modal=ctx.modal, has_smc=has_smc, has_int=has_int,
                  pa=ctx.plant, ca=ctx.ctrl, ref=p["reference"], kp=p["kp"], kd=p["kd"], **kw)
+
+
+def rest_jacobian(ctx: EngineInput) -> np.ndarray:
+    """∂Ẋ/∂X at rest (X = 0, θ_ref = 0) of each run of ``ctx``: shape (nb, N + ns, N + ns).
+
+    The central-difference Jacobian (:func:`flexctl.sampling.central_jacobian`, all runs
+    perturbed together) of this engine's own right-hand side (:class:`_Rhs`): the plant
+    (its damping), the augmented PD and, for the PI laws, the sliding mode inside its
+    boundary layer with its integral states (u_f = −K_s s (σ + K_I I), İ = σ − I/T_w). The
+    sign law is not linearizable: its runs are linearized with the PD and the plant alone.
+    ``ctx`` must carry a batch axis (``nb`` ≥ 1 with (nb,) parameters or stacked models).
+    """
+    q = replace(_loop_of(ctx), ref=0.0, path=None)
+    if ctx.law == "sign":
+        q = replace(q, has_smc=False, modal=False)    # PD and plant: u_f absent
+    rhs = _Rhs(q)
+    X0 = np.zeros((rhs.N + rhs.ns, ctx.nb))
+    return central_jacobian(lambda X: rhs(X)[0], X0)
 
 
 def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder, solver: str = "fixed-step",
@@ -226,12 +261,12 @@ def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder, solver: st
                 ck[0][k // every] = X
                 if br is not None:
                     ck[1][k // every] = br
-            dX, (u_r, u_f, tau, sig, forces) = evaluate(X, br)
+            dX, (u_r, u_f, tau, sig, forces) = evaluate(X, br, T[k])
             if link_rec:
                 y = link_output(X[:N], pa)
                 for s in link_rec:
                     out.write(k, s, y[out_labels.index(s)])
-            extra = loop_signals(q.ref - X[0], u_r, u_f, tau, sig, forces, q.modal)
+            extra = loop_signals(evaluate.reference(T[k]) - X[0], u_r, u_f, tau, sig, forces, q.modal)
             for s in record:
                 if s in extra:
                     out.write(k, s, extra[s])
@@ -252,11 +287,13 @@ def run_continuous(ctx: EngineInput, m_sub: int, out: SeriesRecorder, solver: st
         _, adv = _integrator(sub, switching, m_sub, h, ctx.max_state, {})
         bad_r = np.zeros(runs.size, dtype=bool)
         th = np.empty((m + 1, runs.size))
+        k0 = np.asarray(k0)
         with np.errstate(all="ignore"):
             for i in range(m + 1):
                 th[i] = Xr[0]
                 if i < m:
-                    Xr, br_r = adv(Xr, br_r, sub(Xr, br_r)[0], 0.0, bad_r)
+                    t = T[k0 + i] if q.path is not None else 0.0     # each run's own time
+                    Xr, br_r = adv(Xr, br_r, sub(Xr, br_r, t)[0], t, bad_r)
         return th
 
     return out.result(replay=replay), bad
@@ -275,7 +312,7 @@ def _integrator(evaluate: _Rhs, switching: bool, m_sub: int, h: float, max_state
     N = 2 * nq
     if not switching:
         def rhs(t, X):
-            return evaluate(X)[0]
+            return evaluate(X, None, t)[0]
 
         def advance(X, br, dX, t, bad):
             for j in range(m_sub):
@@ -297,8 +334,8 @@ def _integrator(evaluate: _Rhs, switching: bool, m_sub: int, h: float, max_state
     def loop_for(runs):
         return rhs_for(runs).q
 
-    def f(X, br, runs):
-        return rhs_for(runs)(X, br)[0]
+    def f(X, br, runs, t):
+        return rhs_for(runs)(X, br, t)[0]
 
     clipped = q.sat is True or (isinstance(q.sat, np.ndarray) and bool(np.any(q.sat)))
 

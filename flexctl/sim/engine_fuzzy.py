@@ -29,6 +29,7 @@ def run_fuzzy(ctx: EngineInput, dt: float, out: SeriesRecorder):
     check_unit_rows(pa.C, {"theta": (0, 0)})
     C_w = pa.C[out_labels.index("w_tip")]          # w_tip = φ(L)·δ: a row of C
     ref = p["reference"]
+    path = ctx.ref_path            # θ_d at the samples (None: the constant step)
     s_vib = ctx.vsign
     g = {b: tuple(p[f"{b}_{f}"] for f in ("kp", "ki", "kd", "kupi", "kud", "L", "L_d"))
          for b in ("hub", "vib")}
@@ -51,6 +52,8 @@ def run_fuzzy(ctx: EngineInput, dt: float, out: SeriesRecorder):
     with np.errstate(all="ignore"):
         for k in range(nT):
             th = x[0].copy()           # not a view: x is advanced in place, th is kept as y_prev
+            if path is not None:
+                ref = path[..., k]
             w = dot(C_w, x)
             st_h, u_r = fuzzy_pid_step(st_h, ref, th, *g["hub"], dt, umax["hub"])
             st_v, u_v = fuzzy_pid_step(st_v, 0.0, w, *g["vib"], dt, umax["vib"])

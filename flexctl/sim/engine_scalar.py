@@ -29,7 +29,7 @@ link dynamics               :class:`_Link` writes out
 wiring                      that of :func:`flexctl.sim.engine_continuous.run_continuous`
                             (:func:`flexctl.hybrid_loop`) and
                             :func:`flexctl.sim.engine_fuzzy.run_fuzzy` (:func:`flexctl.fuzzy_loop`)
-integrators                 classical RK4 (:func:`flexctl.sampling.rk4_step`'s formula), the
+integrators                 classical RK4 (:func:`flexctl.sampling.rk4_step` itself, on lists), the
                             switching-aware RK4 of :mod:`flexctl.sim.switching` for one run
                             (:func:`_switching_step` mirrors
                             :func:`~flexctl.sim.switching.switching_rk4_step`, with its Hermite
@@ -59,7 +59,15 @@ from ..controllers.hybrid import (
     smc_branch,
     smc_surface,
 )
-from .engines import EngineInput, check_continuous_input, check_unit_rows, link_output_labels, loop_signals
+from ..sampling import rk4_step
+from .engines import (
+    EngineInput,
+    check_continuous_input,
+    check_unit_rows,
+    link_output_labels,
+    loop_signals,
+    reference_at,
+)
 from .switching import HYSTERESIS, hermite_crossing
 
 __all__ = ["run_continuous_scalar", "run_fuzzy_scalar"]
@@ -149,19 +157,6 @@ def _dot(a, b):
     return sum(map(mul, a, b))
 
 
-def _rk4(f, x, h, k1=None):
-    """One RK4 step of ẋ = f(x) (autonomous): the formula of :func:`flexctl.sampling.rk4_step`."""
-    if k1 is None:
-        k1 = f(x)
-    hh = 0.5 * h
-    k2 = f([a + hh * b for a, b in zip(x, k1, strict=True)])
-    k3 = f([a + hh * b for a, b in zip(x, k2, strict=True)])
-    k4 = f([a + h * b for a, b in zip(x, k3, strict=True)])
-    c = h / 6.0
-    return [a + c * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-            for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)]
-
-
 def _bad(x, max_state):
     """Diverged: a component non-finite or beyond ``max_state`` (:func:`~flexctl.sim.engines.diverged`)."""
     return not all(abs(v) <= max_state for v in x)
@@ -180,6 +175,9 @@ class _Continuous:
         self.has_smc = ctx.law != "none"
         self.has_int = ctx.law == "pi"
         self.ref, self.kp, self.kd = float(p["reference"]), float(p["kp"]), float(p["kd"])
+        # a time-varying reference: its samples as a list, read by reference_at (floats)
+        self.path = None if ctx.ref_path is None else np.asarray(ctx.ref_path, dtype=float).tolist()
+        self.t0, self.dto = float(ctx.T[0]), float(ctx.T[1] - ctx.T[0])
         self.m00 = float(ctx.ctrl.m00)
         if self.has_smc:
             self.lam, self.phi, self.ks = float(p["lam"]), float(p["phi"]), float(p["ks"])
@@ -189,16 +187,21 @@ class _Continuous:
             self.ki, self.leak = float(ctx.ki), float(ctx.leak)
             self.eps, self.sat, self.law = float(p["reset_time"]), bool(ctx.sat), "paper"
 
-    def evaluate(self, X, br=None):
-        """Ẋ and the signals (u_r, u_f, τ, σ's, forces); ``br``: frozen branches (list)."""
+    def reference(self, t):
+        """θ_d at time t (s): the constant step, or the path (:func:`reference_at`)."""
+        return self.ref if self.path is None else reference_at(self.path, self.t0, self.dto, t)
+
+    def evaluate(self, X, br=None, t=0.0):
+        """Ẋ and the signals (u_r, u_f, τ, σ's, forces) at (t, X); ``br``: frozen branches (list)."""
         n, nq = self.n, self.pl.nq
         N = nq + nq
         th, thd = X[0], X[nq]
+        ref = self.ref if self.path is None else reference_at(self.path, self.t0, self.dto, t)
         if self.nonlinear:
             inertia, coriolis = self.cl.rigid(X)
-            u_r = augmented_pd_torque(self.ref, th, thd, self.kp, self.kd, inertia, coriolis)
+            u_r = augmented_pd_torque(ref, th, thd, self.kp, self.kd, inertia, coriolis)
         else:
-            u_r = augmented_pd_torque(self.ref, th, thd, self.kp, self.kd, self.m00)
+            u_r = augmented_pd_torque(ref, th, thd, self.kp, self.kd, self.m00)
         if not self.has_smc:
             return self.pl.rhs(X, u_r), (u_r, 0.0, u_r, (), ())
         lam, phi, ki, ks, law, sat = self.lam, self.phi, self.ki, self.ks, self.law, self.sat
@@ -246,17 +249,19 @@ class _Continuous:
                 X_new[N + i] = float(reset_decay(X_old[N + i], dt, self.eps))
 
 
-def _switching_step(q: _Continuous, X, h, br, k1, max_splits=8, stats=None, refine=1):
-    """:func:`flexctl.sim.switching.switching_rk4_step` for one run (lists; see its notes)."""
+def _switching_step(q: _Continuous, X, h, br, k1, max_splits=8, stats=None, refine=1, t=0.0):
+    """:func:`flexctl.sim.switching.switching_rk4_step` for one run (lists; see its notes),
+    from time t (s)."""
     st = stats if stats is not None else {}
     rem = h
     for it in range(max_splits + 1):
-        def f(x, ba=br):
-            return q.evaluate(x, ba)[0]
+        def f(tt, x, ba=br):
+            return q.evaluate(x, ba, tt)[0]
 
-        X1 = _rk4(f, X, rem, k1)
+        ta = t + (h - rem)
+        X1 = rk4_step(f, ta, X, rem, k1)
         q.decay(X1, X, br, rem)
-        kend = f(X1)
+        kend = f(t + h, X1)
         st["rhs"] = st.get("rhs", 0) + 4
         s1, ds1 = q.sigma(X1, kend, br)
         changed = [(b if abs(abs(s) - 1.0) <= HYSTERESIS else float(smc_branch(s))) != b
@@ -278,19 +283,19 @@ def _switching_step(q: _Continuous, X, h, br, k1, max_splits=8, stats=None, refi
         which = [t == first for t in theta]
         row = which.index(True)
         dt1 = first * rem
-        X2 = _rk4(f, X, dt1, k1)
+        X2 = rk4_step(f, ta, X, dt1, k1)
         q.decay(X2, X, br, dt1)
         for _ in range(refine):
-            k2 = f(X2)
+            k2 = f(ta + dt1, X2)
             g2, dg2 = q.sigma(X2, k2, br)
             corr = (g2[row] - level[row]) / dg2[row] if dg2[row] != 0.0 else math.nan
             dt1 = min(max(dt1 - (corr if math.isfinite(corr) else 0.0), 0.0), rem)
-            X2 = _rk4(f, X, dt1, k1)
+            X2 = rk4_step(f, ta, X, dt1, k1)
             q.decay(X2, X, br, dt1)
             st["rhs"] = st.get("rhs", 0) + 4
         br = [(level[r] if b == 0.0 else 0.0) if which[r] else b for r, b in enumerate(br)]
         X = X2
-        k1 = q.evaluate(X, br)[0]
+        k1 = q.evaluate(X, br, ta + dt1)[0]
         st["rhs"] = st.get("rhs", 0) + 4
         st["splits"] = st.get("splits", 0) + 1
         rem = rem - dt1
@@ -342,10 +347,11 @@ def run_continuous_scalar(ctx: EngineInput, m_sub: int, out, solver: str = "fixe
         s0, _ = q.sigma(X, X, [0.0] * (2 * n if q.sat else n))
         br = [float(smc_branch(s)) for s in s0]
     for k in range(nT):
-        dX, (u_r, u_f, tau, sig, forces) = q.evaluate(X, br)
+        tk = float(T[k])
+        dX, (u_r, u_f, tau, sig, forces) = q.evaluate(X, br, tk)
         if link_rec:
             states.append(X[:N])
-        extra = loop_signals(q.ref - X[0], u_r, u_f, tau, sig, forces, q.modal)
+        extra = loop_signals(q.reference(tk) - X[0], u_r, u_f, tau, sig, forces, q.modal)
         for s in record:
             if s in extra:
                 series[s].append(extra[s])
@@ -353,14 +359,14 @@ def run_continuous_scalar(ctx: EngineInput, m_sub: int, out, solver: str = "fixe
             break
         if switching:
             kk = dX
-            for _ in range(m_sub):
-                X, br, kk = _switching_step(q, X, h, br, kk, stats=st)
+            for j in range(m_sub):
+                X, br, kk = _switching_step(q, X, h, br, kk, stats=st, t=tk + j * h)
         else:
-            def f(x):
-                return q.evaluate(x)[0]
+            def f(t, x):
+                return q.evaluate(x, None, t)[0]
 
             for j in range(m_sub):
-                X = _rk4(f, X, h, dX if j == 0 else None)
+                X = rk4_step(f, tk + j * h, X, h, dX if j == 0 else None)
             st["rhs"] = st.get("rhs", 0) + 4 * m_sub
         if _bad(X, ctx.max_state):          # freeze_diverged: the run is marked, its state zeroed
             bad = True
@@ -388,6 +394,7 @@ def run_fuzzy_scalar(ctx: EngineInput, dt: float, out):
     check_unit_rows(ctx.plant.C, {"theta": (0, 0)})
     C_w = L.C[out_labels.index("w_tip")]
     ref = float(p["reference"])
+    path = None if ctx.ref_path is None else np.asarray(ctx.ref_path, dtype=float).tolist()
     s_vib = float(ctx.vsign)
     g = {b: tuple(float(p[f"{b}_{f}"]) for f in ("kp", "ki", "kd", "kupi", "kud", "L", "L_d"))
          for b in ("hub", "vib")}
@@ -411,6 +418,8 @@ def run_fuzzy_scalar(ctx: EngineInput, dt: float, out):
         Bd = [row[0] for row in Bd]
     for k in range(nT):
         th = x[0]
+        if path is not None:
+            ref = path[k]
         w = _dot(C_w, x)
         st_h, u_r = fuzzy_pid_step(st_h, ref, th, *g["hub"], dt, umax["hub"])
         st_v, u_v = fuzzy_pid_step(st_v, 0.0, w, *g["vib"], dt, umax["vib"])
@@ -426,11 +435,11 @@ def run_fuzzy_scalar(ctx: EngineInput, dt: float, out):
         if n_sub is None:
             x = [a + b * tau for a, b in zip(_mv(Ad, x), Bd, strict=True)]
         else:
-            def f(xi, tau=tau):
+            def f(_t, xi, tau=tau):
                 return L.rhs(xi, tau)
 
             for _ in range(n_sub):
-                x = _rk4(f, x, h)
+                x = rk4_step(f, 0.0, x, h)
         if _bad(x, ctx.max_state):          # freeze_diverged (one run: the controllers go on)
             bad = True
             x = [0.0] * L.N

@@ -54,6 +54,11 @@ class EngineInput:
         Exact ZOH matrices (linear plant of the fuzzy loop).
     n_sub : int or None
         RK4 substeps per sample period (nonlinear plant of the fuzzy loop).
+    ref_path : ndarray or None
+        A time-varying reference θ_d on the grid ``T``, (nT,) shared or (nb, nT) per run
+        (None: the constant step ``p["reference"]``, the fast path). The continuous
+        engines read it at every RK4 stage by :func:`reference_at` (linear between the
+        samples, as python-control's input interpolation); the fuzzy engine at the samples.
     """
 
     n: int
@@ -73,6 +78,7 @@ class EngineInput:
     vsign: object = 1.0
     zoh: object = None
     n_sub: object = None
+    ref_path: object = None
 
 
 class SeriesRecorder:
@@ -543,6 +549,34 @@ class ThetaStream:
                 y1 = yy[np.minimum(i + 1, K), cc]
                 res[key][3][r] = self._settling(last, y0, y1, c, lim)
         return {f"settling_time_final_{key}": np.where(fin != 0.0, v[3], np.nan) for key, v in res.items()}
+
+
+def reference_at(path, t0, dto, t):
+    """θ_d at time(s) ``t`` from its samples ``path`` on the grid t0 + k·dto: linear between them.
+
+    ``path`` (nT,) (shared) or (nb, nT) (per run); ``t`` a float (every run at one time) or
+    (nb,) (each run at its own time, e.g. within a split switching step). The one
+    interpolation of the engines: r_k + w (r_{k+1} − r_k), k = ⌊(t − t0)/dto⌋ kept in
+    [0, nT − 2], w = (t − t0)/dto − k — python-control's linear interpolation of an input
+    between the time points (``simulate``, ``shaped_response``). The plain-float engine
+    calls it with a list ``path`` and a float ``t`` (no numpy per call).
+    """
+    s = (t - t0) / dto
+    if type(path) is list:                               # one run in plain floats
+        k = min(max(math.floor(s), 0), len(path) - 2)
+        a = path[k]
+        return a + (s - k) * (path[k + 1] - a)
+    k = np.clip(np.floor(s), 0, path.shape[-1] - 2).astype(np.intp)
+    w = s - k
+    if path.ndim == 1:
+        a = path[k]
+        return a + w * (path[k + 1] - a)
+    if np.ndim(k) == 0:
+        a = path[:, k]
+        return a + w * (path[:, k + 1] - a)
+    r = np.arange(path.shape[0])
+    a = path[r, k]
+    return a + w * (path[r, k + 1] - a)
 
 
 def link_output_labels(n):

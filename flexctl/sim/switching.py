@@ -146,10 +146,11 @@ def switching_rk4_step(f, X, h, br, k1, sigma, decay, branch_of, max_splits=8, s
     Parameters
     ----------
     f : callable
-        ``f(X, br, runs)`` → Ẋ with the branches ``br`` (n, nb_sub) frozen, for
-        the runs ``runs`` (None: all; else an index array, X and br being theirs).
-        The same ``runs`` object is passed for all calls on one set of runs
-        (a cache key for per-run parameters).
+        ``f(X, br, runs, t)`` → Ẋ with the branches ``br`` (n, nb_sub) frozen, for
+        the runs ``runs`` (None: all; else an index array, X and br being theirs)
+        at time ``t`` (s: a float, or one per run once a split has put the runs at
+        different times; for a time-varying input). The same ``runs`` object is passed
+        for all calls on one set of runs (a cache key for per-run parameters).
     X : ndarray, shape (N, nb)
         State at the step start.
     h : float
@@ -174,7 +175,7 @@ def switching_rk4_step(f, X, h, br, k1, sigma, decay, branch_of, max_splits=8, s
         ``"crossings"``, each located crossing is appended as
         (time [s], run, switching-function row) arrays.
     t : float, optional
-        Time at the step start, s (for ``stats["crossings"]`` only).
+        Time at the step start, s (passed to ``f``, and for ``stats["crossings"]``).
 
     Returns
     -------
@@ -194,9 +195,10 @@ def switching_rk4_step(f, X, h, br, k1, sigma, decay, branch_of, max_splits=8, s
             Xa, ba, ka = X, br, k1
         else:
             Xa, ba, ka = X[:, runs], br[:, runs], k1[:, runs]
-        X1 = rk4_step(lambda _t, x, ba=ba, runs=runs: f(x, ba, runs), 0.0, Xa, rem, k1=ka)
+        ta = t if runs is None else t + (h - rem)          # the runs' times
+        X1 = rk4_step(lambda tt, x, ba=ba, runs=runs: f(x, ba, runs, tt), ta, Xa, rem, k1=ka)
         decay(X1, Xa, ba, rem, runs)
-        kend = f(X1, ba, runs)
+        kend = f(X1, ba, runs, t + h)
         st["rhs"] = st.get("rhs", 0) + 4 * Xa.shape[1]
         s1, ds1 = sigma(X1, kend, runs, ba)
         changed = carried_branch(s1, ba, branch_of) != ba        # (n, na)
@@ -230,11 +232,12 @@ def switching_rk4_step(f, X, h, br, k1, sigma, decay, branch_of, max_splits=8, s
         which = theta == first[None, :]            # the mode(s) crossing first
         dt1 = first * hc                           # (nc,)
         Xc, kc = Xa[:, cross], ka[:, cross]
-        X2 = rk4_step(lambda _t, x, bc=bc, sub=sub: f(x, bc, sub), 0.0, Xc, dt1, k1=kc)
+        tc = t + (h - hc)                                  # their times at the step start
+        X2 = rk4_step(lambda tt, x, bc=bc, sub=sub: f(x, bc, sub, tt), tc, Xc, dt1, k1=kc)
         decay(X2, Xc, bc, dt1, sub)
         for _ in range(refine):
             # one Newton step on the sub-step's own end value: g(t*) = level to RK4 accuracy
-            k2 = f(X2, bc, sub)
+            k2 = f(X2, bc, sub, tc + dt1)
             g2, dg2 = sigma(X2, k2, sub, bc)
             rows = np.argmax(which, axis=0)
             cols = np.arange(sub.size)
@@ -242,13 +245,13 @@ def switching_rk4_step(f, X, h, br, k1, sigma, decay, branch_of, max_splits=8, s
                 corr = (g2[rows, cols] - level[rows, cols]) / dg2[rows, cols]
             new = dt1 - np.where(np.isfinite(corr), corr, 0.0)
             dt1 = np.clip(new, 0.0, hc)
-            X2 = rk4_step(lambda _t, x, bc=bc, sub=sub: f(x, bc, sub), 0.0, Xc, dt1, k1=kc)
+            X2 = rk4_step(lambda tt, x, bc=bc, sub=sub: f(x, bc, sub, tt), tc, Xc, dt1, k1=kc)
             decay(X2, Xc, bc, dt1, sub)
             st["rhs"] = st.get("rhs", 0) + 4 * sub.size
         bnew = np.where(which, np.where(bc == 0.0, level, 0.0), bc)
         X[:, sub] = X2
         br[:, sub] = bnew
-        k1[:, sub] = f(X2, bnew, sub)
+        k1[:, sub] = f(X2, bnew, sub, tc + dt1)
         st["rhs"] = st.get("rhs", 0) + 4 * sub.size
         st["splits"] = st.get("splits", 0) + int(sub.size)
         if "crossings" in st:
