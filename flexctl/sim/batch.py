@@ -38,7 +38,7 @@ from :func:`~flexctl.coupling_signs`).
 Engines (``engine=``): the numpy implementation above; optional numba
 kernels (:mod:`flexctl.sim._numba_continuous`, ``pip install flexctl[fast]``)
 for large batches; the plain-float engine (:mod:`flexctl.sim.engine_scalar`,
-the laws above on Python floats, the link and integrators transcribed) for a
+the laws and rk4_step above on Python floats, the link transcribed) for a
 few runs. Both are second implementations of the loop math, tested against
 the numpy one.
 

@@ -28,7 +28,6 @@ from __future__ import annotations
 import numpy as np
 
 from .._validate import show
-from ..controllers.shaping import Shaper, shaped_step
 
 __all__ = ["parse_reference", "reference_path"]
 
@@ -39,8 +38,10 @@ def parse_reference(reference, values):
     kind is ``"step"`` (None or a number: ``values["reference"]`` set), ``"array"``,
     ``"callable"`` or ``"shaped"``; rows the number of runs a (B, N) array fixes (else None).
     """
-    if reference is None:
-        return "step", None, None
+    if reference is None:                # the constant step: nothing imported (flexctl compare's
+        return "step", None, None        # path imports no python-control, tests/test_lazy_control.py)
+    from ..controllers.shaping import Shaper
+
     if isinstance(reference, Shaper):
         return "shaped", reference, None
     given = "reference" in values
@@ -82,6 +83,8 @@ def reference_path(kind, spec, T, B, heights, hold):
     """
     N = T.size
     if kind == "shaped":
+        from ..controllers.shaping import shaped_step
+
         unit = shaped_step(spec, T, 1.0, hold=hold)
         h = np.asarray(heights, dtype=float)
         path = unit * h if h.ndim == 0 else h[:, None] * unit[None, :]
