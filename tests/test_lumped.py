@@ -400,3 +400,31 @@ def test_a_numpy_batch_through_the_stacked_form():
         exact = ct.forced_response(pd_loop(p, KP, KD, linear=True), T, np.full(T.size, r))
         np.testing.assert_allclose(theta[:, b], exact.outputs[0], rtol=0, atol=1e-8)
     assert not np.allclose(theta[:, 1], theta[:, 2], atol=1e-3)      # the runs differ
+
+
+def test_lumped_through_the_generic_batch_engine():
+    """flexctl.sim.engine_statespace (any Plant × a linear controller, all runs at once) on the lumped
+    plant under LQR, three step heights: python-control's exact LTI response of each run."""
+    from flexctl.sim.engine_statespace import run_plant_controller
+
+    plant = LumpedFlexLink(P)
+    sys = plant.linear(outputs="states")
+    K, _, _ = ct.lqr(sys, np.diag([1.0, 10.0, 0.0, 0.0]), 0.1)
+    # τ = K_θ θ_d − K x: the LQR with reference tracking through the rigid mode (A e_θ = 0)
+    ctrl = ct.ss([], [], [], np.hstack([[[K[0, 0]]], -K]), inputs=["theta_ref", *plant.state_labels],
+                 outputs=["tau"], name="lqr")
+    heights = np.array([1.0, 0.5, -0.2])
+    loop = ct.interconnect([plant.linear(), ctrl], inputs=["theta_ref"], outputs=["theta", "alpha", "tau"],
+                           check_unused=False)
+    rate = float(np.max(np.abs(ct.poles(loop))))
+    # RK4 at |λ|h = 0.05 (the engine's default 0.5 is for stability, its error ~ (λh)⁵/120 a step)
+    res = run_plant_controller(plant, ctrl, tf=3.0, reference=heights, step=0.05 / rate)
+    T = res["time"]
+    for i, h in enumerate(heights):
+        exact = ct.forced_response(loop, T, np.full(T.size, h))
+        np.testing.assert_allclose(res["outputs"]["theta"][i], exact.outputs[0], rtol=0, atol=1e-7)
+        np.testing.assert_allclose(res["outputs"]["alpha"][i], exact.outputs[1], rtol=0, atol=1e-7)
+        np.testing.assert_allclose(res["outputs"]["tau"][i], exact.outputs[2], rtol=0,
+                                   atol=1e-6 * abs(K[0, 0] * h))
+    # and the torque's kick at the step is K_θ θ_d = √(Q_θθ/R) θ_d
+    np.testing.assert_allclose(res["outputs"]["tau"][:, 0], np.sqrt(1.0 / 0.1) * heights, rtol=1e-9)
