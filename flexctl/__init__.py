@@ -8,10 +8,6 @@ loops are wired with ``control.interconnect``.
 import importlib
 import importlib.util
 
-from . import _aliases
-
-_aliases.install()     # the module paths before 0.2 (flexctl.batch, flexctl.hybrid, ...)
-
 __version__ = "0.2.0"
 
 #: Public name → (module, attribute). The package imports lazily (PEP 562, as scipy
@@ -210,19 +206,22 @@ __all__ = [
     "run_closed_loop",
 ]
 
-#: Submodules reachable as attributes without an import (``flexctl.studies.plots.style(...)``).
-_SUBMODULES = ("plots", "frames", "readout", "guards")
+#: Submodules reachable as short attributes without an import (``flexctl.plots.style(...)``,
+#: ``flexctl.identify.fit_link``) → their module.
+_SUBMODULES = {"plots": "studies.plots", "frames": "studies.frames", "readout": "readout",
+               "guards": "guards", "identify": "rig.identify"}
 
 
 def __getattr__(name):
     if name in _SUBMODULES:
-        value = importlib.import_module(f".{name}", __name__)
+        value = importlib.import_module(f".{_SUBMODULES[name]}", __name__)
         globals()[name] = value
         return value
     try:
         module, attr = _LAZY[name]
     except KeyError:
-        # a submodule reached as an attribute (flexctl.studies.sweeps.parse_range), as before the lazy import
+        # a submodule reached as an attribute (flexctl.studies), as before the lazy import; a 0.1 path
+        # (flexctl.batch) imports its deprecated shim, which warns (flexctl._moved)
         if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
             return importlib.import_module(f".{name}", __name__)
         raise AttributeError(f"module 'flexctl' has no attribute {name!r}") from None

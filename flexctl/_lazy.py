@@ -19,7 +19,7 @@ import importlib
 import sys
 import types
 
-__all__ = ["control", "LazyModule", "is_control"]
+__all__ = ["control", "LazyModule", "is_control", "submodule_getattr"]
 
 
 class LazyModule(types.ModuleType):
@@ -82,3 +82,19 @@ def is_control(obj, *names: str) -> bool:
     if mod is None:
         return False
     return isinstance(obj, tuple(getattr(mod, n) for n in names))
+
+
+def submodule_getattr(package: str):
+    """A PEP 562 ``__getattr__`` for ``package`` that imports its submodules on first use.
+
+    ``flexctl.studies.tuning`` then works without an import of its own (as scipy's subpackages do);
+    any other name raises AttributeError.
+    """
+    import importlib.util
+
+    def __getattr__(name):
+        if not name.startswith("_") and importlib.util.find_spec(f"{package}.{name}") is not None:
+            return importlib.import_module(f"{package}.{name}")
+        raise AttributeError(f"module {package!r} has no attribute {name!r}")
+
+    return __getattr__

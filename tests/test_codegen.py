@@ -1,4 +1,4 @@
-"""flexctl.codegen: the exported C99 controllers against the Python sampled controllers.
+"""flexctl.rig.codegen: the exported C99 controllers against the Python sampled controllers.
 
 The reference is the Python sampled controller of flexctl.sampled_hybrid_loop / fuzzy_loop,
 stepped against the sampled plant (and, first, checked against python-control's own simulation

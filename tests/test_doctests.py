@@ -7,8 +7,11 @@ import pkgutil
 import pytest
 
 import flexctl
+from flexctl._moved import MOVED
 
-MODULES = sorted(m.name for m in pkgutil.walk_packages(flexctl.__path__, "flexctl."))
+#: Every module of the package but the deprecated 0.1 shims (flexctl.batch, ...), which hold no examples.
+MODULES = sorted(m.name for m in pkgutil.walk_packages(flexctl.__path__, "flexctl.")
+                 if m.name.removeprefix("flexctl.") not in MOVED)
 
 
 @pytest.mark.parametrize("name", MODULES)

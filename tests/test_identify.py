@@ -1,4 +1,4 @@
-"""flexctl.identify: free vibration, frequency inversion, rig records, fit_link.
+"""flexctl.rig.identify: free vibration, frequency inversion, rig records, fit_link.
 
 Truths are independent of the code under test: synthetic decays with known ω, ζ; the closed
 form EI = ρω²/β⁴ (β from the boundary-value problem, which does not involve EI); links with

@@ -1,4 +1,4 @@
-"""The package's shape (issue 11): one-way layers, the module paths before 0.2, one vocabulary.
+"""The package's shape (issues 11, 22): one-way layers, the deprecated 0.1 paths, one vocabulary.
 
 The layer table below is the architecture of ARCHITECTURE.md; a test parses every import of
 every module (function-level imports included) and fails on one that points up a layer.
@@ -7,12 +7,15 @@ every module (function-level imports included) and fails on one that points up a
 import ast
 import importlib
 import re
+import subprocess
+import sys
+import warnings
 from pathlib import Path
 
 import pytest
 
 import flexctl
-from flexctl._aliases import MOVED
+from flexctl._moved import MOVED, REMOVAL
 
 ROOT = Path(flexctl.__file__).resolve().parent
 REPO = ROOT.parent
@@ -21,7 +24,7 @@ REPO = ROOT.parent
 LAYERS = {
     # 0: words, checks, numerics and display helpers, no physics
     "vocabulary": 0, "_validate": 0, "_guards": 0, "_ops": 0, "_sentinel": 0, "_wiring": 0,
-    "_aliases": 0, "_lazy": 0, "_trace": 0, "guards": 0, "readout": 0, "progress": 0, "sampling": 0,
+    "_moved": 0, "_lazy": 0, "_trace": 0, "guards": 0, "readout": 0, "progress": 0, "sampling": 0,
     "plant": 1,          # parameters, beam, model
     "controllers": 2,    # the laws and their IO blocks
     "loops": 3,          # every closed loop (interconnect) and its LoopSpec
@@ -30,6 +33,8 @@ LAYERS = {
     "studies": 6,        # compare, sweeps, tuning, figures, tables
     "rig": 7,            # identification and C export
     "cli": 8,
+    # the deprecated 0.1 paths (flexctl/batch.py, ...): shims above everything, imported by nothing
+    **{old: 9 for old in MOVED},
 }
 
 #: Public names of the modules that were split, as their __all__ read before 0.2.
@@ -110,26 +115,56 @@ def test_the_layer_check_catches_an_upward_import(tmp_path):
     assert all(LAYERS[h] > LAYERS["controllers"] for h in heads)
 
 
+def _reimport(name):
+    """Import ``name`` as if for the first time (its deprecation warning fires again)."""
+    sys.modules.pop(name, None)
+    return importlib.import_module(name)
+
+
 @pytest.mark.parametrize("old", sorted(MOVED))
-def test_module_paths_before_0_2_still_import(old):
-    mod = importlib.import_module(f"flexctl.{old}")
+def test_module_paths_of_0_1_import_with_a_deprecation_warning_naming_the_new_path(old):
     target = MOVED[old]
+    new = [target] if isinstance(target, str) else list(target)
+    with pytest.warns(DeprecationWarning, match=rf"flexctl\.{old} is deprecated and will be removed in "
+                      rf"flexctl {re.escape(REMOVAL)}: .*flexctl\.{re.escape(new[0])}"):
+        _reimport(f"flexctl.{old}")
+    mod = importlib.import_module(f"flexctl.{old}")
     if isinstance(target, str):
         # the same module object: monkeypatching either name patches both
         assert mod is importlib.import_module(f"flexctl.{target}")
         assert mod.__spec__.name == f"flexctl.{target}"
     else:
+        homes = [importlib.import_module(f"flexctl.{t}") for t in target]
+        assert sorted(mod.__all__) == sorted(SPLIT_BEFORE[old])
         for name in SPLIT_BEFORE[old]:
-            assert getattr(mod, name) is not None, (old, name)
+            # the very object of the module it moved to
+            assert any(getattr(h, name, None) is getattr(mod, name) for h in homes), (old, name)
         for name in REMOVED.get(old, ()):
-            with pytest.raises(AttributeError, match="split into"):
-                getattr(mod, name)
+            assert not hasattr(mod, name), (old, name)
+
+
+def test_the_deprecation_warning_points_at_the_importing_line():
+    # the warning is attributed to the user's import (so Python's default filters show it), not to
+    # the import machinery
+    with pytest.warns(DeprecationWarning) as rec:
+        _reimport("flexctl.hybrid")
+    assert rec[0].filename == __file__
+    sys.modules.pop("flexctl.sweeps", None)
+    vars(flexctl).pop("sweeps", None)
+    with pytest.warns(DeprecationWarning) as rec:       # through flexctl's own __getattr__ as well
+        assert flexctl.sweeps is flexctl.studies.sweeps
+    assert rec[0].filename == __file__
 
 
 def test_old_paths_reach_the_same_objects_as_the_new_ones():
-    from flexctl.batch import simulate_batch as a
-    from flexctl.hybrid import hybrid_loop as c
-    from flexctl.hybrid import pi_smc as e
+    with pytest.warns(DeprecationWarning):
+        sys.modules.pop("flexctl.batch", None)
+        from flexctl.batch import simulate_batch as a
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import flexctl.sweeps  # noqa: F401
+        from flexctl.hybrid import hybrid_loop as c
+        from flexctl.hybrid import pi_smc as e
 
     from flexctl.loops import hybrid_loop as d
     from flexctl.sim.batch import simulate_batch as b
@@ -137,6 +172,38 @@ def test_old_paths_reach_the_same_objects_as_the_new_ones():
     assert a is b is flexctl.simulate_batch and c is d is flexctl.hybrid_loop
     assert e is flexctl.pi_smc
     assert flexctl.sweeps.parse_range is flexctl.studies.sweeps.parse_range
+
+
+def test_import_flexctl_and_its_short_attributes_emit_no_warning():
+    code = ("import warnings; warnings.simplefilter('error'); import flexctl; "
+            "flexctl.plots.style; flexctl.frames; flexctl.identify.fit_link; flexctl.simulate_batch; "
+            "import flexctl.studies.plots, flexctl.rig.identify; "
+            "assert flexctl.identify is flexctl.rig.identify and flexctl.plots is flexctl.studies.plots")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+
+
+def test_the_labs_tests_and_docs_use_only_the_new_paths():
+    old = "|".join(sorted(MOVED, key=len, reverse=True))
+    pattern = re.compile(rf"\bflexctl\.({old})(?![\w\\.])|\bflexctl\.({old})\.\w"
+                         rf"|from flexctl import [^\n]*\b({old})\b")
+    # negative control: the pattern sees each way of writing an old path, and not the new ones
+    assert [bool(pattern.search(t)) for t in (
+        "from flexctl.batch import x", "flexctl.params.TABLE1", "import flexctl.hybrid",
+        "from flexctl import shaping", "flexctl.sim.batch", "flexctl.hybrid_loop(",
+        "flexctl.fuzzy\\_pid")] == [True] * 4 + [False] * 3
+    allowed = {"plots", "frames", "identify"}     # short attributes of flexctl (see flexctl.__init__)
+    files = [*REPO.glob("notebooks/*.ipynb"), *REPO.glob("benchmarks/**/*.py"), *REPO.glob("docs/*.rst"),
+             REPO / "README.md",
+             *(p for p in REPO.glob("tests/*.py") if p.name != "test_layout.py")]
+    bad = []
+    for path in files:
+        for n, line in enumerate(path.read_text().splitlines(), 1):
+            for m in pattern.finditer(line):
+                name = m.group(1) or m.group(2) or m.group(3)
+                if name not in allowed and "0.1" not in line:
+                    bad.append(f"{path.relative_to(REPO)}:{n}: {line.strip()[:100]}")
+    assert not bad, "0.1 paths still in use:\n" + "\n".join(bad)
 
 
 def test_removed_names_are_in_the_changelog():

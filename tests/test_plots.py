@@ -1,4 +1,4 @@
-"""flexctl.plots: one palette everywhere, labelled axes with units, legends that name every controller."""
+"""flexctl.studies.plots: one palette, labelled axes with units, legends naming every controller."""
 
 import re
 

@@ -175,8 +175,8 @@ def test_rk4_substeps_rule():
 
 
 def test_flexible_link_if_available():
-    model = pytest.importorskip("flexctl.model")
-    params = pytest.importorskip("flexctl.params")
+    model = pytest.importorskip("flexctl.plant.model")
+    params = pytest.importorskip("flexctl.plant.params")
     link = model.FlexibleLink(params.TABLE1, n_modes=2)
     dt = 1e-3
     lin, nl = link.linear(), link.nonlinear()

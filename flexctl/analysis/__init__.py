@@ -5,7 +5,7 @@
 ``AnalysisResult``, the ``flexctl analyze`` job, now live in :mod:`flexctl.studies.analyze`).
 """
 
-from .._aliases import submodule_getattr
+from .._lazy import submodule_getattr
 from .pole_zero import OUTPUTS, channel_tf, parse_modes, pole_zero_table
 
 __all__ = ["channel_tf", "pole_zero_table", "parse_modes", "OUTPUTS"]

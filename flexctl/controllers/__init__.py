@@ -6,6 +6,6 @@ controller), :mod:`.presets` (its scalings), :mod:`.lqr`, :mod:`.shaping` (input
 Imports the plant and the base layer; no loop, no simulation.
 """
 
-from .._aliases import submodule_getattr
+from .._lazy import submodule_getattr
 
 __getattr__ = submodule_getattr(__name__)     # submodules as attributes, imported on first use

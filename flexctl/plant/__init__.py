@@ -4,6 +4,6 @@
 Imports only the base layer (vocabulary, validation). Nothing here knows of controllers.
 """
 
-from .._aliases import submodule_getattr
+from .._lazy import submodule_getattr
 
 __getattr__ = submodule_getattr(__name__)     # submodules as attributes, imported on first use

@@ -2,6 +2,6 @@
 :mod:`.codegen` (export the controllers to C and run them against the model).
 """
 
-from .._aliases import submodule_getattr
+from .._lazy import submodule_getattr
 
 __getattr__ = submodule_getattr(__name__)     # submodules as attributes, imported on first use

@@ -5,6 +5,6 @@ its engines, :mod:`.shaped` (a loop driven by a shaped reference).
 Imports the loops, controllers, plant and base layer.
 """
 
-from .._aliases import submodule_getattr
+from .._lazy import submodule_getattr
 
 __getattr__ = submodule_getattr(__name__)     # submodules as attributes, imported on first use

@@ -3,6 +3,6 @@
 :mod:`.reporting`). Computation and figures are apart: figures take results.
 """
 
-from .._aliases import submodule_getattr
+from .._lazy import submodule_getattr
 
 __getattr__ = submodule_getattr(__name__)     # submodules as attributes, imported on first use
