@@ -120,24 +120,11 @@ def cmd_analyze(args) -> int:
 
 def cmd_compare(args) -> int:
     """Reproduce the paper's comparison: figures, metrics table, claims."""
-    import numpy  # noqa: F401 - before the fork: the drawer needs it too
-
-    from .studies._forked import early_drawer
-
-    # Then the process that draws the figures imports matplotlib while this one imports the
-    # rest and simulates (no drawer: no fork, one core; the figures are drawn here, headless).
-    with early_drawer() as drawer:
-        return _compare(args, headless=drawer is None)
-
-
-def _compare(args, headless: bool) -> int:
-    """``flexctl compare`` once the drawer is started; ``headless``: select Agg first."""
     import time
 
-    if headless:
-        import matplotlib
+    import matplotlib
 
-        matplotlib.use("Agg")
+    matplotlib.use("Agg")
     from .readout import plural
     from .studies.comparison import compare, short_verdict
     from .studies.reporting import table_text

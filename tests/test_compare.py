@@ -256,7 +256,7 @@ def test_the_files_line_names_what_was_written():
     assert line == "Files: out/dir (tables .md/.csv, Figs. 4–7 .png)."
 
 
-# ---------------------------------------------------------------- figures drawn in forked processes
+# ---------------------------------------------------------------- figures not kept (the CLI's way)
 
 def _outputs(folder):
     """Every file of a compare folder: tables as bytes, PNGs as pixel arrays."""
@@ -289,81 +289,37 @@ def kept(tmp_path_factory):
     return res, out
 
 
-def _spy_drawer(monkeypatch):
-    """Record the jobs sent to a drawer (the figures then drawn in forked processes)."""
-    from flexctl.studies import _forked
-
-    jobs = []
-    run = _forked.Drawer.run
-
-    def spy(self, func, args, side_task=None):
-        jobs.append(func.__name__)
-        return run(self, func, args, side_task)
-
-    monkeypatch.setattr(_forked.Drawer, "run", spy)
-    return jobs
-
-
-def test_figures_drawn_in_forked_processes_are_the_same_files(kept, tmp_path, monkeypatch):
-    """keep_figures=False (the CLI's way): Figs. 4-7 drawn and saved by the drawer and its child,
-    the tables here; the same files in the same order as drawing them here, pixel for pixel, and
-    no figure kept or left open."""
-    import multiprocessing as mp
-
+def test_figures_not_kept_are_the_same_files_and_closed(kept, tmp_path):
+    """keep_figures=False (the CLI's way): Figs. 4-7 drawn, saved and closed; the same files in
+    the same order as the figures kept, pixel for pixel, and no figure kept or left open."""
     import matplotlib.pyplot as plt
 
     ref, ref_out = kept
-    jobs = _spy_drawer(monkeypatch)
     open_before = plt.get_fignums()
     res = compare(tmp_path, plant="both", tf=TF, keep_figures=False)
-    assert jobs == ["save_compare_figures"]                     # the forked path was taken
     assert res.figures == {} and plt.get_fignums() == open_before
     assert [p.name for p in res.files] == [p.name for p in ref.files]
     assert len([p for p in res.files if p.suffix == ".png"]) == 8
     _same_outputs(_outputs(tmp_path), _outputs(ref_out))
-    assert mp.active_children() == []                           # the drawer has ended
 
 
-def test_without_fork_the_figures_are_drawn_here_saved_and_closed(kept, tmp_path, monkeypatch):
-    """No fork start method (e.g. Windows): no drawer and no saving children; the same files."""
-    import multiprocessing as mp
-
-    import matplotlib.pyplot as plt
-
-    _, ref_out = kept
-    jobs = _spy_drawer(monkeypatch)
-    monkeypatch.setattr(mp, "get_all_start_methods", lambda: ["spawn"])
-    open_before = plt.get_fignums()
-    res = compare(tmp_path, plant="both", tf=TF, keep_figures=False)
-    assert jobs == [] and res.figures == {} and plt.get_fignums() == open_before
-    _same_outputs(_outputs(tmp_path), _outputs(ref_out))
-
-
-@pytest.mark.parametrize("plant", ["consistent", "paper"])     # drawn by the drawer or its child
-def test_an_error_drawing_a_figure_in_a_child_is_raised_here(plant, tmp_path, monkeypatch):
-    import multiprocessing as mp
-    import os
-
+def test_an_error_drawing_a_figure_is_raised(tmp_path, monkeypatch):
     from flexctl.studies import plots
 
     torque = plots.torque
 
     def fails(responses, *, title=None):
-        if f"plant: {plant}" in title:
-            raise ValueError(f"no torque figure today (pid {os.getpid()})")
+        if "plant: paper" in title:
+            raise ValueError("no torque figure today")
         return torque(responses, title=title)
 
     monkeypatch.setattr(plots, "torque", fails)
-    jobs = _spy_drawer(monkeypatch)
-    with pytest.raises(ValueError, match=r"no torque figure today \(pid (\d+)\)") as info:
+    with pytest.raises(ValueError, match="no torque figure today"):
         compare(tmp_path, plant="both", tf=0.2, keep_figures=False)
-    assert jobs == ["save_compare_figures"]
-    assert f"(pid {os.getpid()})" not in str(info.value)          # raised in another process
-    assert mp.active_children() == []
 
 
-def test_cli_error_in_the_drawer_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys):
-    """The CLI's drawer (forked before the imports) fails to write a figure: one line, status 2."""
+def test_cli_error_writing_a_figure_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys):
+    """The CLI cannot write a figure (disk full): one line, status 2."""
     import errno
 
     from flexctl.studies import plots
@@ -372,74 +328,12 @@ def test_cli_error_in_the_drawer_is_one_line_and_exit_2(tmp_path, monkeypatch, c
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(plots, "save", full)
+    import matplotlib.pyplot as plt
+
+    open_before = plt.get_fignums()
     assert main(["compare", "--out", str(tmp_path), "--tf", "0.2", "--quiet"]) == 2
+    assert plt.get_fignums() == open_before              # closed although not saved
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "Traceback" not in err[0], err
     assert err[0].startswith("flexctl compare: error: cannot write the figure 'fig4_tracking_")
     assert err[0].endswith("No space left on device")
-
-
-def test_cli_draws_in_the_drawer_and_never_imports_matplotlib(tmp_path):
-    """`flexctl compare` itself imports no matplotlib (its drawer does): every file is written."""
-    import subprocess
-    import sys
-
-    code = ("import sys\nfrom flexctl.cli import main\n"
-            f"code = main(['compare', '--out', {str(tmp_path)!r}, '--tf', '0.2', '--quiet'])\n"
-            "print(code, 'matplotlib' in sys.modules)")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
-    assert r.stdout.split()[-2:] == ["0", "False"], r.stderr
-    assert len(list(tmp_path.glob("fig*.png"))) == 8 and (tmp_path / "metrics.csv").exists()
-
-
-def test_bad_input_ends_the_cli_drawer(capsys):
-    """The drawer forked first thing ends when compare refuses its input (no job, no child left)."""
-    import multiprocessing as mp
-
-    assert_cli_fails_with_one_line(["compare", "--tf", "0"], capsys)
-    assert mp.active_children() == []
-
-
-def test_each_item_is_done_once_and_a_slow_process_takes_fewer(tmp_path):
-    """run_pulled: every item once (one line per run in a log), the side task here; this process,
-    slowed down, takes at most two of the twelve items while its two children take the rest."""
-    import os
-    import time
-
-    from flexctl.studies._forked import run_pulled
-
-    me, log = os.getpid(), tmp_path / "runs.log"
-
-    def work(i):
-        with open(log, "a") as fh:
-            fh.write(f"{i} {os.getpid()}\n")
-        time.sleep(0.5 if os.getpid() == me else 0.02)
-        return i * i
-
-    done, side = run_pulled(list(range(12)), work, 3, side_task=lambda: "tables")
-    assert side == "tables" and done == {i: i * i for i in range(12)}
-    runs = [line.split() for line in log.read_text().splitlines()]
-    assert sorted(int(i) for i, _ in runs) == list(range(12))
-    assert sum(int(pid) == me for _, pid in runs) <= 2
-
-
-def test_a_failing_item_stops_the_other_processes(tmp_path):
-    """run_pulled: the error of one item is raised here and the other processes take no new item
-    (one line per item begun: far fewer than the forty)."""
-    import time
-
-    from flexctl.studies._forked import run_pulled
-
-    log = tmp_path / "runs.log"
-
-    def work(i):
-        with open(log, "a") as fh:
-            fh.write(f"{i}\n")
-        if i == 1:
-            raise ValueError("item 1 is bad")
-        time.sleep(0.05)
-        return i
-
-    with pytest.raises(ValueError, match="item 1 is bad"):
-        run_pulled(list(range(40)), work, 2)
-    assert len(log.read_text().splitlines()) <= 4

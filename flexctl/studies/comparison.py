@@ -23,7 +23,6 @@ from ..plant.params import TABLE1
 from ..progress import bar
 from ..readout import DRIFT_RULE, drift, num, overshoot_text, plural
 from ..sim.metrics import step_metrics
-from ..studies._forked import can_fork, claim_drawer, import_plots, run_pulled, save_compare_figures
 from ..studies.reporting import prepare_out, save_figure
 from ..studies.verdict import OWN_HYBRID_CLAIMS, claims_by_reading, short_verdict, verdict, verdict_by_reading
 from ..vocabulary import (
@@ -359,7 +358,7 @@ def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, wor
     plain-float engine). The calls are independent: they run in ``workers`` processes, the
     longest first. Returns the responses and the wall time of each call.
     """
-    from ..sim.batch import SCALAR_AUTO_MAX_RUNS, simulate_batch  # noqa: F401 - once, before the fork
+    from ..sim.batch import SCALAR_AUTO_MAX_RUNS, simulate_batch  # noqa: F401 - once, before the workers
 
     groups = _batch_groups(ctrls)
     jobs, cases_of = [], []
@@ -411,67 +410,41 @@ def _simulate_batches(links, ctrls, tf, dt, reference, band, res_after, say, wor
     return responses, timings
 
 
-def _processes(workers, n: int) -> int:
-    """Processes for ``n`` figures: ``workers`` (default the number of cores), at most ``n``."""
-    return min((os.cpu_count() or 1) if workers is None else workers, n)
+def _import_plots() -> None:
+    """Import what drawing Figs. 4–7 takes (matplotlib.pyplot, the plotting modules: ~0.4 s)."""
+    import matplotlib.pyplot  # noqa: F401
 
-
-def _save_figures(figures, outdir, fig_formats, workers, side_task=None):
-    """Save ``figures`` in ``outdir``; returns (their paths in order, ``side_task()``'s result).
-
-    Rendering Figs. 4–7 at 150 dpi is most of what the figures cost: with ``workers`` > 1
-    (default: the number of cores) forked children, which inherit the drawn figures, save
-    them with this process, each the next figure when free, while this process first runs
-    ``side_task`` (the tables) (:func:`flexctl.studies._forked.run_pulled`).
-    """
-    names = list(figures)
-    n = _processes(workers, len(names))
-    if n < 2 or not can_fork():
-        paths = [p for name in names for p in save_figure(figures[name], outdir, name, fig_formats)]
-        return paths, (side_task() if side_task else [])
-    done, side = run_pulled(names, lambda name: save_figure(figures[name], outdir, name, fig_formats), n,
-                            side_task)
-    return [p for name in names for p in done[name]], (side if side_task else [])
+    from ..sim import metrics  # noqa: F401 - Fig. 4's settling marks
+    from . import plots, reporting  # noqa: F401
 
 
 def _figures_and_files(result, responses, links, ctrls, reference, band, outdir, formats,
-                       fig_formats, workers, say, figures, keep_figures, drawer):
+                       fig_formats, say, figures, keep_figures):
     """Draw Figs. 4–7 of ``responses`` (if ``figures``) and write the files of ``result``.
 
-    With a ``drawer`` (:func:`flexctl.studies._forked.claim_drawer`) the figures are drawn and
-    saved there while this process writes the tables; else drawn here, kept in
-    ``result.figures`` when ``keep_figures`` (closed once saved otherwise; not drawn at all
-    without ``outdir``) and saved in shares (:func:`_save_figures`). Fills ``result.files``.
+    The figures are kept in ``result.figures`` when ``keep_figures``, closed once saved otherwise
+    (not drawn at all without ``outdir``). Fills ``result.files``: the figures, then the tables.
     """
-    fig_args = (responses, list(links), ctrls, reference, band,
-                {p: lk.params.length for p, lk in links.items()})
-    tables = None
-    if outdir is not None:
-        from ..studies.frames import write_compare_tables
-
-        def tables():
-            return write_compare_tables(result, outdir, formats)
-
     drawn = {}
     if figures and (keep_figures or outdir is not None):
         say("figures")
-        if drawer is not None:
-            n = _processes(workers, 4 * len(links))
-            figs, table_files = drawer.run(save_compare_figures, (*fig_args, outdir, fig_formats, n),
-                                           tables)
-            result.files += figs + table_files
-            return
-        drawn = _figures(*fig_args)
-    if outdir is not None:
-        figs, table_files = _save_figures(drawn, outdir, fig_formats, workers, tables)
-        result.files += figs + table_files
-    if keep_figures:
-        result.figures = drawn
-    elif drawn:
-        import matplotlib.pyplot as plt
+        drawn = _figures(responses, list(links), ctrls, reference, band,
+                         {p: lk.params.length for p, lk in links.items()})
+    try:
+        if outdir is not None:
+            from ..studies.frames import write_compare_tables
 
-        for fig in drawn.values():
-            plt.close(fig)
+            for name, fig in drawn.items():
+                result.files += save_figure(fig, outdir, name, fig_formats)
+            result.files += write_compare_tables(result, outdir, formats)
+    finally:
+        if keep_figures:
+            result.figures = drawn
+        elif drawn:
+            import matplotlib.pyplot as plt
+
+            for fig in drawn.values():
+                plt.close(fig)
 
 
 def _simulate_all(links, ctrls, engine, tf, dt, reference, band, res_after, say, workers, preset,
@@ -540,11 +513,9 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     figures : bool, optional
         Draw the figures.
     keep_figures : bool, optional
-        Keep the drawn figures in ``result.figures`` (default). False: the figures are only
-        written to ``out`` and ``result.figures`` stays empty (the CLI's way; same files): they
-        are drawn and saved in forked processes, this one writing the tables meanwhile (with
-        ``workers`` 0 or 1, no fork or a non-Agg matplotlib backend: drawn here, saved, closed).
-        Without ``out`` nothing is drawn.
+        Keep the drawn figures in ``result.figures`` (default). False: the figures are drawn,
+        written to ``out`` and closed, and ``result.figures`` stays empty (the CLI's way; the
+        same files). Without ``out`` nothing is drawn then.
     progress : callable or bool, optional
         A callable is called with a one-line message before each simulation;
         a callable or True also shows a progress bar over the batches (tqdm,
@@ -563,9 +534,8 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
         way. ``timings`` holds each structure's wall time (the sum of its calls)
         under ``("batch", structure)``.
     workers : int, optional
-        Processes running the simulate_batch calls side by side (``engine="batch"``)
-        and saving (with ``keep_figures=False`` drawing) the figures; default one per call up
-        to the number of cores; 0 or 1: in this process.
+        Processes running the simulate_batch calls side by side (``engine="batch"``);
+        default one per call up to the number of cores; 0 or 1: in this process.
     fuzzy_preset : FuzzyPreset, optional
         Scalings of the fuzzy stand-in (default :data:`flexctl.PAPER_FUZZY`,
         tuned by :func:`flexctl.tune_fuzzy` with the hybrid's own peak torque,
@@ -630,26 +600,20 @@ def compare(out=None, plant: str = "both", tf: float = 10.0, dt: float = 1e-3, *
     show_bar = progress is True          # a message callback (the CLI) prints its own lines
     res_after = residual_window(tf, residual_after)
     t_start = time.perf_counter()
-    drawer, owned = (claim_drawer(_processes(workers, 4 * len(links)))
-                     if figures and not keep_figures and outdir is not None else (None, False))
-    try:
-        draw_here = figures and drawer is None and (keep_figures or outdir is not None)
-        responses, metrics, timings = _simulate_all(
-            links, ctrls, engine, tf, dt, reference, band, res_after, say, workers, preset, show_bar,
-            while_waiting=import_plots if draw_here else None)
-        rows = metrics_rows(metrics, responses, reference)
-        claims = check_claims(responses, metrics, reference)
-        told = None if params is None or params == TABLE1 else "the given parameters"
-        result = CompareResult(ResponseMap(responses), metrics, rows, claims, timings=timings,
-                               verdict=verdict(claims, rows, reference=reference, tf=tf,
-                                               n_modes=n_modes, params=told),
-                               by_reading=claims_by_reading(claims),
-                               verdict_by_reading=verdict_by_reading(claims))
-        _figures_and_files(result, responses, links, ctrls, reference, band, outdir, formats,
-                           fig_formats, workers, say, figures, keep_figures, drawer)
-    finally:
-        if owned:
-            drawer.close()
+    draw = figures and (keep_figures or outdir is not None)
+    responses, metrics, timings = _simulate_all(
+        links, ctrls, engine, tf, dt, reference, band, res_after, say, workers, preset, show_bar,
+        while_waiting=_import_plots if draw else None)
+    rows = metrics_rows(metrics, responses, reference)
+    claims = check_claims(responses, metrics, reference)
+    told = None if params is None or params == TABLE1 else "the given parameters"
+    result = CompareResult(ResponseMap(responses), metrics, rows, claims, timings=timings,
+                           verdict=verdict(claims, rows, reference=reference, tf=tf,
+                                           n_modes=n_modes, params=told),
+                           by_reading=claims_by_reading(claims),
+                           verdict_by_reading=verdict_by_reading(claims))
+    _figures_and_files(result, responses, links, ctrls, reference, band, outdir, formats,
+                       fig_formats, say, figures, keep_figures)
     result.timings["total"] = time.perf_counter() - t_start
     return result
 

@@ -562,7 +562,7 @@ def _compare_figure_makers(responses: dict, plants, controllers, reference: floa
     """What :func:`compare_figures` draws, not drawn yet: ``{name: draw}``, ``draw()`` → Figure.
 
     Same parameters, names and order as :func:`compare_figures`; each figure can be drawn on its
-    own (a share of them in another process: :func:`flexctl.studies._forked.save_compare_figures`).
+    own.
     """
     from functools import partial
 
