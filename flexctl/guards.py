@@ -7,9 +7,7 @@ Each guard turns a silent mistake into a message that names the value and what w
 - :func:`check_loop_params` — ``simulate(..., params={"EI": 20})`` names the accepted keys
   (``link_EI``, …) instead of being ignored;
 - :func:`check_plausible` — :class:`flexctl.LinkParams` values far outside the range of a
-  laboratory link (a 1,220 m beam: millimetres typed as metres);
-- :class:`StepBudget` — a ``solve_ivp`` event that stops an adaptive run whose state diverges or
-  whose step size collapses, within a bounded number of steps (:func:`default_max_steps`).
+  laboratory link (a 1,220 m beam: millimetres typed as metres).
 """
 
 from __future__ import annotations
@@ -21,7 +19,7 @@ import warnings
 import numpy as np
 
 __all__ = ["UnitsWarning", "warn_reference", "check_loop_params", "check_plausible",
-           "PLAUSIBLE", "PAYLOAD_RATIO", "StepBudget", "default_max_steps", "TWO_PI"]
+           "PLAUSIBLE", "PAYLOAD_RATIO", "TWO_PI"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -158,47 +156,3 @@ def _user_stacklevel() -> int:
     finally:
         del frame
     return level
-
-
-def default_max_steps(loop, tf: float) -> int:
-    """Step budget of an adaptive run: ⌈t_f (200 + 20 ω_max)⌉ + 5000 accepted steps.
-
-    ω_max (rad/s) is the fastest open-loop mode of the loop's link, read from its
-    spec's ``max_step`` (``loop.spec``, a :class:`flexctl.loops.LoopSpec`: 0.5/ω_max); 0 without it. A
-    well-posed flexctl loop takes about 1–1.6 steps per 1/ω_max (RK45, rtol 1e-6: 105–381 steps
-    for 10 s with one mode, 7,856 with five), so the budget leaves a margin of 20 or more; a
-    collapsing step size (a chattering law, a stiff blow-up) exhausts it within seconds of wall
-    time.
-    """
-    h = getattr(getattr(loop, "spec", None), "max_step", None)     # a LoopSpec (duck-typed: base layer)
-    h = h if h and math.isfinite(h) else None
-    w = 0.5 / float(h) if h else 0.0
-    return int(math.ceil(tf * (200.0 + 20.0 * w))) + 5000
-
-
-class StepBudget:
-    """Terminal ``solve_ivp`` event: stop when |x| exceeds ``max_state`` or after ``max_steps``.
-
-    solve_ivp evaluates events once per accepted step (and inside a step when it locates a sign
-    change); the function is continuous once tripped (``t_hit − t``), so the root finder stops
-    the integration at the step where the limit was passed. After the run, ``reason`` is
-    ``"state"``, ``"steps"`` or None, ``steps`` the steps counted and ``t_hit`` the time.
-    """
-
-    terminal = True
-    direction = 0
-
-    def __init__(self, max_steps: int, max_state: float):
-        self.max_steps, self.max_state = int(max_steps), float(max_state)
-        self.steps = 0
-        self.t_hit = None
-        self.reason = None
-
-    def __call__(self, t, x):
-        if self.t_hit is None:
-            self.steps += 1
-            if not np.all(np.abs(x) <= self.max_state):      # NaN counts as beyond
-                self.t_hit, self.reason = t, "state"
-            elif self.steps > self.max_steps:
-                self.t_hit, self.reason = t, "steps"
-        return 1.0 if self.t_hit is None else self.t_hit - t

@@ -455,9 +455,10 @@ def fuzzy_loop(link, hub=_DEFAULT, vib=_DEFAULT, dt=1e-3, plant="nonlinear", *, 
         ``root_curvature``, ``delta_i``, ``delta_i_dot``), then ``tau``,
         ``u_r`` (hub block), ``u_f`` = s·u_vib (the flexible part of τ)
         [N m] and ``theta_error`` = θ_d − θ [rad]; τ = u_r + u_f.
-        Attributes ``vib_sign``, ``plant``, ``preset`` (the FuzzyPreset or
-        None for foreign blocks) and ``fuzzy_blocks`` (the sampled link, hub,
-        vib systems; used by :func:`fast_response`).
+        Attributes ``vib_sign`` and ``plant``; ``loop.spec`` (a
+        :class:`LoopSpec`) holds ``preset`` (the FuzzyPreset or None for
+        foreign blocks), ``dt`` and ``blocks`` (the sampled link, hub and vib
+        systems, read by the batch's fuzzy engine).
 
     Raises
     ------
@@ -596,10 +597,10 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
         Discrete-time (``dt``), with the input and output names of
         ``hybrid_loop(link, pd, smc, plant)`` (``theta_ref``; link outputs,
         ``tau``, ``u_r``, ``u_f``, ``theta_error``, and the smc's
-        ``sigma_i``).  Attributes ``law``, ``plant``, ``substeps`` (RK4
-        substeps of each sampled block) and ``hybrid_blocks`` (the continuous
-        pd and smc blocks, smc None for PD only; read by
-        :func:`flexctl.export_c`).
+        ``sigma_i``).  Attributes ``law`` and ``plant``; ``loop.spec`` (a
+        :class:`LoopSpec`) holds ``substeps`` (RK4 substeps of each sampled
+        block) and ``blocks`` (the continuous pd and smc blocks, smc None for
+        PD only; read by :func:`flexctl.export_c`).
 
     Raises
     ------

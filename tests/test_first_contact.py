@@ -19,7 +19,7 @@ import pytest
 
 import flexctl
 from flexctl.cli import build_parser, main
-from flexctl.guards import UnitsWarning, check_loop_params, default_max_steps
+from flexctl.guards import UnitsWarning, check_loop_params
 from flexctl.readout import drift, num, overshoot_text, plural
 
 LINK = flexctl.FlexibleLink(flexctl.TABLE1, 1)
@@ -195,14 +195,6 @@ def test_runaway_simulations_end_within_30_s_with_a_clear_error(case, expect):
     assert proc.returncode == 0, proc.stderr
     assert re.search(expect, proc.stderr + proc.stdout), proc.stderr + proc.stdout
     assert wall < 30
-
-
-def test_step_budget_rule():
-    loop = flexctl.hybrid_loop(LINK)
-    # ⌈tf (200 + 20 ω_max)⌉ + 5000 with ω_max = 13.97 rad/s (the 1-mode link)
-    assert default_max_steps(loop, 2.0) == int(np.ceil(2.0 * (200 + 20 * 0.5 / loop.spec.max_step))) + 5000
-    resp = flexctl.simulate(loop, tf=10.0)      # a well-posed run stays far inside it
-    assert resp.solver_steps < default_max_steps(loop, 10.0) / 20
 
 
 # ------------------------------------------------------------------ words and numbers

@@ -209,7 +209,7 @@ class FuzzyPreset:
        clips the proportional jump to K_uPI L/2 < K_P; L = z_0/2 gives
        exactly K_P; z_0/2 < L gives up to 2 K_P, the block's gain rises to
        twice (x+z)/4 at the edge of its square).  Each candidate runs 10 s of
-       a 1 rad step on the sampled linear Table 1 plant (:func:`fast_response`);
+       a 1 rad step on the sampled linear Table 1 plant (one :func:`flexctl.simulate_batch` run);
        those with peak |τ| above the cap are rejected.  **The cap is the
        hybrid's own peak torque** on the same link and step
        (:func:`hybrid_peak_torque`: M_θθ(0) K_P θ_d = 7.811 N m), so the two

@@ -12,7 +12,7 @@ from .engines import EngineInput, SeriesRecorder, check_unit_rows, freeze_diverg
 
 
 def run_fuzzy(ctx: EngineInput, dt: float, out: SeriesRecorder):
-    """The sampled fuzzy (PI+D)^2 loop (wiring of fuzzy_loop / fast_response).
+    """The sampled fuzzy (PI+D)^2 loop (the wiring of :func:`flexctl.fuzzy_loop`).
 
     Controllers at nT (:func:`~flexctl.controllers.fuzzy_pid.fuzzy_pid_step`), τ held over the
     period, the link by ``ctx.n_sub`` RK4 substeps (:func:`~flexctl.sim.sampling.rk4_step` of

@@ -268,21 +268,6 @@ def _check_solution(x, t, max_state, sysname, labels=None):
         raise _diverged(sysname, name, float(t[k]), v, max_state)
 
 
-def _check_budget(budget, sysname, tf):
-    """Raise SimulationError when the StepBudget event stopped the run."""
-    if budget.reason == "state":
-        raise SimulationError(
-            f"The simulation of {sysname!r} diverged: a state exceeded {budget.max_state:g} in "
-            f"magnitude at t = {budget.t_hit:.6g} s (of {tf:g} s). The closed loop is unstable "
-            "for these gains or this reference.")
-    if budget.reason == "steps":
-        raise SimulationError(
-            f"The simulation of {sysname!r} stopped at t = {budget.t_hit:.6g} s of {tf:g} s: the "
-            f"adaptive solver took {budget.max_steps} steps (max_steps) and its step size "
-            "collapsed. The law chatters or is too stiff at these gains: use "
-            "solver='fixed-step', smaller gains, or raise max_steps.")
-
-
 def _rk4(loop, T, U, x0, step, max_state):
     """Fixed-step classical RK4 on the loop's right-hand side; outputs on T."""
     dt_out = T[1] - T[0]
