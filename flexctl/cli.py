@@ -21,13 +21,14 @@ from .vocabulary import (
     ENGINES,
     FIG_FORMATS,
     FORMATS,
+    LOOPS,
     MAX_MODES,
     PARAMETER_LABELS,
     PAYLOADS,
     PLANT_CHOICES,
     SAMPLERS,
     SHAPES,
-    SWEEP_CONTROLLERS,
+    SWEEP_CHOICES,
 )
 
 __all__ = ["main", "build_parser"]
@@ -495,7 +496,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("sweep", help="parameter/gain grid or Monte Carlo study: metrics CSV and figure",
                        epilog=_epilog_sweep(), formatter_class=raw)
-    p.add_argument("--controller", choices=(*SWEEP_CONTROLLERS, "all"), default="all",
+    p.add_argument("--controller", choices=SWEEP_CHOICES, default="all",
                    help="controller(s) (hybrid = zero-offset law; all = hybrid, fuzzy, pd)")
     p.add_argument("--payload", metavar="A:B:N", help="payload mass grid, kg (e.g. 0:0.5:6)")
     p.add_argument("--ei-scale", metavar="A:B:N", help="EI scale grid (e.g. 0.8:1.2:5)")
@@ -546,7 +547,7 @@ def build_parser() -> argparse.ArgumentParser:
   flexctl export --params rig.toml --kp 4 --kd 4 --prefix arm --float
                                                    # gains for an identified link, float build
   cc -std=c99 -Wall -Wextra -Werror -pedantic -c flexctl_out/export/flexctl_hybrid.c""")
-    p.add_argument("--controller", choices=("hybrid", "pd", "fuzzy"), default="hybrid",
+    p.add_argument("--controller", choices=LOOPS, default="hybrid",
                    help="hybrid (augmented PD + sliding mode, default), pd (PD only), fuzzy")
     p.add_argument("--law", choices=SMC_LAWS, default=SMC_LAWS[0],
                    help=f"sliding-mode law of the hybrid controller (default {SMC_LAWS[0]})")

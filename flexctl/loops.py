@@ -37,7 +37,7 @@ from .controllers.lqr import LQR_PLANTS, _check_q_r, lqr_controller, lqr_gain
 from .controllers.presets import PAPER_FUZZY, FuzzyBlockGains, vibration_sign
 from .plant.model import check_link, modal_force_labels
 from .sampling import rk4_substeps, sampled
-from .vocabulary import ACTUATIONS, PLANTS
+from .vocabulary import ACTUATIONS, LOOP_KINDS, PLANTS
 
 __all__ = ["CONTROL_OUTPUTS", "LOOP_KINDS", "loop_outputs", "LoopSpec", "spec_of", "wire_hybrid",
            "STEP_FACTOR", "undamped_step_bound", "fixed_step_bound", "REFERENCE_SIGNALS",
@@ -46,8 +46,6 @@ __all__ = ["CONTROL_OUTPUTS", "LOOP_KINDS", "loop_outputs", "LoopSpec", "spec_of
 
 #: Outputs every loop adds after the link's: hub torque, its two parts, hub error.
 CONTROL_OUTPUTS = ("tau", "u_r", "u_f", "theta_error")
-#: What a :class:`LoopSpec` can describe.
-LOOP_KINDS = ("hybrid", "pd", "sampled-hybrid", "fuzzy", "lqr")
 
 
 def loop_outputs(link, kind: str = "hybrid", actuation: str = "hub") -> list[str]:

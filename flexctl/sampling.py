@@ -20,10 +20,10 @@ from ._guards import MAX_SUBSTEPS, check_finite_result
 from ._lazy import control as ct
 from ._ops import mv
 from ._validate import check_choice, check_finite_array, check_int, check_name, check_positive
+from .vocabulary import SAMPLING_METHODS
 
 __all__ = ["sampled", "rk4_substeps", "zoh_matrices", "rk4_step", "zoh_step"]
 
-_METHODS = ("zoh", "rk4")
 
 
 def _check_continuous(system):
@@ -347,7 +347,7 @@ def sampled(system, dt, *, method=None, substeps=None, max_phase: float = 0.1, n
     check_name("name", name, allow_none=True)
     is_ss = isinstance(system, ct.StateSpace)
     method = ("zoh" if is_ss else "rk4") if method is None else method
-    check_choice("method", method, _METHODS)
+    check_choice("method", method, SAMPLING_METHODS)
     if method == "zoh" and not is_ss:
         raise ValueError("method 'zoh' (matrix exponential) needs a control.StateSpace; "
                          "use method='rk4' for a NonlinearIOSystem.")

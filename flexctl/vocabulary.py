@@ -27,7 +27,9 @@ __all__ = [
     "SMC_LAWS", "PI_LAWS", "LAW_DESCRIPTIONS", "LAW_STATES", "LAW_LEAKS", "LAW_SATURATES", "LAW_NO_INTEGRAL",
     "LOOPS", "BATCH_ENGINES", "CONTINUOUS_SOLVERS", "CONTROLLER_MODELS", "SWEEP_CONTROLLERS", "SWEEP_ALL",
     "COMPARE_CONTROLLERS", "CLAIM_HYBRIDS", "PLANT_CHOICES", "ENGINES", "FORMATS", "FIG_FORMATS",
-    "SAMPLERS", "PARAMETER_LABELS", "residual_window",
+    "SAMPLERS", "SWEEP_CHOICES", "PARAMETER_LABELS", "LOOP_KINDS", "SOLVERS", "IVP_METHODS",
+    "SAMPLING_METHODS", "SETTLE_ABOUT", "SHAPER_KINDS", "HOLDS", "CONSEQUENTS", "COMPARE_TABLES",
+    "ZERO_OUTPUTS", "PRECISIONS", "FITTABLE", "INVERTIBLE", "residual_window",
 ]
 
 #: Shape-function families of :class:`flexctl.FlexibleLink`.
@@ -66,8 +68,18 @@ LAW_SATURATES = ("paper-saturated",)
 #: Laws whose K_I is 0 (the saturated P law sat σ).
 LAW_NO_INTEGRAL = ("no-integral",)
 
-#: Loop structures of :func:`flexctl.simulate_batch`.
+#: Loop structures of :func:`flexctl.simulate_batch` (and ``flexctl export --controller``).
 LOOPS = ("hybrid", "pd", "fuzzy")
+#: What a :class:`flexctl.loops.LoopSpec` can describe.
+LOOP_KINDS = ("hybrid", "pd", "sampled-hybrid", "fuzzy", "lqr")
+#: Integration choices of :func:`flexctl.simulate` for continuous loops (``solver=``).
+SOLVERS = ("adaptive", "fixed-step", "switching")
+#: ``scipy.integrate.solve_ivp`` methods accepted by :func:`flexctl.simulate` (``method=``).
+IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+#: Discretizations of :func:`flexctl.sampled` (``method=``).
+SAMPLING_METHODS = ("zoh", "rk4")
+#: What the settling band of :func:`flexctl.step_metrics` is centred on (``settle_about=``).
+SETTLE_ABOUT = ("reference", "final")
 #: Integrators of the batch's continuous loops (:func:`flexctl.simulate_batch` ``solver=``).
 CONTINUOUS_SOLVERS = ("fixed-step", "switching")
 #: Implementations of :func:`flexctl.simulate_batch` (``engine=``): numba only with ``flexctl[fast]``;
@@ -84,6 +96,8 @@ SWEEP_CONTROLLERS = {
 }
 #: What ``controllers="all"`` of a sweep runs.
 SWEEP_ALL = ("hybrid", "fuzzy", "pd")
+#: What a sweep's ``controllers`` (``flexctl sweep --controller``) accepts.
+SWEEP_CHOICES = (*SWEEP_CONTROLLERS, "all")
 
 #: Controllers of :func:`flexctl.compare`: key → (family, SMC law or None, actuation). The hybrid
 #: under each law with the physical hub motor (τ = u_r + u_f), the hybrid as the paper simulated it
@@ -111,6 +125,23 @@ ENGINES = ("batch", "python-control")
 FORMATS = ("md", "csv", "json")
 #: Figure formats.
 FIG_FORMATS = ("png", "svg", "pdf")
+#: The tables of a comparison: ``CompareResult.to_frame(table)``.
+COMPARE_TABLES = ("metrics", "claims", "by_reading")
+#: Outputs of :func:`flexctl.channel_tf` and :func:`flexctl.analyze` (the zeros studied).
+ZERO_OUTPUTS = ("theta", "y_tip")
+#: Input-shaper families of :func:`flexctl.design_shaper` (``kind=``).
+SHAPER_KINDS = ("zv", "zvd")
+#: How a reference or a rig record's input is reconstructed between samples (``hold=`` of
+#: :func:`flexctl.shape_reference` and :func:`flexctl.fit_link`).
+HOLDS = ("linear", "zoh")
+#: Consequent membership shapes of the fuzzy block (``consequent=``).
+CONSEQUENTS = ("box", "triangle")
+#: Precisions of :func:`flexctl.export_c`'s generated ``<prefix>_real`` type.
+PRECISIONS = ("double", "float")
+#: LinkParams fields :func:`flexctl.fit_link` can free (hub_mass has no effect on the dynamics).
+FITTABLE = ("length", "rho", "EI", "hub_inertia", "payload_mass", "payload_inertia", "damping")
+#: LinkParams fields :func:`flexctl.invert_frequency` can solve for.
+INVERTIBLE = ("EI", "rho", "length", "hub_inertia", "payload_mass", "payload_inertia")
 #: Monte Carlo samplers of :func:`flexctl.sweep`: numpy's uniform ``"random"`` draws, or
 #: ``scipy.stats.qmc``'s Latin hypercube and scrambled Sobol' sequences.
 SAMPLERS = ("random", "lhs", "sobol")

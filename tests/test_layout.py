@@ -233,6 +233,59 @@ def test_law_and_choice_words_are_defined_once_in_the_vocabulary():
     assert not offenders, "\n".join(offenders)
 
 
+def _str_literal(node) -> bool:
+    """A tuple or list literal of two or more strings."""
+    return (isinstance(node, (ast.Tuple, ast.List)) and len(node.elts) >= 2
+            and all(isinstance(e, ast.Constant) and isinstance(e.value, str) for e in node.elts))
+
+
+def _choice_offenders(source: str) -> list[str]:
+    """Choice lists given as literals: the choices of ``check_choice`` and of argparse ``choices=``
+    written out, or a name bound to a literal tuple of strings in the same module (at any level)."""
+    tree = ast.parse(source)
+    literal_names = {t.id for node in ast.walk(tree) if isinstance(node, (ast.Assign, ast.AnnAssign))
+                     and node.value is not None and _str_literal(node.value)
+                     for t in (node.targets if isinstance(node, ast.Assign) else [node.target])
+                     if isinstance(t, ast.Name)}
+    out = []
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.Call):
+            continue
+        fn = getattr(node.func, "id", getattr(node.func, "attr", ""))
+        choices = [node.args[2]] if fn == "check_choice" and len(node.args) >= 3 else []
+        choices += [k.value for k in node.keywords if k.arg == "choices"]
+        for arg in choices:
+            if any(_str_literal(sub) or (isinstance(sub, ast.Name) and sub.id in literal_names)
+                   for sub in ast.walk(arg)):
+                out.append(f"line {node.lineno}: {ast.unparse(arg)}")
+    return out
+
+
+def test_every_choice_list_is_one_name_of_the_vocabulary():
+    """The accepted choices of every check and CLI option come from vocabulary.py, each defined once."""
+    from flexctl import vocabulary
+
+    # negative control: each way of writing a choice list out is caught
+    assert len(_choice_offenders('A = ("x", "y")\ncheck_choice("a", a, A)\ncheck_choice("b", b, ("u", "v"))\n'
+                                 'p.add_argument("--c", choices=("p", "q"))\n'
+                                 'check_choice("d", d, tuple(B) + ("all", "none"))\n'
+                                 'check_choice("e", e, SHAPES)\n')) == 4
+    bad = [f"{path.relative_to(REPO)} {o}" for path, _ in _modules() if path.name != "vocabulary.py"
+           for o in _choice_offenders(path.read_text())]
+    assert not bad, "choice lists outside vocabulary.py:\n" + "\n".join(bad)
+    # one definition each: no module rebinds a vocabulary name to a literal of its own
+    words = set(vocabulary.__all__)
+    again = []
+    for path, _ in _modules():
+        if path.name == "vocabulary.py":
+            continue
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.Assign) and not isinstance(node.value, ast.Name):
+                again += [f"{path.relative_to(REPO)}: {t.id}" for t in node.targets
+                          if isinstance(t, ast.Name) and t.id in words]
+    assert not again, "vocabulary names defined again:\n" + "\n".join(again)
+
+
 def test_blocks_and_loops_carry_typed_specs_not_loose_attributes():
     from flexctl.controllers.hybrid import PdSpec, SmcSpec
     from flexctl.loops import LoopSpec

@@ -18,6 +18,7 @@ from .._validate import (
 )
 from ..controllers.hybrid import _mode_labels, coupling_signs
 from ..plant.model import check_link
+from ..vocabulary import PI_LAWS
 
 __all__ = ["OffsetPrediction", "predicted_offset"]
 
@@ -84,7 +85,7 @@ def predicted_offset(response, link, *, kp=5.0, lam=10.0, phi=0.1, ki=10.0, ks=4
     while the hub moves; the tests measure both.
     """
     check_response("response", response)
-    law = check_choice("law", law, ("paper", "paper-saturated", "zero-offset", "no-integral"))
+    law = check_choice("law", law, PI_LAWS)
     kp, lam, phi = check_positive("kp", kp), check_positive("lam", lam), check_positive("phi", phi)
     ki, ks = check_positive("ki", ki), check_positive("ks", ks)
     check_link(link)

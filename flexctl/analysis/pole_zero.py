@@ -15,11 +15,11 @@ from ..analysis.zeros import is_minimum_phase, siso, transmission_zeros
 from ..plant.model import FlexibleLink
 from ..plant.params import TABLE1, LinkParams
 from ..readout import num
-from ..vocabulary import MAX_MODES
+from ..vocabulary import MAX_MODES, ZERO_OUTPUTS
 
 __all__ = ["channel_tf", "pole_zero_table", "parse_modes", "OUTPUTS"]
 
-OUTPUTS = ("theta", "y_tip")
+OUTPUTS = ZERO_OUTPUTS        # the one list (flexctl.vocabulary.ZERO_OUTPUTS)
 
 
 def channel_tf(link: FlexibleLink, output: str = "y_tip", scale: float = 1.0) -> ct.TransferFunction:

@@ -31,6 +31,7 @@ import numpy as np
 
 from .._ops import clip, maximum
 from .._validate import check_choice, check_finite_array, check_int, check_positive, show
+from ..vocabulary import CONSEQUENTS
 
 #: Accepted range of the universe half-width L: L(x̄ + z̄) stays a normal float.
 L_RANGE = (1e-150, 1e150)
@@ -177,9 +178,6 @@ def lukasiewicz_or(a, b):
                          f"{bb.shape}.") from None
 
 
-_CONSEQUENTS = ("box", "triangle")
-
-
 def fuzzy_rule_base(L, n_points: int = 201, *, consequent: str = "box",
                     width: float = 0.5, ramp: float = 1e-9):
     r"""The fuzzy PI+D block as a scikit-fuzzy ``ControlSystem``.
@@ -250,7 +248,7 @@ def fuzzy_rule_base(L, n_points: int = 201, *, consequent: str = "box",
 
     L = check_universe("L", L)
     n_points = check_int("n_points", n_points, lo=2, hi=MAX_UNIVERSE_POINTS)
-    check_choice("consequent", consequent, _CONSEQUENTS)
+    check_choice("consequent", consequent, CONSEQUENTS)
     width = check_positive("width", width)
     if width > 1.0:
         raise ValueError(f"width must be in (0, 1] (fraction of L), got {width!r}.")
@@ -340,7 +338,7 @@ def skfuzzy_increment(x, z, L, *, n_points: int = 201, consequent: str = "box",
     """
     L = check_universe("L", L)
     n_points = check_int("n_points", n_points, lo=2, hi=MAX_UNIVERSE_POINTS)
-    check_choice("consequent", consequent, _CONSEQUENTS)
+    check_choice("consequent", consequent, CONSEQUENTS)
     try:
         xa, za = np.broadcast_arrays(_as_float_array("x", x), _as_float_array("z", z))
     except ValueError:

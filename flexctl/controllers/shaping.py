@@ -36,6 +36,7 @@ from .._validate import (
     check_real,
     show,
 )
+from ..vocabulary import HOLDS, SHAPER_KINDS
 
 __all__ = ["MAX_IMPULSES", "SHAPER_KINDS", "HOLDS", "Shaper", "zv_shaper", "zvd_shaper", "convolve",
            "residual_vibration", "Modes", "mode_parameters", "design_shaper", "shape_reference",
@@ -44,10 +45,6 @@ __all__ = ["MAX_IMPULSES", "SHAPER_KINDS", "HOLDS", "Shaper", "zv_shaper", "zvd_
 #: Most impulses of one shaper (a convolution of many shapers multiplies their counts).
 MAX_IMPULSES = 100_000
 
-#: Shaper families accepted by :func:`design_shaper`.
-SHAPER_KINDS = ("zv", "zvd")
-#: How the simulation reconstructs an input between samples (see :func:`shape_reference`).
-HOLDS = ("linear", "zoh")
 
 
 @dataclass(frozen=True, eq=False)

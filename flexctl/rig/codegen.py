@@ -49,6 +49,7 @@ from ..controllers.fuzzy_pid import FuzzyPidSpec
 from ..controllers.hybrid import PdSpec, SmcSpec
 from ..controllers.presets import FuzzyBlockGains
 from ..loops import _controller_substeps, spec_of
+from ..vocabulary import PRECISIONS
 
 __all__ = [
     "export_c",
@@ -65,8 +66,6 @@ __all__ = [
     "ClosedLoopRun",
 ]
 
-#: Precisions of the generated ``<prefix>_real`` type.
-PRECISIONS = ("double", "float")
 #: Flags the tests compile the exported files with (plus -O2 -fPIC -shared for ctypes).
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
 

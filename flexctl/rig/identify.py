@@ -45,7 +45,7 @@ from ..plant.beam import exact_frequencies
 from ..plant.model import FlexibleLink, cached_link, link_state_derivative, stack_link_arrays
 from ..plant.params import LinkParams
 from ..sampling import rk4_step, rk4_substeps, zoh_matrices, zoh_step
-from ..vocabulary import MAX_MODES, PAYLOADS, SHAPES
+from ..vocabulary import FITTABLE, HOLDS, INVERTIBLE, MAX_MODES, PAYLOADS, SHAPES
 from ..vocabulary import PLANTS as _VOCAB_PLANTS
 
 __all__ = [
@@ -559,8 +559,7 @@ def invert_frequency(omega, initial, parameter="EI", *, mode=1, omega_se=None,
     omega = check_positive("omega", omega)
     if not isinstance(initial, LinkParams):
         raise TypeError(f"initial must be a LinkParams, got {type(initial).__name__}.")
-    allowed = ("EI", "rho", "length", "hub_inertia", "payload_mass", "payload_inertia")
-    parameter = check_choice("parameter", parameter, allowed)
+    parameter = check_choice("parameter", parameter, INVERTIBLE)
     mode = check_int("mode", mode, 1, MAX_MODES)
     p0 = float(getattr(initial, parameter))
     if bracket is None:
@@ -956,13 +955,10 @@ def _parse_meta(where, lineno, key, val):
 # ==========================================================================
 # Fitting the model to a record
 # ==========================================================================
-#: LinkParams fields :func:`fit_link` can free (hub_mass has no effect on the dynamics).
-FITTABLE = ("length", "rho", "EI", "hub_inertia", "payload_mass", "payload_inertia", "damping")
 _PARAM_UNITS = {"length": "m", "rho": "kg/m", "EI": "N m^2", "hub_inertia": "kg m^2",
                 "payload_mass": "kg", "payload_inertia": "kg m^2", "damping": "N m s"}
 _POSITIVE = ("length", "rho", "EI", "hub_inertia")
 PLANTS = _VOCAB_PLANTS           # the one list (flexctl.vocabulary.PLANTS)
-HOLDS = ("zoh", "linear")
 
 
 @dataclass

@@ -26,13 +26,11 @@ from .._validate import (
     is_complex,
     show,
 )
-from ..vocabulary import residual_window
+from ..vocabulary import SETTLE_ABOUT, residual_window
 
 __all__ = ["StepMetrics", "step_metrics", "step_metrics_arrays", "SETTLE_ABOUT", "METRIC_FIELDS",
            "SETTLING_BANDS"]
 
-#: What the settling band is centred on.
-SETTLE_ABOUT = ("reference", "final")
 
 
 @dataclass(frozen=True)

@@ -52,6 +52,7 @@ from .._validate import check_choice, check_finite_array, check_int, check_posit
 from ..guards import check_loop_params, warn_reference
 from ..loops import spec_of
 from ..sampling import central_jacobian, rk4_step
+from ..vocabulary import IVP_METHODS, SOLVERS
 
 __all__ = [
     "simulate",
@@ -67,8 +68,6 @@ __all__ = [
     "IVP_METHODS",
 ]
 
-#: Integration choices for continuous loops.
-SOLVERS = ("adaptive", "fixed-step", "switching")
 #: Default output sample step of continuous simulations, s.
 OUTPUT_STEP = 5e-3
 #: Default RK4 step of fixed-step simulations, s (lowered to the loop's
@@ -78,9 +77,8 @@ FIXED_STEP = 5e-3
 RTOL, ATOL = 1e-6, 1e-8
 #: States beyond this magnitude count as divergence.
 MAX_STATE = 1e6
-#: ``scipy.integrate.solve_ivp`` methods, with the reach of the explicit ones'
-#: stability region on the negative real axis (|λ|h at most this for a stable step).
-IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+#: The reach of the explicit ``solve_ivp`` methods' stability region on the negative real axis
+#: (|λ|h at most this for a stable step).
 _EXPLICIT_REACH = {"RK45": 3.3, "RK23": 2.5, "DOP853": 6.0}
 #: solve_ivp steps after which a run on course to exceed max_steps is stopped.
 _PROJECT_AFTER = 2000

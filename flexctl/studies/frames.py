@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..vocabulary import COMPARE_TABLES
+
 __all__ = ["compare_frame", "sweep_frame", "sweep_xarray", "write_frame",
            "write_compare_tables", "COMPARE_TABLES"]
 
-#: The tables of a comparison: ``to_frame(table)`` → the rows it is made of.
-COMPARE_TABLES = ("metrics", "claims", "by_reading")
 
 
 def _pd():

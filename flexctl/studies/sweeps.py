@@ -61,7 +61,15 @@ from ..plant.params import LinkParams
 from ..sim.batch import METRIC_SIGNALS, batch_params, simulate_batch
 from ..sim.metrics import METRIC_FIELDS
 from ..sim.scales import SCALE_SUFFIX, resolve_scales  # link_EI_scale: simulate_batch's parser too
-from ..vocabulary import PLANTS, SAMPLERS, SWEEP_ALL, SWEEP_CONTROLLERS, residual_window
+from ..vocabulary import (
+    CONTROLLER_MODELS,
+    PLANTS,
+    SAMPLERS,
+    SWEEP_ALL,
+    SWEEP_CHOICES,
+    SWEEP_CONTROLLERS,
+    residual_window,
+)
 
 __all__ = ["sweep", "resume_sweep", "SweepResult", "SweepInterrupted", "SWEEP_CONTROLLERS",
            "SCALE_SUFFIX", "parse_range", "CSV_NAME", "MANIFEST_NAME", "FIGURE_NAME", "MAX_POINTS"]
@@ -73,7 +81,6 @@ FIGURE_NAME = "sweep.png"
 _FORMAT = "flexctl-sweep/1"
 #: Most design points of one study (grid product or Monte Carlo draws).
 MAX_POINTS = 10_000_000
-_CONTROLLER_MODELS = ("nominal", "plant")
 
 #: Controllers of a sweep (:data:`flexctl.vocabulary.SWEEP_CONTROLLERS`).
 SWEEP_CONTROLLERS = SWEEP_CONTROLLERS
@@ -197,7 +204,7 @@ def _controllers(controllers):
     if not names:
         raise ValueError("controllers must name at least one controller.")
     for c in names:
-        check_choice("controllers", c, tuple(SWEEP_CONTROLLERS) + ("all",))
+        check_choice("controllers", c, SWEEP_CHOICES)
     return list(dict.fromkeys(names))
 
 
@@ -970,7 +977,7 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, sampler="random"
         "sampler": sampler, "fig_formats": list(fig_formats),
         "tf": check_positive("tf", tf), "dt": check_positive("dt", dt),
         "plant": check_choice("plant", plant, PLANTS),
-        "controller_model": check_choice("controller_model", controller_model, _CONTROLLER_MODELS),
+        "controller_model": check_choice("controller_model", controller_model, CONTROLLER_MODELS),
         "reference": None if reference is None else check_real("reference", reference),
         "band": check_positive("band", band),
         "residual_after": None if residual_after is None else check_nonnegative("residual_after",
