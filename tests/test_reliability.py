@@ -248,7 +248,7 @@ def test_series_files_have_an_index(tmp_path):
 
 
 def test_a_full_disk_keeps_whole_chunks_and_names_the_file(tmp_path, monkeypatch):
-    import flexctl.studies.sweeps as sw
+    import flexctl.studies.journal as journal
 
     grid = {"kp": [3.0, 4.0, 5.0, 6.0]}
     ref = sweep(grid, "pd", tf=0.3, chunk=1, workers=0, out=tmp_path / "ref", progress=False, figure=False)
@@ -261,7 +261,7 @@ def test_a_full_disk_keeps_whole_chunks_and_names_the_file(tmp_path, monkeypatch
             raise OSError(28, "No space left on device")
         return os.write(fd, data)
 
-    monkeypatch.setattr(sw, "_os_write", full_disk)
+    monkeypatch.setattr(journal, "_os_write", full_disk)
     out = tmp_path / "full"
     with pytest.raises(OSError, match=rf"{CSV_NAME}.*No space left on device"):
         sweep(grid, "pd", tf=0.3, chunk=1, workers=0, out=out, progress=False, figure=False)

@@ -14,8 +14,9 @@ Nothing is lost (issue 14). With ``out``, each finished chunk is appended to
 ``sweep_metrics.csv`` as whole lines with fsync, and ``sweep_manifest.json``
 (the study's parameters, seed, chunks done, CSV length, NPZ index; written to
 a temporary file and renamed) records it; at the end the CSV is rewritten in
-design order (temporary file + rename). An interrupted sweep (Ctrl-C, a
-crash, a full disk) keeps every finished chunk, and :func:`resume_sweep`
+design order (temporary file + rename): the journal, :mod:`flexctl.studies.journal`.
+An interrupted sweep (Ctrl-C, a crash, a full disk) keeps every finished chunk, and
+:func:`resume_sweep`
 (``flexctl sweep --resume DIR``) runs the rest, giving the same CSV as an
 uninterrupted run. A point that fails (invalid values, an error inside the
 simulation) is kept as a row with its ``error``; the other points run on
@@ -27,17 +28,11 @@ only with ``overwrite=True``), so an older sweep is never mistaken for it.
 from __future__ import annotations
 
 import concurrent.futures as cf
-import csv
-import hashlib
-import io
 import itertools
-import json
 import math
 import os
 import signal
-import threading
 import time
-import uuid
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,8 +51,7 @@ from .._validate import (
     show,
 )
 from ..guards import warn_reference
-from ..plant.model import PARAM_PREFIX, FlexibleLink, default_link, paper_link
-from ..plant.params import LinkParams
+from ..plant.model import PARAM_PREFIX, FlexibleLink, default_link
 from ..sim.batch import METRIC_SIGNALS, batch_params, simulate_batch
 from ..sim.metrics import METRIC_FIELDS
 from ..sim.scales import SCALE_SUFFIX, resolve_scales  # link_EI_scale: simulate_batch's parser too
@@ -70,15 +64,21 @@ from ..vocabulary import (
     SWEEP_CONTROLLERS,
     residual_window,
 )
+from .journal import (
+    CSV_NAME,
+    FIGURE_NAME,
+    MANIFEST_NAME,
+    Deferred,
+    SweepFiles,
+    atomic_write,
+    link_from_spec,
+    points_hash,
+    read_manifest,
+)
 
 __all__ = ["sweep", "resume_sweep", "SweepResult", "SweepInterrupted", "SWEEP_CONTROLLERS",
            "SCALE_SUFFIX", "parse_range", "CSV_NAME", "MANIFEST_NAME", "FIGURE_NAME", "MAX_POINTS"]
 
-#: Files of a sweep folder.
-CSV_NAME = "sweep_metrics.csv"
-MANIFEST_NAME = "sweep_manifest.json"
-FIGURE_NAME = "sweep.png"
-_FORMAT = "flexctl-sweep/1"
 #: Most design points of one study (grid product or Monte Carlo draws).
 MAX_POINTS = 10_000_000
 
@@ -351,7 +351,7 @@ def _run_chunk(task):
         if times is None:
             times = np.zeros(0)
             series = {s: np.full((n, 0), np.nan) for s in task["series"]}
-        _atomic_write(Path(task["npz"]), lambda fh: np.savez_compressed(
+        atomic_write(Path(task["npz"]), lambda fh: np.savez_compressed(
             fh, time=times, point=task["point"], **series))
         out["npz"] = task["npz"]
     return out
@@ -360,136 +360,6 @@ def _run_chunk(task):
 def _ignore_sigint():
     """Pool initializer: Ctrl-C is the main process's to handle (no worker tracebacks)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-# --------------------------------------------------------------------------
-# Files: atomic writes, the manifest, the CSV
-# --------------------------------------------------------------------------
-_os_write = os.write      # indirection: the tests simulate a full disk here
-
-
-def _fsync_dir(path: Path):
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def _atomic_write(path: Path, write):
-    """Write ``path`` by ``write(binary file)`` into a temporary file, fsync, rename."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except OSError as exc:
-        try:
-            tmp.unlink()
-        except OSError:
-            pass
-        raise OSError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from exc
-    _fsync_dir(path.parent)
-
-
-def _append(path: Path, data: bytes, size: int):
-    """Append ``data`` (whole lines) to ``path`` with fsync; on failure truncate back to ``size``."""
-    fd = os.open(path, os.O_WRONLY | os.O_APPEND)
-    try:
-        view = memoryview(data)
-        while view:
-            k = _os_write(fd, view)
-            view = view[k:]
-        os.fsync(fd)
-    except OSError as exc:
-        try:
-            os.ftruncate(fd, size)
-            os.fsync(fd)
-        except OSError:
-            pass
-        raise OSError(f"cannot append to {str(path)!r}: {exc.strerror or exc}; it keeps the chunks "
-                      "finished before this one") from exc
-    finally:
-        os.close(fd)
-
-
-def _csv_text(rows, columns, header=True):
-    from ..studies.reporting import table_text
-
-    text = table_text(rows, "csv", columns)
-    return text if header else text.split("\n", 1)[1]
-
-
-def _parse_cell(column, text):
-    if column in ("controller", "error"):
-        return text
-    if column == "point":
-        return int(text)
-    if column == "diverged":
-        return text == "True"
-    return float(text) if text != "" else math.nan
-
-
-class _Deferred:
-    """Hold Ctrl-C while a chunk is committed (CSV lines + manifest), then deliver it."""
-
-    def __enter__(self):
-        self.hit = False
-        self.old = None
-        if threading.current_thread() is threading.main_thread():
-            self.old = signal.signal(signal.SIGINT, self._handler)
-        return self
-
-    def _handler(self, signum, frame):
-        self.hit = True
-
-    def __exit__(self, *exc):
-        if self.old is not None:
-            signal.signal(signal.SIGINT, self.old)
-            if self.hit and callable(self.old):
-                self.old(signal.SIGINT, None)
-        return False
-
-
-def _link_spec(link):
-    if link.is_printed:
-        return {"printed": True, "name": link.name}
-    return {"printed": False, "params": link.params.as_dict(), "n_modes": link.n_modes,
-            "shapes": link.shapes, "payload": link.payload, "name": link.name}
-
-
-def _link_from_spec(spec):
-    if spec.get("printed"):
-        return paper_link(spec.get("name", "link"))
-    return FlexibleLink(LinkParams(**spec["params"]), spec["n_modes"], spec["shapes"], spec["payload"],
-                        spec.get("name", "link"))
-
-
-def _points_hash(points):
-    h = hashlib.sha256()
-    for k, v in points.items():
-        h.update(k.encode())
-        h.update(np.ascontiguousarray(v, dtype=float).tobytes())
-    return h.hexdigest()
-
-
-def _read_manifest(path: Path):
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ValueError(f"cannot read the sweep manifest {str(path)!r}: {exc.strerror or exc}.") from exc
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"the sweep manifest {str(path)!r} is not valid JSON ({exc}).") from None
-    if not isinstance(data, dict) or data.get("format") != _FORMAT:
-        raise ValueError(f"{str(path)!r} is not a flexctl sweep manifest (format {_FORMAT!r}).")
-    return data
 
 
 # --------------------------------------------------------------------------
@@ -578,103 +448,6 @@ def _table(rows, columns):
     return table
 
 
-class _Files:
-    """The sweep folder: manifest, CSV and NPZ index, kept consistent chunk by chunk."""
-
-    def __init__(self, outdir: Path):
-        self.dir = outdir
-        self.csv = outdir / CSV_NAME
-        self.manifest_path = outdir / MANIFEST_NAME
-        self.figure = outdir / FIGURE_NAME
-        self.manifest = None
-
-    def check_paths(self):
-        for p in (self.csv, self.manifest_path, self.figure):
-            if p.is_dir():
-                raise ValueError(f"output path {str(p)!r} is a directory; the sweep writes a file there.")
-
-    def start(self, study, link, points, columns, tasks, overwrite):
-        self.check_paths()
-        if self.manifest_path.exists() and not overwrite:
-            try:
-                old = _read_manifest(self.manifest_path)
-            except ValueError as exc:
-                raise ValueError(f"{exc} Remove it or pass overwrite=True (--overwrite).") from None
-            if old.get("status") != "complete":
-                raise ValueError(
-                    f"{str(self.dir)!r} holds an unfinished sweep ({len(old.get('done', []))} of "
-                    f"{len(old.get('tasks', []))} chunks done): finish it with flexctl sweep --resume "
-                    f"{self.dir} (flexctl.resume_sweep), or pass overwrite=True (--overwrite) to replace "
-                    "it.")
-        for p in [self.csv, self.figure, self.manifest_path, *self.dir.glob("series_*_*.npz")]:
-            try:
-                p.unlink()
-            except FileNotFoundError:
-                pass
-            except OSError as exc:
-                raise ValueError(f"cannot replace the older sweep file {str(p)!r}: "
-                                 f"{exc.strerror or exc}.") from exc
-        header = _csv_text([], columns).encode()
-        _atomic_write(self.csv, lambda fh: fh.write(header))
-        self.manifest = {
-            "format": _FORMAT, "run_id": uuid.uuid4().hex, "status": "running",
-            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "study": study,
-            "link": _link_spec(link), "points_hash": _points_hash(points), "columns": columns,
-            "tasks": [{"controller": t["controller"], "start": t["rows"].start, "stop": t["rows"].stop}
-                      for t in tasks],
-            "done": [], "csv_bytes": len(header), "series": {},
-        }
-        self.write_manifest()
-
-    def write_manifest(self):
-        data = (json.dumps(self.manifest, indent=1) + "\n").encode()
-        _atomic_write(self.manifest_path, lambda fh: fh.write(data))
-
-    def commit(self, i, rows, columns, npz):
-        """Append chunk ``i``'s rows to the CSV, then record it in the manifest."""
-        data = _csv_text(rows, columns, header=False).encode()
-        size = self.manifest["csv_bytes"]
-        _append(self.csv, data, size)
-        self.manifest["done"].append(i)
-        self.manifest["csv_bytes"] = size + len(data)
-        if npz:
-            t = self.manifest["tasks"][i]
-            self.manifest["series"][Path(npz).name] = {"controller": t["controller"],
-                                                       "points": [t["start"], t["stop"]]}
-        self.write_manifest()
-
-    def finish(self, rows, columns):
-        data = _csv_text(rows, columns).encode()
-        _atomic_write(self.csv, lambda fh: fh.write(data))
-        self.manifest["status"] = "complete"
-        self.manifest["csv_bytes"] = len(data)
-        self.write_manifest()
-
-    def read_done_rows(self, columns):
-        """Rows of the chunks the manifest says are done (the CSV cut to its recorded length)."""
-        try:
-            size = self.csv.stat().st_size
-        except OSError as exc:
-            raise ValueError(f"cannot read the sweep table {str(self.csv)!r}: "
-                             f"{exc.strerror or exc}.") from exc
-        want = self.manifest["csv_bytes"]
-        if size < want:
-            raise ValueError(f"the sweep table {str(self.csv)!r} is shorter ({size} bytes) than its "
-                             f"manifest records ({want} bytes): it was changed; cannot resume.")
-        if size > want:              # a chunk appended but not recorded: drop it, it runs again
-            with open(self.csv, "r+b") as fh:
-                fh.truncate(want)
-                fh.flush()
-                os.fsync(fh.fileno())
-        text = self.csv.read_bytes().decode("utf-8")
-        reader = csv.reader(io.StringIO(text))
-        header = next(reader, None)
-        if header != columns:
-            raise ValueError(f"the columns of {str(self.csv)!r} differ from its manifest's; cannot "
-                             "resume.")
-        return [{c: _parse_cell(c, v) for c, v in zip(columns, rec, strict=True)} for rec in reader]
-
-
 # --------------------------------------------------------------------------
 # Running a study
 # --------------------------------------------------------------------------
@@ -741,7 +514,7 @@ def _execute(study, link, *, files, executor, workers, progress, figure, resumed
     done = []
     if resumed:
         m = files.manifest
-        if m.get("points_hash") != _points_hash(points) or m.get("columns") != columns or \
+        if m.get("points_hash") != points_hash(points) or m.get("columns") != columns or \
                 len(m.get("tasks", [])) != len(tasks):
             raise ValueError(f"the study recorded in {str(files.manifest_path)!r} does not give the same "
                              "design points here (another numpy version?); cannot resume.")
@@ -774,7 +547,7 @@ def _execute(study, link, *, files, executor, workers, progress, figure, resumed
 
     def commit(i, res):
         rows = _rows_of(tasks[i], res, points, columns)
-        with _Deferred():
+        with Deferred():
             if files is not None:
                 files.commit(i, rows, columns, res["npz"])
             results[i] = rows
@@ -1006,7 +779,7 @@ def sweep(grid, controllers="all", *, monte_carlo=None, seed=0, sampler="random"
     files = None
     if out is not None:
         from ..studies.reporting import prepare_out
-        files = _Files(prepare_out(out))
+        files = SweepFiles(prepare_out(out))
     return _execute(study, link, files=files, executor=executor, workers=workers, progress=progress,
                     figure=figure, resumed=False, overwrite=overwrite)
 
@@ -1035,17 +808,17 @@ def resume_sweep(out, *, executor=None, workers=None, progress=True, figure=True
     outdir = check_path("out", out)
     if not outdir.is_dir():
         raise ValueError(f"cannot resume: {str(outdir)!r} is not a folder.")
-    files = _Files(outdir)
+    files = SweepFiles(outdir)
     if not files.manifest_path.exists():
         raise ValueError(f"cannot resume: {str(files.manifest_path)!r} does not exist (no sweep was "
                          "started in this folder).")
-    files.manifest = _read_manifest(files.manifest_path)
+    files.manifest = read_manifest(files.manifest_path)
     files.check_paths()
     if workers is not None:
         workers = check_int("workers", workers, lo=0)
     figure = check_bool("figure", figure)
     try:
-        link = _link_from_spec(files.manifest["link"])
+        link = link_from_spec(files.manifest["link"])
         study = dict(files.manifest["study"])
     except (KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"the sweep manifest {str(files.manifest_path)!r} is incomplete ({exc}).") from None
