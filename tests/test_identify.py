@@ -13,6 +13,7 @@ import scipy.linalg
 
 import flexctl
 from flexctl import TABLE1, identify
+from flexctl.rig import fit as rig_fit
 from flexctl.rig.identify import RigRecord, fit_link, free_vibration, invert_frequency
 
 #: A 4096-line encoder read in quadrature, rad.
@@ -269,7 +270,7 @@ def test_fit_link_other_channels_strain_and_tip_acceleration():
     truth = TABLE1.replace(EI=1.1 * TABLE1.EI)
     rec0 = _step_record(truth, tf=1.5, seed=3)
     link = flexctl.FlexibleLink(truth, 1)
-    sim = identify._Simulator(rec0, ("strain@0.05", "tip_acc", "y_tip"), 1, "clamped-mass",
+    sim = rig_fit._Simulator(rec0, ("strain@0.05", "tip_acc", "y_tip"), 1, "clamped-mass",
                               "consistent", "nonlinear", "zoh", 1e-3, 0.0)
     sim.set_substeps(link)
     out = {k: v[0] for k, v in sim.run([truth]).items()}
