@@ -30,6 +30,8 @@ import math
 
 import numpy as np
 
+from ._validate import UserInputError
+
 __all__ = ["MAX_SAMPLES", "MAX_STEPS", "MAX_BATCH_STEPS", "MAX_SUBSTEPS", "grid_points",
            "check_step_count", "check_finite_result", "spectral_radius"]
 
@@ -47,7 +49,7 @@ def grid_points(tf: float, step: float, *, step_name: str = "dt", limit: int = M
     """
     ratio = tf / step
     if not ratio <= limit:          # also catches inf
-        raise ValueError(f"tf / {step_name} = {tf:g} s / {step:g} s gives {ratio:.3g} samples, more "
+        raise UserInputError(f"tf / {step_name} = {tf:g} s / {step:g} s gives {ratio:.3g} samples, more "
                          f"than the limit of {limit:,} samples of one simulation; shorten tf or "
                          f"lengthen {step_name}.")
     return max(1, int(round(ratio)))
@@ -56,7 +58,7 @@ def grid_points(tf: float, step: float, *, step_name: str = "dt", limit: int = M
 def check_step_count(n_steps: float, limit: int, detail: str, *, name: str = "step") -> int:
     """Raise ``ValueError`` naming ``name`` when ``n_steps`` exceeds ``limit``; return it as int."""
     if not n_steps <= limit:
-        raise ValueError(f"{name}: {detail} needs {n_steps:.3g} integration steps, more than the limit "
+        raise UserInputError(f"{name}: {detail} needs {n_steps:.3g} integration steps, more than the limit "
                          f"of {limit:,}; {_advice(name)}")
     return int(n_steps)
 

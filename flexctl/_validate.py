@@ -1,8 +1,10 @@
 """Input validation shared by every public entry point.
 
-Each helper raises ``TypeError`` or ``ValueError`` with a full sentence that
-names the parameter, the value received and the accepted range, so that bad
-input never reaches numpy/scipy/python-control internals.
+Each helper raises :class:`UserTypeError` or :class:`UserInputError` — a ``TypeError`` or
+``ValueError`` for Python callers — with a full sentence that names the parameter, the value
+received and the accepted range, so that bad input never reaches numpy/scipy/python-control
+internals. The two share the marker :class:`UserError`: the ``flexctl`` command reports these as
+the user's bad input (one line, exit 2) and any other exception as an internal error.
 """
 
 from __future__ import annotations
@@ -15,6 +17,9 @@ from pathlib import Path
 import numpy as np
 
 __all__ = [
+    "UserError",
+    "UserInputError",
+    "UserTypeError",
     "check_real",
     "check_positive",
     "check_nonnegative",
@@ -28,6 +33,18 @@ __all__ = [
     "is_complex",
     "show",
 ]
+
+
+class UserError(Exception):
+    """Marker of an error in what the user gave (an argument, a value, a file), not in flexctl."""
+
+
+class UserInputError(UserError, ValueError):
+    """A value outside what flexctl accepts (a ``ValueError``)."""
+
+
+class UserTypeError(UserError, TypeError):
+    """A value of a type flexctl does not accept (a ``TypeError``)."""
 
 
 def show(value, limit: int = 60) -> str:
@@ -57,15 +74,15 @@ def check_real(name: str, value, *, allow_inf: bool = False, accepted: str | Non
     """
     rng = f"; accepted range {accepted}" if accepted else ""
     if isinstance(value, bool) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
-        raise TypeError(f"{name} must be a real number, got {show(value)} of type "
+        raise UserTypeError(f"{name} must be a real number, got {show(value)} of type "
                         f"{type(value).__name__}{rng}.")
     try:
         v = float(value)
     except OverflowError:
-        raise ValueError(f"{name} must be finite, got {show(value)}, too large for a floating-point "
+        raise UserInputError(f"{name} must be finite, got {show(value)}, too large for a floating-point "
                          f"number{rng}.") from None
     if math.isnan(v) or (math.isinf(v) and not allow_inf):
-        raise ValueError(f"{name} must be finite, got {show(value)}{rng}.")
+        raise UserInputError(f"{name} must be finite, got {show(value)}{rng}.")
     return v
 
 
@@ -77,7 +94,7 @@ def _check_bounds(name, v, value, lo, hi, lo_open, hi_open, unit):
     bad = (v < lo_ or (lo_open and v == lo_)) or (v > hi_ or (hi_open and v == hi_))
     if bad:
         u = f" {unit}" if unit else ""
-        raise ValueError(f"{name} must be in {_range_text(lo_, hi_, lo_open, hi_open)}{u}, got "
+        raise UserInputError(f"{name} must be in {_range_text(lo_, hi_, lo_open, hi_open)}{u}, got "
                          f"{show(value)}.")
     return v
 
@@ -95,7 +112,7 @@ def check_positive(name: str, value, *, allow_inf: bool = False, lo: float | Non
                           lo is None, hi is None)
     v = check_real(name, value, allow_inf=allow_inf, accepted=rng)
     if not v > 0.0:
-        raise ValueError(f"{name} must be positive (accepted range {rng}), got {show(value)}.")
+        raise UserInputError(f"{name} must be positive (accepted range {rng}), got {show(value)}.")
     return _check_bounds(name, v, value, lo if lo is not None else 0.0, hi, lo is None, False, unit)
 
 
@@ -107,20 +124,20 @@ def check_nonnegative(name: str, value, *, allow_inf: bool = False, hi: float | 
         rng = _range_text(0.0, hi, False, False)
     v = check_real(name, value, allow_inf=allow_inf, accepted=rng)
     if v < 0.0:
-        raise ValueError(f"{name} must be non-negative (accepted range {rng}), got {show(value)}.")
+        raise UserInputError(f"{name} must be non-negative (accepted range {rng}), got {show(value)}.")
     return _check_bounds(name, v, value, 0.0, hi, False, False, unit)
 
 
 def check_int(name: str, value, lo: int | None = None, hi: int | None = None) -> int:
     """Return ``value`` as an int, or raise unless it is an integer in [lo, hi]."""
     if isinstance(value, bool) or not isinstance(value, (numbers.Integral, np.integer)):
-        raise TypeError(f"{name} must be an integer, got {show(value)} of type "
+        raise UserTypeError(f"{name} must be an integer, got {show(value)} of type "
                         f"{type(value).__name__}.")
     v = int(value)
     if (lo is not None and v < lo) or (hi is not None and v > hi):
         lo_s = "-inf" if lo is None else str(lo)
         hi_s = "inf" if hi is None else str(hi)
-        raise ValueError(f"{name} must be an integer in [{lo_s}, {hi_s}], got {show(value)}.")
+        raise UserInputError(f"{name} must be an integer in [{lo_s}, {hi_s}], got {show(value)}.")
     return v
 
 
@@ -133,10 +150,10 @@ def check_choice(name: str, value, choices) -> str:
     choices = tuple(choices)
     opts = ", ".join(repr(c) for c in choices)
     if all(isinstance(c, str) for c in choices) and not isinstance(value, str):
-        raise TypeError(f"{name} must be a string, one of {opts}; got {show(value)} of type "
+        raise UserTypeError(f"{name} must be a string, one of {opts}; got {show(value)} of type "
                         f"{type(value).__name__}.")
     if value not in choices:
-        raise ValueError(f"{name} must be one of {opts}; got {show(value)}.")
+        raise UserInputError(f"{name} must be one of {opts}; got {show(value)}.")
     return value
 
 
@@ -150,29 +167,29 @@ def check_finite_array(name: str, value, *, shape=None, ndim=None, min_size: int
     Complex values are a ``TypeError`` (never silently cast to real).
     """
     if isinstance(value, (str, bytes, dict)) or value is None:
-        raise TypeError(f"{name} must be an array of real numbers, got {show(value)}.")
+        raise UserTypeError(f"{name} must be an array of real numbers, got {show(value)}.")
     try:
         if np.iscomplexobj(value):
-            raise TypeError(f"{name} must be an array of real numbers, got complex values "
+            raise UserTypeError(f"{name} must be an array of real numbers, got complex values "
                             f"{show(value)}.")
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError, OverflowError) as exc:
-        raise TypeError(f"{name} must be an array of real numbers, got {show(value)}.") from exc
+        raise UserTypeError(f"{name} must be an array of real numbers, got {show(value)}.") from exc
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must contain only finite values (no NaN or inf).")
+        raise UserInputError(f"{name} must contain only finite values (no NaN or inf).")
     if ndim is not None and arr.ndim != ndim:
-        raise ValueError(f"{name} must be a {ndim}-D array, got shape {arr.shape}.")
+        raise UserInputError(f"{name} must be a {ndim}-D array, got shape {arr.shape}.")
     if shape is not None:
         ok = arr.ndim == len(shape) and all(s is None or s == a for s, a in zip(shape, arr.shape,
                                                                                    strict=False))
         if not ok:
             want = "(" + ", ".join("n" if s is None else str(s) for s in shape) + \
                 ("," if len(shape) == 1 else "") + ")"
-            raise ValueError(f"{name} must have shape {want}, got shape {arr.shape}.")
+            raise UserInputError(f"{name} must have shape {want}, got shape {arr.shape}.")
     if min_size is not None and arr.size < min_size:
-        raise ValueError(f"{name} must have at least {min_size} value(s), got {arr.size}.")
+        raise UserInputError(f"{name} must have at least {min_size} value(s), got {arr.size}.")
     if max_abs is not None and arr.size and float(np.max(np.abs(arr))) > max_abs:
-        raise ValueError(f"{name} must have every |value| <= {max_abs:g}, got "
+        raise UserInputError(f"{name} must have every |value| <= {max_abs:g}, got "
                          f"{float(np.max(np.abs(arr))):.3g}.")
     return arr
 
@@ -193,17 +210,17 @@ def check_name(name: str, value, *, allow_none: bool = False) -> str | None:
     if value is None and allow_none:
         return None
     if not isinstance(value, str) or not value:
-        raise TypeError(f"{name} must be a non-empty string, got {show(value)} of type "
+        raise UserTypeError(f"{name} must be a non-empty string, got {show(value)} of type "
                         f"{type(value).__name__}.")
     if "." in value:
-        raise ValueError(f"{name} must be a non-empty string without '.', got {value!r}.")
+        raise UserInputError(f"{name} must be a non-empty string without '.', got {value!r}.")
     return value
 
 
 def check_bool(name: str, value) -> bool:
     """Return ``value`` as a bool, or raise unless it is True/False (or a numpy bool)."""
     if not isinstance(value, (bool, np.bool_)):
-        raise TypeError(f"{name} must be True or False, got {show(value)} of type "
+        raise UserTypeError(f"{name} must be True or False, got {show(value)} of type "
                         f"{type(value).__name__}.")
     return bool(value)
 
@@ -213,10 +230,10 @@ def check_path(name: str, value) -> Path:
     if isinstance(value, os.PathLike):
         value = os.fspath(value)
     if not isinstance(value, str):
-        raise TypeError(f"{name} must be a file or folder path (str or os.PathLike), got "
+        raise UserTypeError(f"{name} must be a file or folder path (str or os.PathLike), got "
                         f"{show(value)} of type {type(value).__name__}.")
     if not value or "\0" in value:
-        raise ValueError(f"{name} must be a non-empty path without NUL characters, got {value!r}.")
+        raise UserInputError(f"{name} must be a non-empty path without NUL characters, got {value!r}.")
     return Path(value)
 
 
@@ -231,6 +248,6 @@ def check_response(name: str, value):
     from ._trace import Trace
 
     if not (isinstance(value, Trace) or is_control(value, "TimeResponseData")):
-        raise TypeError(f"{name} must be a control.TimeResponseData (e.g. from flexctl.simulate), "
+        raise UserTypeError(f"{name} must be a control.TimeResponseData (e.g. from flexctl.simulate), "
                         f"got {show(value)} of type {type(value).__name__}.")
     return value

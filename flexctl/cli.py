@@ -443,6 +443,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="flexctl", description="Flexible-link manipulator toolbox "
                      "(model, control, analysis) on python-control.")
     parser.add_argument("--version", action="version", version=f"flexctl {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="on an internal error, print its traceback (for a bug report)")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     raw = argparse.RawDescriptionHelpFormatter
     p = sub.add_parser("model", help="print M, D, K, frequencies (model vs exact) and zeros",
@@ -588,15 +590,16 @@ def _is_simulation_error(exc) -> bool:
 def main(argv=None) -> int:
     """Entry point of the ``flexctl`` console script.
 
-    Exit status: 0 success; 2 bad input (one line on stderr); 1 a simulation
-    that failed or an internal error (one line, never a traceback); 130 Ctrl-C
-    (one line saying what was kept). With ``argv`` None (the command line's arguments: the
-    console script, ``python -m flexctl.cli``) the process ends next: the garbage collector
-    is frozen first (``gc.freeze``), so that the interpreter's shutdown does not walk every
-    object numpy and scipy created (measured: 70 → 16 ms after importing scipy; every file is
-    closed by then).
+    Exit status: 0 success; 2 bad input — an argument, a value or a file (one line on stderr:
+    ``flexctl <cmd>: error: ...``); 1 a simulation that failed (one line); 70 an internal error,
+    an exception that is not flexctl's verdict on the input (one line asking for a report; the
+    global ``--debug`` prints the traceback); 130 Ctrl-C (one line saying what was kept). With
+    ``argv`` None (the command line's arguments: the console script, ``python -m flexctl.cli``)
+    the process ends next: the garbage collector is frozen first (``gc.freeze``), so that the
+    interpreter's shutdown does not walk every object numpy and scipy created (measured: 70 →
+    16 ms after importing scipy; every file is closed by then).
     """
-    code = _main(argv)
+    code = _main(sys.argv[1:] if argv is None else list(argv))
     if argv is None:
         import gc
 
@@ -604,8 +607,38 @@ def main(argv=None) -> int:
     return code
 
 
-def _main(argv) -> int:
+#: Exit status of an internal error (EX_SOFTWARE of sysexits.h).
+EXIT_INTERNAL = 70
+
+
+def _is_user_error(exc) -> bool:
+    """Whether ``exc`` is flexctl's verdict on the user's input rather than a fault of its own.
+
+    User errors: a :class:`CLIError`; a file the system refused (``OSError``); a
+    ``flexctl._validate.UserError`` (what the input checks raise; looked up in ``sys.modules``
+    like :func:`_is_simulation_error`); and a ``ValueError`` / ``TypeError`` raised by flexctl's
+    own code (every one is a sentence naming the argument and what it accepts). Anything else
+    is internal: a ``ValueError`` raised inside numpy, scipy, python-control or the standard
+    library (bad input never reaches them: flexctl checks it first), or any other exception.
+    """
+    if isinstance(exc, (CLIError, OSError)):
+        return True
+    mod = sys.modules.get("flexctl._validate")
+    if mod is not None and isinstance(exc, mod.UserError):
+        return True
+    if isinstance(exc, (ValueError, TypeError)):
+        tb = exc.__traceback__
+        while tb is not None and tb.tb_next is not None:
+            tb = tb.tb_next
+        where = tb.tb_frame.f_globals.get("__name__", "") if tb is not None else ""
+        return where == "flexctl" or where.startswith("flexctl.")
+    return False
+
+
+def _main(argv: list) -> int:
     """:func:`main`'s work: parse ``argv``, run the command, map errors to exit statuses."""
+    debug = "--debug" in argv[:argv.index("--")] if "--" in argv else "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
@@ -630,16 +663,20 @@ def _main(argv) -> int:
         kept = str(exc) if str(exc) else "interrupted; files written so far may be incomplete"
         print(f"{cmd}: {kept}", file=sys.stderr)
         return 130
-    except (CLIError, ValueError, TypeError, OSError) as exc:
-        print(f"{cmd}: error: {_one_line(exc)}", file=sys.stderr)
-        return 2
-    except Exception as exc:  # noqa: BLE001 - never a traceback: one line, exit 1
+    except Exception as exc:  # noqa: BLE001 - never a traceback unless --debug: one line
+        if _is_user_error(exc):
+            print(f"{cmd}: error: {_one_line(exc)}", file=sys.stderr)
+            return 2
         if _is_simulation_error(exc):
             print(f"{cmd}: error: the simulation failed: {_one_line(exc)}", file=sys.stderr)
             return 1
-        print(f"{cmd}: error: internal error, please report it: {type(exc).__name__}: "
-              f"{_one_line(exc)}", file=sys.stderr)
-        return 1
+        if debug:
+            import traceback
+
+            traceback.print_exc(file=sys.stderr)
+        print(f"{cmd}: internal error: {type(exc).__name__}: {_one_line(exc)} — please report it "
+              f"(rerun with --debug for the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL
     finally:
         if previous is not None:
             signal.signal(signal.SIGINT, previous)

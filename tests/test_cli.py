@@ -94,6 +94,57 @@ def test_model_bad_input_exits_2_with_one_line(argv, capsys):
     assert_cli_fails_with_one_line(argv, capsys)
 
 
+# ------------------------------------------------------ user errors vs internal errors (issue 22)
+def _broken_compare(*args, **kwargs):
+    """A failure inside flexctl's work, not about the input: numpy refuses a reshape."""
+    np.reshape(np.arange(3), (2, 2))
+
+
+@pytest.mark.parametrize("argv, start", [
+    (["compare", "--tf", "-1"], "flexctl compare: error: argument --tf: must be a finite number > 0"),
+    (["compare", "--tf", "1", "--dt", "2"], "flexctl compare: error: dt must be smaller than tf"),
+])
+def test_a_bad_flag_value_is_the_users_error_one_line_exit_2(argv, start, capsys):
+    assert_cli_fails_with_one_line(argv, capsys)
+    try:
+        main(argv)
+    except SystemExit:
+        pass
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[0].startswith(start) and "internal" not in err[0], err
+
+
+def test_an_internal_failure_is_one_line_asking_for_a_report(monkeypatch, capsys):
+    import flexctl.studies.comparison as comparison
+
+    monkeypatch.setattr(comparison, "compare", _broken_compare)
+    code = main(["compare", "--out", "unused", "--quiet"])
+    assert code not in (0, 2) and code == 70
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    assert err[0].startswith("flexctl compare: internal error: ValueError: cannot reshape")
+    assert "please report it" in err[0] and "--debug" in err[0]
+
+
+def test_debug_prints_the_traceback_of_an_internal_error(monkeypatch, capsys):
+    import flexctl.studies.comparison as comparison
+
+    monkeypatch.setattr(comparison, "compare", _broken_compare)
+    assert main(["--debug", "compare", "--out", "unused", "--quiet"]) == 70
+    err = capsys.readouterr().err
+    assert err.startswith("Traceback (most recent call last):") and "_broken_compare" in err
+    assert err.strip().splitlines()[-1].startswith("flexctl compare: internal error: ValueError")
+
+
+def test_an_input_check_raises_a_value_error_marked_as_the_users():
+    from flexctl._validate import UserError, UserInputError, UserTypeError, check_positive
+
+    with pytest.raises(UserInputError, match="tf must be") as info:
+        check_positive("tf", -1.0)
+    assert isinstance(info.value, ValueError) and isinstance(info.value, UserError)
+    assert issubclass(UserTypeError, TypeError) and issubclass(UserTypeError, UserError)
+
+
 def test_console_script_runs():
     r = subprocess.run([sys.executable, "-m", "flexctl.cli", "model"], capture_output=True,
                        text=True, timeout=120)

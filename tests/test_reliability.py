@@ -47,7 +47,11 @@ ENV = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTH
 # ------------------------------------------------------------------ the hangs of the issue
 _PRE = ("import flexctl\nfrom flexctl import *\nlink = FlexibleLink(TABLE1, 1)\n"
         "try:\n    {code}\n    print('NO ERROR')\n"
-        "except Exception as e:\n    print(type(e).__name__ + ': ' + str(e))\n")
+        "except Exception as e:\n"
+        # the input checks raise UserInputError, a ValueError: named by its built-in class
+        "    kind = type(e).__name__ if type(e).__module__ != 'flexctl._validate' else "
+        "next(c.__name__ for c in type(e).__mro__ if c.__module__ == 'builtins')\n"
+        "    print(kind + ': ' + str(e))\n")
 
 HANGS = {
     "simulate step=1e-300": ("simulate(hybrid_loop(link, smc=pi_smc(link, law='sign')), step=1e-300)",
