@@ -49,7 +49,7 @@ from .controllers.lqr import LQR_PLANTS, _check_q_r, lqr_controller, lqr_gain
 from .controllers.presets import PAPER_FUZZY, FuzzyBlockGains, vibration_sign
 from .plant.model import check_link, modal_force_labels
 from .sampling import central_jacobian, rk4_substeps, sampled
-from .vocabulary import ACTUATIONS, PLANTS
+from .vocabulary import ACTUATIONS, LOOP_KINDS, PLANTS
 
 __all__ = ["CONTROL_OUTPUTS", "LOOP_KINDS", "loop_outputs", "LoopSpec", "spec_of", "wire_hybrid",
            "STEP_FACTOR", "undamped_step_bound", "fixed_step_bound", "REFERENCE_SIGNALS",
@@ -59,8 +59,6 @@ __all__ = ["CONTROL_OUTPUTS", "LOOP_KINDS", "loop_outputs", "LoopSpec", "spec_of
 
 #: Outputs every loop adds after the link's: hub torque, its two parts, hub error.
 CONTROL_OUTPUTS = ("tau", "u_r", "u_f", "theta_error")
-#: What a :class:`LoopSpec` can describe.
-LOOP_KINDS = ("hybrid", "pd", "sampled-hybrid", "fuzzy", "lqr", "lqg")
 
 
 def loop_outputs(link, kind: str = "hybrid", actuation: str = "hub") -> list[str]:
@@ -519,9 +517,10 @@ def fuzzy_loop(link, hub=_DEFAULT, vib=_DEFAULT, dt=1e-3, plant="nonlinear", *, 
         ``root_curvature``, ``delta_i``, ``delta_i_dot``), then ``tau``,
         ``u_r`` (hub block), ``u_f`` = s·u_vib (the flexible part of τ)
         [N m] and ``theta_error`` = θ_d − θ [rad]; τ = u_r + u_f.
-        Attributes ``vib_sign``, ``plant``, ``preset`` (the FuzzyPreset or
-        None for foreign blocks) and ``fuzzy_blocks`` (the sampled link, hub,
-        vib systems; used by :func:`fast_response`).
+        Attributes ``vib_sign`` and ``plant``; ``loop.spec`` (a
+        :class:`LoopSpec`) holds ``preset`` (the FuzzyPreset or None for
+        foreign blocks), ``dt`` and ``blocks`` (the sampled link, hub and vib
+        systems, read by the batch's fuzzy engine).
 
     Raises
     ------
@@ -678,10 +677,10 @@ def sampled_hybrid_loop(link, pd=_DEFAULT, smc=_DEFAULT, dt=1e-3, plant="nonline
         Discrete-time (``dt``), with the input and output names of
         ``hybrid_loop(link, pd, smc, plant)`` (``theta_ref``; link outputs,
         ``tau``, ``u_r``, ``u_f``, ``theta_error``, and the smc's
-        ``sigma_i``).  Attributes ``law``, ``plant``, ``substeps`` (RK4
-        substeps of each sampled block) and ``hybrid_blocks`` (the continuous
-        pd and smc blocks, smc None for PD only; read by
-        :func:`flexctl.export_c`).
+        ``sigma_i``).  Attributes ``law`` and ``plant``; ``loop.spec`` (a
+        :class:`LoopSpec`) holds ``substeps`` (RK4 substeps of each sampled
+        block) and ``blocks`` (the continuous pd and smc blocks, smc None for
+        PD only; read by :func:`flexctl.export_c`).
 
     Raises
     ------

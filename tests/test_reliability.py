@@ -47,7 +47,11 @@ ENV = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTH
 # ------------------------------------------------------------------ the hangs of the issue
 _PRE = ("import flexctl\nfrom flexctl import *\nlink = FlexibleLink(TABLE1, 1)\n"
         "try:\n    {code}\n    print('NO ERROR')\n"
-        "except Exception as e:\n    print(type(e).__name__ + ': ' + str(e))\n")
+        "except Exception as e:\n"
+        # the input checks raise UserInputError, a ValueError: named by its built-in class
+        "    kind = type(e).__name__ if type(e).__module__ != 'flexctl._validate' else "
+        "next(c.__name__ for c in type(e).__mro__ if c.__module__ == 'builtins')\n"
+        "    print(kind + ': ' + str(e))\n")
 
 HANGS = {
     "simulate step=1e-300": ("simulate(hybrid_loop(link, smc=pi_smc(link, law='sign')), step=1e-300)",
@@ -248,7 +252,7 @@ def test_series_files_have_an_index(tmp_path):
 
 
 def test_a_full_disk_keeps_whole_chunks_and_names_the_file(tmp_path, monkeypatch):
-    import flexctl.studies.sweeps as sw
+    import flexctl.studies.journal as journal
 
     grid = {"kp": [3.0, 4.0, 5.0, 6.0]}
     ref = sweep(grid, "pd", tf=0.3, chunk=1, workers=0, out=tmp_path / "ref", progress=False, figure=False)
@@ -261,7 +265,7 @@ def test_a_full_disk_keeps_whole_chunks_and_names_the_file(tmp_path, monkeypatch
             raise OSError(28, "No space left on device")
         return os.write(fd, data)
 
-    monkeypatch.setattr(sw, "_os_write", full_disk)
+    monkeypatch.setattr(journal, "_os_write", full_disk)
     out = tmp_path / "full"
     with pytest.raises(OSError, match=rf"{CSV_NAME}.*No space left on device"):
         sweep(grid, "pd", tf=0.3, chunk=1, workers=0, out=out, progress=False, figure=False)

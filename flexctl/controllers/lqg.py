@@ -37,13 +37,10 @@ from .._lazy import control as ct
 from .._validate import check_choice, check_finite_array, check_name, check_nonnegative, check_positive
 from ..loops import LoopSpec, _attach, loop_outputs, undamped_step_bound
 from ..plant.model import check_link
-from ..vocabulary import PLANTS
+from ..vocabulary import LQG_MEASURES, PLANTS
 from .lqr import lqr_controller, lqr_gain, lqr_weights
 
 __all__ = ["LQG_MEASURES", "LqgSpec", "measured_model", "lqg_design", "lqg_loop", "lqg_initial_state"]
-
-#: The second measurement of the LQG (the first is the hub angle θ): a tip sensor or a root strain gauge.
-LQG_MEASURES = ("y_tip", "root_curvature")
 
 
 @dataclass(frozen=True, eq=False)
