@@ -227,7 +227,7 @@ def test_cli_tables_print_no_negative_zero(tmp_path, capsys):
 def test_compare_prints_the_verdict_then_stops_unless_verbose(tmp_path, capsys):
     assert main(["compare", "--plant", "paper", "--tf", "1", "--out", str(tmp_path), "--quiet"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    assert len(lines) <= 20 and all(len(ln) <= 100 for ln in lines[:-1]), lines
+    assert len(lines) <= 21 and all(len(ln) <= 100 for ln in lines[:-1]), lines
     heads = [ln for ln in lines if not ln.startswith("  ")]     # paragraphs start unindented
     assert heads[0].startswith("Compared: the paper's hybrid")
     assert heads[1].startswith("Physically realizable (one hub motor")

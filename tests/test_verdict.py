@@ -78,18 +78,36 @@ def test_hand_made_tables_give_the_expected_sentences():
     v = verdict(claims, rows, tf=10.0)
     assert v[1].startswith("Physically realizable (one hub motor: τ = u_r + u_f, PD + sliding-mode "
                            "torque), best law no-integral (the paper's, without its integral term): "
-                           f"3 of the hybrid's 4 claims about itself {OWN} hold (consistent; fails: "
-                           "no overshoot), 2 of 4 (paper; fails: no overshoot, zero error by 3 s); "
+                           f"3 of the hybrid's 4 claims about itself {OWN} hold (consistent; not "
+                           "held: no overshoot), 2 of 4 (paper; not held: no overshoot, zero error by "
+                           "3 s); "
                            "settles in 2.4 s at ±5 % (3.4 s at ±2 %), overshoot 0.5 / 1.5 %, final "
                            "error 1e-05 rad.")
     assert "The paper's literal law: 0 of 4 hold on both models" in v[1]
     assert v[2].startswith("Fuzzy (PI+D)² (hub motor; scalings chosen by flexctl, the paper gives "
                            "none): 0 of its 3 claims (small oscillations, 4.7 s settling, 0.1 rad "
                            "error) hold on both models")
-    assert v[2].endswith("Versus fuzzy: every hub-motor hybrid run has the higher initial torque and "
-                         "the lower mean torque, none has better tracking (smaller ∫|error| dt).")
+    # the comparisons name the laws they were checked on (the sign law has no claims)
+    assert v[2].endswith("Versus fuzzy: each hub-motor hybrid law checked (paper, paper-saturated, "
+                         "no-integral, zero-offset) has the higher initial torque and the lower mean "
+                         "torque, none of them has better tracking (smaller ∫|error| dt).")
     assert v[3].endswith("4 of the 4 claims about the hybrid itself hold on both models; settles in "
                          "2.1 s at ±5 % (3.1 s at ±2 %), overshoot 0.5 / 1.5 %, final error 1e-05 rad.")
+
+
+def test_the_pd_baseline_is_reported_with_its_residual_vibration():
+    """PD only (the compared baseline) gets its own sentence: its motion and its residual tip
+    vibration beside the best hub-motor law's, read from the rows; without the residual column
+    the sentence is left out rather than guessed."""
+    claims, rows = _tables(_paper_like())
+    assert not any("PD only (the baseline" in p for p in verdict(claims, rows))
+    for r in rows:
+        r["residual_vibration_mm"] = 2.5 if r["controller"] == "PD only" else 0.25
+        r["residual_after_s"] = 3.0
+    v = verdict(claims, rows)
+    assert "PD only (no vibration damper) settles in 2 s at ±5 %, overshoot 0.5 / 1.5 %, but " \
+           "leaves 2.5 mm of tip vibration (RMS after 3 s; no-integral: 0.25 mm)." in v[1]
+    assert v[1].index("PD only") > v[1].index("The paper's literal law")
 
 
 def test_a_flipped_claim_changes_the_verdict():
@@ -101,7 +119,7 @@ def test_a_flipped_claim_changes_the_verdict():
     after = verdict(claims, rows)
     assert after != before
     assert f"4 of the hybrid's 4 claims about itself {OWN} hold (consistent), 2 of 4 (paper; " \
-           "fails: no overshoot, zero error by 3 s)" in after[1]
+           "not held: no overshoot, zero error by 3 s)" in after[1]
     # a law that meets all four everywhere becomes the best one
     claims, _ = _tables(base - _all_fail("consistent", "hybrid (zero-offset)")
                         - _all_fail("paper", "hybrid (zero-offset)"))
@@ -112,7 +130,7 @@ def test_a_flipped_claim_changes_the_verdict():
     claims, _ = _tables((base | {(p, MODAL, OWN_HYBRID_CLAIMS[3]) for p in ("consistent", "paper")})
                         - {("paper", "hybrid (zero-offset)", VERSUS[0])})
     v = verdict(claims, rows)
-    assert "3 of the 4 claims about the hybrid itself hold on both models (fails: no ripple)" in v[3]
+    assert "3 of the 4 claims about the hybrid itself hold on both models (not held: no ripple)" in v[3]
     assert "1 of 8 runs has better tracking" in v[2]
 
 
@@ -247,7 +265,7 @@ def test_the_counts_are_those_of_the_claims_table(res):
 def test_the_printed_verdict_is_short_and_wrapped(res):
     lines = short_verdict(res.claims, "out", rows=res.rows, tf=10.0)
     assert all(len(ln) <= VERDICT_WIDTH for ln in lines[:-1])
-    assert len(lines) <= 21
+    assert len(lines) <= 23          # 22 paragraph lines (the PD baseline has its sentence) + files
     assert not any(re.search(r"±\d+$|^\s*%", ln) for ln in lines)     # "±5 %" is never split
     assert " ".join(ln.strip() for ln in lines[:-1]) == " ".join(res.verdict)
 

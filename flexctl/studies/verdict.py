@@ -192,7 +192,7 @@ def _motion(rows: list[dict], two_percent: bool = True) -> str:
 
 
 def _outcome(by: dict, plants: list[str], ctrl: str, own: bool, noun: str | None = None) -> str:
-    """'3 of <noun> hold (consistent; fails: no overshoot), 2 of 4 (paper; fails: …)'.
+    """'3 of <noun> hold (consistent; not held: no overshoot), 2 of 4 (paper; not held: …)'.
 
     Or '4 of <noun> hold on both models' when the models agree; ``noun`` (default the count
     checked) names what was checked, e.g. "the hybrid's 4 claims about itself".
@@ -203,7 +203,7 @@ def _outcome(by: dict, plants: list[str], ctrl: str, own: bool, noun: str | None
         k, n = (r["own_held"], r["own_checked"]) if own else (r["held"], r["checked"])
         fails = [_short(c) for c in r["fails"].split("; ")
                  if c and (not own or c in OWN_HYBRID_CLAIMS)]
-        texts[p] = (k, n, f"fails: {', '.join(fails)}" if 0 < k < n else "")
+        texts[p] = (k, n, f"not held: {', '.join(fails)}" if 0 < k < n else "")
     first = True
 
     def count(k, n):
@@ -262,7 +262,8 @@ def _compared(ctrls: list[str], plants: list[str], reference, tf, n_modes, param
     else:
         on = "no model"
     return (f"Compared: {what}; a {num(reference)} rad step of θ{run}; {link}, {modes}, in "
-            f"{on}. Claim: a result the paper states, checked by a rule; settling: θ stays within "
+            f"{on}. Claim: a result the paper states, checked by a rule (claims table); settling: θ "
+            f"stays within "
             f"±5 % (or ±2 %) of {num(reference)} rad.")
 
 
@@ -335,6 +336,17 @@ def verdict(claims: list[dict], rows: list[dict] | None = None, *, reference: fl
         if literal in hub and literal != best:
             real.append(f"The paper's literal law: {_outcome(by, where(literal), literal, own=True)}"
                         f"{_with_numbers(rows, where(literal), literal)}.")
+    pd = _rows_of(rows, plants, _PD)
+    if real and pd and len(pd) == len(plants) and hub:
+        best_rows = _rows_of(rows, plants, best)
+        if all("residual_vibration_mm" in r for r in pd + best_rows) and len(best_rows) == len(pd):
+            mm = _joined([num(r["residual_vibration_mm"]) for r in pd], " mm")
+            bmm = _joined([num(r["residual_vibration_mm"]) for r in best_rows], " mm")
+            s5 = _joined([_secs(r["settling_5pct_s"]) for r in pd], " s")
+            ov = _joined([num(max(r["overshoot_pct"], 0.0)) for r in pd], " %")
+            real.append(f"PD only (no vibration damper) settles in {s5} at ±5 %, overshoot {ov}, "
+                        f"but leaves {mm} of tip vibration (RMS after "
+                        f"{_secs(pd[0].get('residual_after_s', math.nan))} s; {law}: {bmm}).")
     if real:
         out.append(" ".join(real))
     real = []
@@ -357,8 +369,11 @@ def verdict(claims: list[dict], rows: list[dict] | None = None, *, reference: fl
                 else:
                     some.append(f"{sum(got)} of {len(got)} runs {'has' if sum(got) == 1 else 'have'} "
                                 f"{words}")
-            bits = ([f"every hub-motor hybrid run has {' and '.join(every)}"] if every else []) \
-                + some + ([f"none has {' or '.join(none)}"] if none else [])
+            laws = [COMPARE_CONTROLLERS[c][1] for c in hub if any(v["controller"] == c for v in vs)]
+            each = f"each hub-motor hybrid law checked ({', '.join(laws)})"
+            bits = ([f"{each} has {' and '.join(every)}"] if every else []) + some \
+                + ([f"{'none of them' if every else 'none of ' + each[5:]} has {' or '.join(none)}"]
+                   if none else [])
             real.append("Versus fuzzy: " + ", ".join(bits) + ".")
     if real:
         out.append(" ".join(real))
@@ -388,7 +403,8 @@ def short_verdict(claims: list[dict], out=None, fig_formats=("png",), formats=("
     """
     lines = []
     for par in verdict(claims, rows, reference=reference, tf=tf, n_modes=n_modes, params=params):
-        glued = par.replace(" %", "\u00a0%").replace(" rad", "\u00a0rad").replace(" s ", "\u00a0s ")
+        glued = (par.replace(" %", "\u00a0%").replace(" rad", "\u00a0rad").replace(" s ", "\u00a0s ")
+                 .replace(" mm", "\u00a0mm"))
         lines += [ln.replace("\u00a0", " ") for ln in
                   textwrap.wrap(glued, width, subsequent_indent="  ", break_long_words=False,
                                 break_on_hyphens=False)]
